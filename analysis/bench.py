@@ -1,0 +1,104 @@
+"""`sqkf bench`: the speed goals, each printed next to its baseline from the same run.
+
+- planar: SQKF decision steps per second in the planar world on one core, next to the world stepped alone
+  with random actions (the learner's share is the ratio);
+- train: the wall time of a 10,000-round SQKF training (goal: at most 60 s);
+- kalman: the fast Kalman reward filter against filterpy at |S| + 1 = 2049 (goal: at least 200x);
+- physics / mujoco: the MuJoCo models' and task's benchmarks.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+STEPS_GOAL = 20_000
+TRAIN_GOAL_S = 60.0
+
+
+def _one_core() -> str:
+    if hasattr(os, "sched_setaffinity"):
+        cpu = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        return f"pinned to CPU {cpu}"
+    return "not pinned (no sched_setaffinity on this OS)"
+
+
+def bench_planar(rounds: int = 2000) -> dict[str, float]:
+    """Decision steps per second of SQKF training vs the bare world with random actions."""
+    from analysis.config import TrainConfig
+    from analysis.factory import build_world
+    from analysis.train import train
+
+    config = TrainConfig(rounds=rounds, checkpoint_every=0)
+    world = build_world(config)
+    rng = np.random.default_rng(0)
+    sets = world.spec.action_sets
+    n_steps, t0 = 0, time.perf_counter()
+    for _ in range(rounds):
+        world.reset(rng)
+        while True:
+            taken: list[int] = []
+            for s in sets:  # random conflict-free actions, like a learner's output
+                free = [a for a in s if a not in taken]
+                taken.append(free[int(rng.integers(len(free)))])
+            res = world.step(tuple(taken))
+            n_steps += 1
+            if res.terminated or res.truncated:
+                break
+    world_rate = n_steps / (time.perf_counter() - t0)
+    with tempfile.TemporaryDirectory() as tmp:
+        result = train(config, Path(tmp) / "run", progress=False, write_figures=False)
+    rate = result.decision_steps / result.wall_time
+    return {"sqkf_steps_per_s": rate, "world_only_steps_per_s": world_rate, "rounds": rounds,
+            "sqkf_decision_steps": result.decision_steps}
+
+
+def bench_train(rounds: int = 10_000) -> dict[str, float]:
+    from analysis.config import TrainConfig
+    from analysis.train import train
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        result = train(TrainConfig(rounds=rounds), Path(tmp) / "run", progress=False)
+        wall = time.perf_counter() - t0
+    return {"wall_s": wall, "loop_s": result.wall_time, "rounds": rounds, "decision_steps": result.decision_steps}
+
+
+def main(which: str = "default", quick: bool = False) -> int:
+    print(f"sqkf bench ({_one_core()})")
+    if which in ("default", "planar", "all"):
+        r = bench_planar(rounds=200 if quick else 2000)
+        print(f"\n[planar] {r['rounds']} rounds, {r['sqkf_decision_steps']} SQKF decision steps")
+        print(f"  world alone, random actions : {r['world_only_steps_per_s']:>10,.0f} steps/s")
+        print(f"  SQKF training (world+learner): {r['sqkf_steps_per_s']:>10,.0f} steps/s   "
+              f"(x{r['sqkf_steps_per_s'] / r['world_only_steps_per_s']:.2f} of the world alone; "
+              f"goal >= {STEPS_GOAL:,}: {'met' if r['sqkf_steps_per_s'] >= STEPS_GOAL else 'MISSED'}, "
+              f"x{r['sqkf_steps_per_s'] / STEPS_GOAL:.2f} of goal)")
+    if which in ("default", "train", "all"):
+        rounds = 1000 if quick else 10_000
+        r = bench_train(rounds=rounds)
+        verdict = ("met" if r["wall_s"] <= TRAIN_GOAL_S else "MISSED") if rounds == 10_000 else "n/a (quick)"
+        print(f"\n[train] SQKF, {rounds:,} rounds, {r['decision_steps']:,} decision steps")
+        print(f"  wall time {r['wall_s']:.1f} s (training loop {r['loop_s']:.1f} s, outputs and figures the rest); "
+              f"goal <= {TRAIN_GOAL_S:.0f} s: {verdict}")
+    if which in ("default", "kalman", "all"):
+        from analysis.benchmarks import kalman
+
+        print("\n[kalman]")
+        kalman.main(quick=quick) if "quick" in kalman.main.__code__.co_varnames else kalman.main()
+    if which in ("physics", "all"):
+        from analysis.benchmarks import physics
+
+        print("\n[physics]")
+        physics.main()
+    if which in ("mujoco", "all"):
+        from analysis.benchmarks import mujoco_task
+
+        print("\n[mujoco]")
+        mujoco_task.main()
+    return 0

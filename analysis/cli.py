@@ -1,0 +1,163 @@
+"""The `sqkf` command: train, compare, bench and demo.
+
+Every input error is printed as one line, ``sqkf <command>: error: <what was wrong; what is accepted>``,
+and the command exits with status 2 without leaving half-written files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from dataclasses import MISSING, fields
+from pathlib import Path
+from typing import Any
+
+from sqkf.errors import SQKFError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"{self.prog}: error: {message}; see --help", file=sys.stderr)
+        sys.exit(2)
+
+
+_TYPES = {"int": int, "float": float, "str": str}
+
+
+def _add_config_flags(parser: argparse.ArgumentParser, exclude: tuple[str, ...] = ()) -> None:
+    from analysis.config import TrainConfig, field_docs
+
+    docs = field_docs(TrainConfig)
+    group = parser.add_argument_group("run configuration (TrainConfig; flags override --config)")
+    for f in fields(TrainConfig):
+        if f.name in exclude:
+            continue
+        default = f.default if f.default is not MISSING else None
+        group.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=_TYPES[f.type], default=None,
+                           metavar=f.type.upper(), help=f"{docs.get(f.name, '')} (default: {default})")
+    group.add_argument("--config", type=str, default=None, metavar="FILE",
+                       help="TOML or JSON file of TrainConfig fields; unknown keys are an error.")
+
+
+def _config_values(args: argparse.Namespace, exclude: tuple[str, ...] = ()) -> dict[str, Any]:
+    from analysis.config import TrainConfig
+
+    return {f.name: getattr(args, f.name) for f in fields(TrainConfig)
+            if f.name not in exclude and getattr(args, f.name, None) is not None}
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from analysis.config import load_config_file, make_config
+    from analysis.train import default_run_dir, load_run_config, train
+
+    flags = _config_values(args)
+    if args.resume:
+        saved = load_run_config(args.resume)
+        file_values = load_config_file(args.config) if args.config else {}
+        config = make_config({**saved.to_dict(), **file_values}, **flags)
+        run_dir = Path(args.resume)
+    else:
+        config = make_config(load_config_file(args.config) if args.config else {}, **flags)
+        run_dir = Path(args.run_dir) if args.run_dir else default_run_dir(config, args.out)
+    result = train(config, run_dir, resume=bool(args.resume), progress=not args.no_progress)
+    last = result.metrics["success"][-min(1000, config.rounds):]
+    print(f"run directory: {result.run_dir}")
+    print(f"{result.decision_steps} decision steps in {result.wall_time:.1f} s; "
+          f"success rate over the last {last.size} rounds: {last.mean():.3f}")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from analysis.compare import VARIANTS, compare
+    from analysis.config import load_config_file, make_config
+    from sqkf.errors import ConfigError
+
+    exclude = ("learner", "key_mode", "seed")
+    if args.seeds < 1:
+        raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
+    unknown = [v for v in (args.variants or []) if v not in VARIANTS]
+    if unknown:
+        raise ConfigError(f"unknown variant(s) {', '.join(unknown)}; accepted: {', '.join(VARIANTS)}")
+    base = make_config(load_config_file(args.config) if args.config else {}, **_config_values(args, exclude))
+    result = compare(base, args.seeds, args.out, jobs=args.jobs, variants=args.variants,
+                     progress=not args.no_progress)
+    print(result["table"])
+    print(f"figure: {Path(args.out) / 'curves.png'}  table: {Path(args.out) / 'table.md'}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from analysis import bench
+
+    return bench.main(args.which, quick=args.quick)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from analysis import demo
+
+    return demo.main(out=args.out, rounds=args.rounds, seconds=args.seconds)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="sqkf", description="Sequential Q-learning with Kalman-filtered rewards: "
+                     "multirobot box pushing in a planar and a MuJoCo world.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("train", help="train one learner in the planar world",
+                       description="Train one learner; writes a run directory with metrics, Q-tables, "
+                       "checkpoints and figures.")
+    _add_config_flags(p)
+    p.add_argument("--out", default="runs", help="parent folder of new run directories (default: runs)")
+    p.add_argument("--run-dir", default=None, help="exact run directory (default: "
+                   "OUT/{world}__{learner}__{seed}__{time})")
+    p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a killed run from its checkpoint")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("compare", help="every learner on the same seeds, in parallel",
+                       description="Train every learner variant on seeds 0..N-1; write curves.png, "
+                       "table.md and table.csv.")
+    _add_config_flags(p, exclude=("learner", "key_mode", "seed"))
+    p.add_argument("--seeds", type=int, default=10, help="number of seeds (default: 10)")
+    p.add_argument("--jobs", type=int, default=None, help="parallel runs (default: all cores)")
+    p.add_argument("--variants", nargs="+", default=None, help="subset of variants (default: all)")
+    p.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("bench", help="benchmarks, printed side by side with their baselines")
+    p.add_argument("which", nargs="?", default="default",
+                   choices=("default", "planar", "train", "kalman", "physics", "mujoco", "all"),
+                   help="default: planar + train + kalman (the planar world's goals)")
+    p.add_argument("--quick", action="store_true", help="shorter runs (for smoke tests; numbers are noisier)")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("demo", help="the main job: train briefly, run the physics world, write figures, "
+                       "a video and a recording")
+    p.add_argument("--out", default=None, help="run directory (default: runs/demo__{time})")
+    p.add_argument("--rounds", type=int, default=1000, help="planar training rounds (default: 1000)")
+    p.add_argument("--seconds", type=float, default=8.0, help="simulated seconds in the MuJoCo world")
+    p.set_defaults(func=_cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"  # headless offscreen rendering via EGL (Mesa software renderer)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SQKFError as exc:
+        print(f"sqkf {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"sqkf {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

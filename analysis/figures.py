@@ -1,0 +1,104 @@
+"""Figures: learning curves, compare curves with 95% intervals, and the filter's estimate against the
+difference reward. Headless (Agg backend)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from analysis.atomic import atomic_open  # noqa: E402
+
+
+def rolling_mean(x: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over `window` rounds (shorter at the start), shape like `x` along the last axis."""
+    x = np.asarray(x, dtype=float)
+    c = np.cumsum(x, axis=-1)
+    out = np.empty_like(c)
+    w = min(window, x.shape[-1])
+    out[..., :w] = c[..., :w] / np.arange(1, w + 1)
+    out[..., w:] = (c[..., w:] - c[..., :-w]) / w
+    return out
+
+
+def _save(fig: plt.Figure, path: str | Path) -> None:
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def learning_curve(metrics: Mapping[str, np.ndarray], path: str | Path, title: str = "", window: int = 100) -> None:
+    """Steps per round, success rate and filter error against round, each a trailing mean."""
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    rounds = np.arange(1, len(metrics["steps"]) + 1)
+    for ax, key, label in zip(axes, ("steps", "success", "filter_error"),
+                              ("decision steps per round", "success rate", "mean |r_i - d_i|")):
+        ax.plot(rounds, rolling_mean(metrics[key], window), lw=1.2)
+        ax.set_xlabel("round")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{title} (trailing mean over {window} rounds)")
+    _save(fig, path)
+
+
+def compare_curves(curves: Mapping[str, np.ndarray], path: str | Path, window: int = 200,
+                   keys: Sequence[str] = ("steps", "success")) -> None:
+    """Mean over seeds with a 95% t-interval, per learner variant.
+
+    Args:
+        curves: variant -> array (n_metrics, n_seeds, n_rounds) ordered as `keys`.
+    """
+    from scipy import stats
+
+    labels = {"steps": "decision steps per round", "success": "success rate",
+              "filter_error": "mean |r_i - d_i|"}
+    fig, axes = plt.subplots(1, len(keys), figsize=(6.5 * len(keys), 4.2))
+    axes = np.atleast_1d(axes)
+    for variant, data in curves.items():
+        for ax, k in zip(axes, range(len(keys))):
+            smoothed = rolling_mean(data[k], window)  # (seeds, rounds)
+            n_seeds = smoothed.shape[0]
+            mean = smoothed.mean(axis=0)
+            rounds = np.arange(1, mean.size + 1)
+            (line,) = ax.plot(rounds, mean, lw=1.3, label=variant)
+            if n_seeds > 1:
+                half = stats.t.ppf(0.975, n_seeds - 1) * smoothed.std(axis=0, ddof=1) / np.sqrt(n_seeds)
+                ax.fill_between(rounds, mean - half, mean + half, color=line.get_color(), alpha=0.2, lw=0)
+    for ax, key in zip(axes, keys):
+        ax.set_xlabel("round")
+        ax.set_ylabel(labels.get(key, key))
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    n_seeds = next(iter(curves.values())).shape[1]
+    fig.suptitle(f"mean over {n_seeds} seeds with 95% interval (trailing mean over {window} rounds)")
+    _save(fig, path)
+
+
+def filter_trace(trace: Mapping[str, np.ndarray], path: str | Path, robot_names: Sequence[str] = (),
+                 title: str = "", max_steps: int = 300) -> None:
+    """The reward each robot learned from against its difference reward g(all) - g(all but i)."""
+    est, diff, g = trace["estimated"], trace["difference"], trace["global_reward"]
+    est, diff, g = est[-max_steps:], diff[-max_steps:], g[-max_steps:]
+    n = est.shape[1]
+    first = int(trace.get("first_step", 0)) + max(0, len(trace["global_reward"]) - max_steps)
+    steps = np.arange(first, first + len(g))
+    fig, axes = plt.subplots(n, 1, figsize=(11, 2.4 * n), sharex=True, squeeze=False)
+    for i in range(n):
+        ax = axes[i, 0]
+        ax.plot(steps, g, color="0.7", lw=0.8, label="global reward g")
+        ax.plot(steps, diff[:, i], lw=1.0, label="difference reward d_i")
+        ax.plot(steps, est[:, i], lw=1.0, label="learned-from reward r_i")
+        err = np.mean(np.abs(est[:, i] - diff[:, i]))
+        name = robot_names[i] if i < len(robot_names) else f"robot {i}"
+        ax.set_ylabel(name)
+        ax.set_title(f"mean |r_i - d_i| = {err:.3f}", fontsize=9, loc="right")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8, ncol=3, loc="upper left")
+    axes[-1, 0].set_xlabel("decision step")
+    fig.suptitle(title)
+    _save(fig, path)

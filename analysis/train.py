@@ -1,0 +1,249 @@
+"""`sqkf train`: one learner, one world, many rounds, with atomic checkpoints and exact resume.
+
+A run directory holds::
+
+    config.json        the validated TrainConfig
+    checkpoint.npz     learner state, generator state, metrics so far (atomic; resumable)
+    metrics.csv        one row per round: steps, success, return, conflicts, filter_error
+    qtables.npz        the learned Q-tables with their metadata (sqkf.save_q_tables)
+    trace.npz          the last decision steps: global reward, estimated and difference rewards
+    learning_curve.png, filter_trace.png, summary.json
+
+Determinism: the run draws everything from one ``numpy.random.Generator(PCG64(seed))``. Checkpoints sit on
+round boundaries and hold the generator's state, so a resumed run replays exactly what the uninterrupted run
+would have done.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from analysis.atomic import atomic_open, atomic_write_text
+from analysis.checkpoint import load_checkpoint, save_checkpoint
+from analysis.config import TrainConfig
+from analysis.factory import build_learner, build_world
+from sqkf.errors import ConfigError
+
+METRICS = ("steps", "success", "return", "conflicts", "filter_error")
+"""Per-round metrics. filter_error is the mean |r_i - d_i| over the round's steps and robots, where r_i is
+what robot i learned from and d_i its difference reward g(all) - g(all but i)."""
+
+CHECKPOINT = "checkpoint.npz"
+CONFIG = "config.json"
+
+
+def default_run_dir(config: TrainConfig, root: str | Path = "runs") -> Path:
+    """``{world}__{learner}__{seed}__{time}`` under `root`."""
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+    return Path(root) / f"{config.world}__{config.variant}__{config.seed}__{stamp}"
+
+
+@dataclass
+class TrainResult:
+    run_dir: Path
+    config: TrainConfig
+    metrics: dict[str, np.ndarray]
+    wall_time: float
+    decision_steps: int
+    q_table_entries: list[int]
+
+
+class _Trace:
+    """Ring buffer of the last `size` decision steps."""
+
+    def __init__(self, size: int, n_robots: int) -> None:
+        self.size = size
+        self.global_reward = np.zeros(size)
+        self.estimated = np.zeros((size, n_robots))
+        self.difference = np.zeros((size, n_robots))
+        self.count = 0
+
+    def record(self, g: float, estimated: np.ndarray, difference: np.ndarray) -> None:
+        i = self.count % self.size
+        self.global_reward[i] = g
+        self.estimated[i] = estimated
+        self.difference[i] = difference
+        self.count += 1
+
+    def ordered(self) -> dict[str, np.ndarray]:
+        n = min(self.count, self.size)
+        idx = (np.arange(self.count - n, self.count) % self.size) if self.size else np.zeros(0, int)
+        return {"global_reward": self.global_reward[idx], "estimated": self.estimated[idx],
+                "difference": self.difference[idx], "first_step": np.array(self.count - n)}
+
+    def state(self) -> dict[str, Any]:
+        return {"global_reward": self.global_reward, "estimated": self.estimated,
+                "difference": self.difference, "count": self.count}
+
+    def load(self, state: dict[str, Any]) -> None:
+        self.global_reward[:] = state["global_reward"]
+        self.estimated[:] = state["estimated"]
+        self.difference[:] = state["difference"]
+        self.count = int(state["count"])
+
+
+def _check_new_run_dir(run_dir: Path) -> None:
+    if run_dir.exists() and any(run_dir.iterdir()):
+        raise ConfigError(f"run directory {str(run_dir)!r} already exists and is not empty; "
+                          "use --resume to continue it or choose another --run-dir")
+
+
+def load_run_config(run_dir: str | Path) -> TrainConfig:
+    """The config saved in a run directory, for `--resume`."""
+    run_dir = Path(run_dir)
+    path = run_dir / CONFIG
+    if not run_dir.is_dir():
+        raise ConfigError(f"cannot resume {str(run_dir)!r}: no such run directory")
+    if not path.is_file():
+        raise ConfigError(f"cannot resume {str(run_dir)!r}: it holds no {CONFIG}, so it is not a run directory")
+    try:
+        return TrainConfig(**json.loads(path.read_text()))
+    except (json.JSONDecodeError, TypeError) as exc:
+        raise ConfigError(f"cannot resume {str(run_dir)!r}: {CONFIG} is invalid ({exc})") from None
+
+
+def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True,
+          write_figures: bool = True) -> TrainResult:
+    """Train `config.learner` in `config.world` for `config.rounds` rounds, writing into `run_dir`.
+
+    Args:
+        resume: Continue from `run_dir`'s checkpoint. Its saved config must equal `config`.
+        progress: Show a progress bar on stderr.
+        write_figures: Write the PNG figures at the end (off for large sweeps that plot their own).
+    """
+    run_dir = Path(run_dir)
+    world = build_world(config)
+    rng = np.random.default_rng(config.seed)
+    learner = build_learner(config, world.spec, rng)
+    n = world.spec.n_robots
+    metrics = {name: np.zeros(config.rounds, dtype=np.int64 if name in ("steps", "success", "conflicts")
+                              else np.float64) for name in METRICS}
+    trace = _Trace(config.trace_steps, n)
+    start_round, decision_steps, wall_before = 0, 0, 0.0
+
+    if resume:
+        saved = load_run_config(run_dir)
+        if saved != config:
+            diff = {k: (v, getattr(config, k)) for k, v in saved.to_dict().items() if getattr(config, k) != v}
+            raise ConfigError(f"cannot resume {str(run_dir)!r}: its config differs in "
+                              + ", ".join(f"{k} (saved {a!r}, given {b!r})" for k, (a, b) in diff.items()))
+        ckpt_path = run_dir / CHECKPOINT
+        if ckpt_path.is_file():
+            ckpt = load_checkpoint(ckpt_path)
+            rng.bit_generator.state = json.loads(ckpt["rng"])
+            learner.load_state_dict(ckpt["learner"])
+            if "world" in ckpt and hasattr(world, "load_state_dict"):
+                world.load_state_dict(ckpt["world"])
+            start_round = int(ckpt["round"])
+            decision_steps = int(ckpt["decision_steps"])
+            wall_before = float(ckpt["wall_time"])
+            for name in METRICS:
+                metrics[name][:start_round] = ckpt["metrics"][name][:start_round]
+            trace.load(ckpt["trace"])
+    else:
+        _check_new_run_dir(run_dir)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run_dir / CONFIG, json.dumps(config.to_dict(), indent=2) + "\n")
+
+    def checkpoint(completed: int) -> None:
+        tree = {"round": completed, "decision_steps": decision_steps, "rng": json.dumps(rng.bit_generator.state),
+                "wall_time": wall_before + time.perf_counter() - t0, "learner": learner.state_dict(),
+                "metrics": {k: v[:completed] for k, v in metrics.items()}, "trace": trace.state()}
+        if hasattr(world, "state_dict"):
+            tree["world"] = world.state_dict()
+        save_checkpoint(run_dir / CHECKPOINT, tree)
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=config.rounds, initial=start_round, desc=f"train {config.variant} seed {config.seed}",
+                   unit="round", mininterval=0.5, dynamic_ncols=True)
+    steps_m, success_m, return_m = metrics["steps"], metrics["success"], metrics["return"]
+    conflicts_m, error_m = metrics["conflicts"], metrics["filter_error"]
+    record = trace.record if trace.size else None
+    t0 = time.perf_counter()
+    for rnd in range(start_round, config.rounds):
+        state = world.reset(rng)
+        steps = conflicts = 0
+        ret = err = 0.0
+        while True:
+            decision = learner.act(state)
+            result = world.step(decision.actions)
+            learned = learner.learn(state, decision.actions, result.reward, result.state, result.terminated)
+            diff = result.info["difference_rewards"]
+            local = learned.local_rewards
+            for i in range(n):
+                err += abs(local[i] - diff[i])
+            if record is not None:
+                record(result.reward, local, diff)
+            ret += result.reward
+            conflicts += decision.conflicts
+            steps += 1
+            state = result.state
+            if result.terminated or result.truncated:
+                break
+        steps_m[rnd], success_m[rnd], return_m[rnd] = steps, result.info["success"], ret
+        conflicts_m[rnd], error_m[rnd] = conflicts, err / (steps * n)
+        decision_steps += steps
+        done = rnd + 1
+        if bar is not None:
+            bar.update(1)
+            if done % 100 == 0:
+                lo = max(0, done - 500)
+                bar.set_postfix(success=f"{success_m[lo:done].mean():.2f}", steps=f"{steps_m[lo:done].mean():.1f}")
+        if config.checkpoint_every and done % config.checkpoint_every == 0 and done < config.rounds:
+            checkpoint(done)
+    if bar is not None:
+        bar.close()
+    wall = wall_before + time.perf_counter() - t0
+    checkpoint(config.rounds)
+    _write_outputs(run_dir, config, world, learner, metrics, trace, wall, decision_steps, write_figures)
+    return TrainResult(run_dir, config, metrics, wall, decision_steps, learner.q_table_entries())
+
+
+def _write_outputs(run_dir: Path, config: TrainConfig, world: Any, learner: Any, metrics: dict[str, np.ndarray],
+                   trace: _Trace, wall: float, decision_steps: int, write_figures: bool) -> None:
+    from sqkf import save_q_tables
+
+    save_q_tables(run_dir / "qtables.npz", learner, metadata={"world": config.world, "config": config.to_dict()})
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    writer.writerow(("round", *METRICS))
+    for r in range(config.rounds):
+        writer.writerow((r, *(metrics[m][r].item() for m in METRICS)))
+    atomic_write_text(run_dir / "metrics.csv", buf.getvalue())
+    with atomic_open(run_dir / "trace.npz", "wb") as f:
+        np.savez(f, **trace.ordered())
+    last = slice(max(0, config.rounds - 1000), config.rounds)
+    summary = {
+        "variant": config.variant, "seed": config.seed, "rounds": config.rounds,
+        "decision_steps": decision_steps, "wall_time_s": wall,
+        "last1000_success_rate": float(metrics["success"][last].mean()),
+        "last1000_mean_steps": float(metrics["steps"][last].mean()),
+        "last1000_mean_filter_error": float(metrics["filter_error"][last].mean()),
+        "q_table_entries": learner.q_table_entries(), "robot_names": list(world.spec.robot_names),
+        "complete": True,
+    }
+    atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    if write_figures:
+        from analysis import figures
+
+        figures.learning_curve(metrics, run_dir / "learning_curve.png", title=f"{config.variant}, seed {config.seed}")
+        if trace.count:
+            figures.filter_trace(trace.ordered(), run_dir / "filter_trace.png", robot_names=world.spec.robot_names,
+                                 title=f"{config.variant}, seed {config.seed}")
+
+
+def steps_per_second(result: TrainResult) -> float:
+    return result.decision_steps / result.wall_time if result.wall_time > 0 else math.nan
