@@ -42,6 +42,14 @@ def _insert(tree: dict[str, Any], name: str, value: Any) -> None:
     tree[leaf] = value
 
 
+def flat(tree: dict[str, Any]) -> dict[str, Any]:
+    """Nested dicts back to one level of ``a/b/c`` keys (the form learners' state dicts use)."""
+    arrays: dict[str, Any] = {}
+    scalars: dict[str, Any] = {}
+    _flatten(tree, "", arrays, scalars)
+    return {**scalars, **arrays}
+
+
 def save_checkpoint(path: str | Path, tree: dict[str, Any]) -> None:
     """Write `tree` (nested dicts of arrays and JSON scalars) atomically to `path`."""
     arrays: dict[str, np.ndarray] = {}

@@ -13,10 +13,11 @@ import functools
 import inspect
 import json
 import textwrap
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from sqkf.errors import ConfigError
 
@@ -60,6 +61,10 @@ class TrainConfig:
     """Per-step standard deviation sigma_w of that random walk, >= 0 (0 turns the noise off)."""
     action_noise: float = 0.0
     """Probability that a robot's chosen pushing location is replaced by a random one, in [0, 1]."""
+    reward_time: float = 0.1
+    """Per-step time penalty w_time of the global reward, >= 0 (0 with reward_stall 0: the design's terms)."""
+    reward_stall: float = 2.0
+    """Penalty w_stall on the step where a stall ends the round, >= 0."""
     checkpoint_every: int = 500
     """Rounds between atomic checkpoints (0 checkpoints only at the end)."""
     trace_steps: int = 2000
@@ -95,6 +100,9 @@ class TrainConfig:
             raise ConfigError(f"reward_noise_std must be >= 0, got {self.reward_noise_std}")
         if not 0.0 <= self.action_noise <= 1.0:
             raise ConfigError(f"action_noise must lie in [0, 1], got {self.action_noise}")
+        if self.reward_time < 0 or self.reward_stall < 0:
+            raise ConfigError(f"reward_time and reward_stall must be >= 0, got {self.reward_time} and "
+                              f"{self.reward_stall}")
         if self.checkpoint_every < 0 or self.trace_steps < 0:
             raise ConfigError("checkpoint_every and trace_steps must be >= 0")
 

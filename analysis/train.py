@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from analysis.atomic import atomic_open, atomic_write_text
-from analysis.checkpoint import load_checkpoint, save_checkpoint
+from analysis.checkpoint import flat, load_checkpoint, save_checkpoint
 from analysis.config import TrainConfig
 from analysis.factory import build_learner, build_world
 from sqkf.errors import ConfigError
@@ -141,7 +141,7 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
         if ckpt_path.is_file():
             ckpt = load_checkpoint(ckpt_path)
             rng.bit_generator.state = json.loads(ckpt["rng"])
-            learner.load_state_dict(ckpt["learner"])
+            learner.load_state_dict(flat(ckpt["learner"]))
             if "world" in ckpt and hasattr(world, "load_state_dict"):
                 world.load_state_dict(ckpt["world"])
             start_round = int(ckpt["round"])

@@ -1,0 +1,124 @@
+"""Online estimation of the reward-noise parameters μ_b and σ_w² (paper Section III.C)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sqkf._validate import non_negative
+from sqkf.errors import ConfigError
+
+#: Smallest accepted window: the paper asks for n > 200 warm-up steps.
+MIN_WINDOW = 201
+
+
+class NoiseParameterEstimator:
+    """Sliding-window estimate of the drift μ_b and variance σ_w² of the random walk b_t.
+
+    The filter feeds in its estimate of b, x(|S|+1), after every step. For the first `window` steps (the
+    warm-up, n > 200 in the paper) the parameters stay at μ0 and σ0². From then on, at every step, the last
+    n = `window` b-estimates give n−1 increments d_k and, exactly as the paper's formulas read::
+
+        μ_b  = (1/(n−1)) Σ d_k
+        σ_w² = (1/(n−1)) Σ (d_k − μ_b)²
+
+    The sums are kept as running sums over a ring buffer, so a step is O(1); they are recomputed from the
+    buffer every `window` steps so that rounding cannot accumulate.
+
+    σ_w² is floored at `sigma_w2_min` (default 1e-8). Why: the innovation variance is S = C P Cᵀ + σ_w² ≥ σ_w²
+    because P is positive semi-definite, so the floor keeps S away from zero; with σ_w² = 0 (b estimates that
+    never move, e.g. constant rewards) S can reach exactly 0 and the gain would be 0/0.
+
+    Args:
+        window: n, the number of b-estimates in the window; n > 200.
+        mu0: μ0 [reward units per step], held during the warm-up.
+        sigma_w2_0: σ0² [reward units² per step], held during the warm-up.
+        sigma_w2_min: Floor on the estimated σ_w².
+    """
+
+    def __init__(self, window: int = 250, mu0: float = 0.0, sigma_w2_0: float = 0.1,
+                 sigma_w2_min: float = 1e-8) -> None:
+        if int(window) != window or window < MIN_WINDOW:
+            raise ConfigError(f"window must be an integer > 200 (paper Section III.C), got {window!r}")
+        self.window = int(window)
+        self.mu0 = float(mu0)
+        self.sigma_w2_0 = non_negative("sigma_w2_0", sigma_w2_0)
+        self.sigma_w2_min = non_negative("sigma_w2_min", sigma_w2_min)
+        self._buf = [0.0] * self.window  # ring buffer of the last n b-estimates (floats: fast to index)
+        self._count = 0  # b-estimates pushed so far
+        self._sum_d = 0.0  # Σ d_k over the increments inside the window
+        self._sum_d2 = 0.0  # Σ d_k² over the increments inside the window
+        self.mu = self.mu0
+        self.sigma_w2 = self.sigma_w2_0
+
+    @property
+    def warmed_up(self) -> bool:
+        """True once the window is full and the parameters are estimates."""
+        return self._count >= self.window
+
+    def push(self, b: float) -> tuple[float, float]:
+        """Record one b-estimate and return the parameters (μ_b, σ_w²) for the next step."""
+        n = self.window
+        buf = self._buf
+        c = self._count
+        pos = c % n
+        if c >= 1:
+            d_new = b - buf[(c - 1) % n]
+            self._sum_d += d_new
+            self._sum_d2 += d_new * d_new
+        if c >= n:
+            # The oldest value leaves the window, taking its increment to the next-oldest value with it.
+            d_old = buf[(c - n + 1) % n] - buf[pos]
+            self._sum_d -= d_old
+            self._sum_d2 -= d_old * d_old
+        buf[pos] = float(b)
+        c += 1
+        self._count = c
+        if c >= n:
+            if c % n == 0:
+                self._resync()
+            m = n - 1
+            mu = self._sum_d / m
+            var = (self._sum_d2 - m * mu * mu) / m
+            self.mu = mu
+            self.sigma_w2 = var if var > self.sigma_w2_min else self.sigma_w2_min
+        return self.mu, self.sigma_w2
+
+    def history(self) -> np.ndarray:
+        """The b-estimates inside the window, oldest first, shape (min(count, n),)."""
+        n = self.window
+        c = self._count
+        buf = np.asarray(self._buf, dtype=float)
+        if c < n:
+            return buf[:c]
+        return np.roll(buf, -(c % n))
+
+    def _resync(self) -> None:
+        d = np.diff(self.history())
+        self._sum_d = float(d.sum())
+        self._sum_d2 = float(d @ d)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"history": self.history(), "count": self._count, "mu": self.mu, "sigma_w2": self.sigma_w2,
+                "sum_d": self._sum_d, "sum_d2": self._sum_d2}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        hist = np.asarray(state["history"], dtype=float)
+        count = int(state["count"])
+        n = self.window
+        if len(hist) != min(count, n):
+            raise ConfigError(f"noise history holds {len(hist)} values for count {count} and window {n}")
+        buf = np.zeros(n)
+        if count < n:
+            buf[:count] = hist
+        else:
+            buf[:] = np.roll(hist, count % n)
+        self._buf = buf.tolist()
+        self._count = count
+        self._resync()
+        # The running sums are restored as they were, so that a resumed run continues bit for bit.
+        self._sum_d = float(state.get("sum_d", self._sum_d))
+        self._sum_d2 = float(state.get("sum_d2", self._sum_d2))
+        self.mu = float(state["mu"])
+        self.sigma_w2 = float(state["sigma_w2"])

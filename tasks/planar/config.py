@@ -1,0 +1,100 @@
+"""Settings of the planar world's physics, noise and round ending."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sqkf.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PlanarConfig:
+    """Physics, noise and stall settings of :class:`~tasks.planar.world.PlanarWorld`.
+
+    With the defaults, friction holds F_max = 0.5 · 15 kg · 9.81 m/s² = 73.6 N and τ_max = 28.5 N·m
+    (ρ̄ = 0.387 m). Per 1 s decision step (measured in ``tests/tasks/test_planar.py``):
+
+    - one robot alone barely moves the box: a Pioneer 3-DX (50 N) not at all, a Pioneer 3-AT (70 N) not
+      from a short face and 6 cm (turning 7°) from an off-centre long-face location;
+    - two robots move it well: the two 3-DX on one long face 0.14 m, the 3-AT with a 3-DX 0.26 m;
+    - all three up to 0.31 m.
+
+    48 of the 120 conflict-free joint actions leave the box still (pushes that cancel). The push forces
+    are traction estimates (wheel friction ≈ 0.6 times the weight on the driven wheels: 12 kg on four
+    driven wheels for the 3-AT, most of 9 kg on two for the 3-DX), not measured values.
+
+    Attributes:
+        push_force_p3at: Push of a Pioneer 3-AT along the face normal [N].
+        push_force_p3dx: Push of a Pioneer 3-DX along the face normal [N].
+        box_mass: Box mass m [kg].
+        box_friction: Coulomb coefficient μ between box and floor.
+        sliding_speed: v_ref, box sliding speed per unit of load in excess of the limit surface [m/s].
+        step_duration: Duration of one decision step [s].
+        substeps: Sub-steps per decision step for contact detection near obstacles and walls.
+        reward_noise_drift: μ_b, mean of the random-walk increment of b_t (paper eq. (4)).
+        reward_noise_std: σ_w, standard deviation of the random-walk increment of b_t; 0 turns the
+            reward noise off (with zero drift).
+        reward_noise_reset: Restart b at 0 at each reset; otherwise b walks on across rounds.
+        action_noise_probability: Chance per robot and step that its action is replaced by a random free
+            pushing location (a failed approach to the chosen location).
+        push_force_noise_std: Relative standard deviation of each robot's push per step; the force is
+            nominal · max(0, 1 + std · N(0, 1)).
+        stall_window: K, decision steps over which a stall is judged. 10 rather than fewer: with
+            48 of 120 joint actions standing still, a random policy would stall by chance with K = 5.
+        stall_distance: A stall is a box that moved less than this over the last K steps [m] ...
+        stall_rotation: ... and turned less than this [rad].
+        difference_rewards: Compute the difference rewards g(all) − g(all but i) by counterfactual steps;
+            False leaves them NaN and saves their cost.
+    """
+
+    push_force_p3at: float = 70.0
+    push_force_p3dx: float = 50.0
+    box_mass: float = 15.0
+    box_friction: float = 0.5
+    sliding_speed: float = 0.4
+    step_duration: float = 1.0
+    substeps: int = 8
+    reward_noise_drift: float = 0.0
+    reward_noise_std: float = 0.0
+    reward_noise_reset: bool = True
+    action_noise_probability: float = 0.0
+    push_force_noise_std: float = 0.0
+    stall_window: int = 10
+    stall_distance: float = 0.01
+    stall_rotation: float = 0.02
+    difference_rewards: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("push_force_p3at", "push_force_p3dx", "box_mass", "box_friction", "sliding_speed",
+                     "step_duration"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
+        for name in ("reward_noise_std", "push_force_noise_std", "stall_distance", "stall_rotation"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not (isinstance(self.reward_noise_drift, (int, float)) and math.isfinite(self.reward_noise_drift)):
+            raise ConfigError(f"reward_noise_drift must be a finite number, got {self.reward_noise_drift!r}")
+        if not 0.0 <= self.action_noise_probability <= 1.0:
+            raise ConfigError(
+                f"action_noise_probability must lie in [0, 1], got {self.action_noise_probability!r}"
+            )
+        for name in ("substeps", "stall_window"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
+
+    def push_force(self, kind: str) -> float:
+        """The push of a robot of `kind` ("p3at" or "p3dx") [N]."""
+        if kind == "p3at":
+            return self.push_force_p3at
+        if kind == "p3dx":
+            return self.push_force_p3dx
+        raise ConfigError(f"unknown robot kind {kind!r}; accepted kinds are ('p3at', 'p3dx')")
+
+    @property
+    def reward_noise(self) -> bool:
+        """Whether the world adds the random-walk noise b_t to the reward."""
+        return self.reward_noise_std > 0.0 or self.reward_noise_drift != 0.0

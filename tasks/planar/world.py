@@ -1,0 +1,419 @@
+"""The planar world: fast quasi-static 2-D box pushing, the stand-in for the paper's training simulator."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from sqkf.errors import ConfigError
+from sqkf.spec import TaskSpec
+from tasks import state_encoding
+from tasks.box_task import N_PUSHING_LOCATIONS, BoxPushingTask
+from tasks.interface import DecisionWorld, StepResult
+from tasks.planar import physics
+from tasks.planar.config import PlanarConfig
+from tasks.planar.layout import Layout, sample_layout
+from tasks.reward import global_reward
+
+# A motion is the box's pose change over one decision step in the start body frame:
+# (dx, dy, dψ, substep dx, substep dy, substep dψ, sweep), sweep bounding how far any point of the box
+# travels [m]; None when friction holds the box.
+_Motion = tuple  # (float, float, float, float, float, float, float) | None
+
+
+class PlanarWorld(DecisionWorld):
+    """Three robots push a box to a goal past disc obstacles, in quasi-static 2-D.
+
+    **Robots and actions.** Robot i (in ``task.robot_kinds`` order; by default robot 0 is the Pioneer
+    3-AT, robots 1 and 2 the Pioneer 3-DX) picks one of the 6 pushing locations each decision step;
+    no two robots may pick the same one (Ω is empty). The robot then pushes at that location along the
+    face's inward normal, with its kind's force, for the whole step.
+
+    ==  ======================================  =================================
+    id  pushing location (box frame)            effect of a lone push
+    ==  ======================================  =================================
+    0   rear face centre (−0.6, 0), push +x     forward
+    1   right face (−0.3, −0.4), push +y        sideways left, turning clockwise
+    2   right face (+0.3, −0.4), push +y        sideways left, turning CCW
+    3   front face centre (+0.6, 0), push −x    backward
+    4   left face (+0.3, +0.4), push −y         sideways right, turning clockwise
+    5   left face (−0.3, +0.4), push −y         sideways right, turning CCW
+    ==  ======================================  =================================
+
+    **Physics.** The pushes sum to a box-frame force and a moment about the box centre. Coulomb
+    friction holds the box until this load leaves the ellipsoidal limit surface; beyond it the box
+    slides with a speed proportional to the excess load (see :mod:`tasks.planar.physics`). The motion over
+    a step is a circular arc in closed form. When the box may come near an obstacle or a wall in the
+    step, the arc is followed in ``config.substeps`` sub-steps and the box stops at the last sub-step
+    that does not overlap anything: it never penetrates, and the step is flagged as a collision.
+
+    **State.** s = 256 · goal_sector + obstacle_bits (|S| = 2048), from :mod:`tasks.state_encoding`:
+    the goal's direction in the box frame in 8 sectors of 45°, and which of 8 box-centred sectors hold
+    an obstacle within 1.5 m of the box.
+
+    **Reward.** The global reward g of :mod:`tasks.reward`, with terms (``info["reward_terms"]``):
+
+    - ``progress``: w_progress · (d_before − d_after), d the box centre's distance to the goal [m];
+    - ``rotation``: −w_rotation · |Δψ| [rad];
+    - ``collision``: −w_collision when the box hit an obstacle or a wall in the step;
+    - ``goal``: +w_goal when the box centre came within the goal radius (also checked along the chord
+      of the step's motion, so a fast box cannot skip the goal);
+    - ``time``: −w_time each step, and ``stall``: −w_stall on the step a stall ends the round; both
+      weights are 0 (off) by default;
+    - ``noise``: b_t, the random walk of paper eq. (4), b_{t+1} = b_t + z_t with
+      z_t ~ N(reward_noise_drift, reward_noise_std²); 0 when off (the default).
+
+    **Difference rewards** (``info["difference_rewards"]``, for analysis only: learners never see them):
+    for each robot i, g(all) − g(all but i), where g(all but i) is the noise-free reward of a
+    counterfactual step from the same pre-step pose with robot i's push removed. Noise is drawn once per
+    step and shared: the counterfactuals use the same executed actions (after action noise) and the same
+    push-force factors, draw nothing from the generator, and b_t cancels in the difference.
+
+    **Start.** :func:`~tasks.planar.layout.sample_layout`: a random box pose, a goal at least 3 m away,
+    1–4 disc obstacles of radius 0.2–0.35 m (half the time one of them on the way), inside 8 m × 8 m walls.
+
+    **Episode end.**
+
+    - terminated: the box centre reached the goal (``info["success"]``);
+    - truncated: ``task.max_decision_steps`` (100) decision steps, or a stall: over the last
+      ``stall_window`` (10) steps the box moved less than ``stall_distance`` (1 cm) and turned less than
+      ``stall_rotation`` (0.02 rad) (``info["stalled"]``).
+
+    **Info.** Besides the interface's keys: ``collision`` (bool), ``actions`` (the executed actions,
+    after action noise), ``step`` (decision steps so far), ``goal_distance`` [m].
+
+    Args:
+        task: The shared task definition; defaults to :class:`~tasks.box_task.BoxPushingTask` ().
+        config: Physics, noise and stall settings; defaults to :class:`~tasks.planar.config.PlanarConfig` ().
+    """
+
+    name = "planar"
+
+    def __init__(self, task: BoxPushingTask | None = None, config: PlanarConfig | None = None) -> None:
+        self.task = task if task is not None else BoxPushingTask()
+        self.config = config if config is not None else PlanarConfig()
+        if not isinstance(self.task, BoxPushingTask):
+            raise ConfigError(f"task must be a BoxPushingTask, got {type(self.task).__name__}")
+        if not isinstance(self.config, PlanarConfig):
+            raise ConfigError(f"config must be a PlanarConfig, got {type(self.config).__name__}")
+        task, cfg = self.task, self.config
+        self._spec = task.spec
+        self._n = len(task.robot_kinds)
+        self._half_length, self._half_width = task.half_extents  # [m]
+        self._box_radius = task.box_radius
+        self._half_arena = task.arena_size / 2
+        self._f_max, self._tau_max = physics.friction_limits(cfg.box_mass, cfg.box_friction,
+                                                             self._half_length, self._half_width)
+        # Box-frame wrench (fx [N], fy [N], τ [N·m]) of robot i at location a: _wrench[i][a].
+        self._wrench = tuple(
+            tuple((f * loc.normal[0], f * loc.normal[1], f * loc.torque_arm)
+                  for loc in task.pushing_locations)
+            for f in (cfg.push_force(kind) for kind in task.robot_kinds)
+        )
+        self._motions: dict[tuple[int, ...], tuple[_Motion, tuple[_Motion, ...], float]] = {}
+        w = self._weights = task.reward_weights
+        self._w_progress, self._w_rotation = w.progress, w.rotation
+        self._w_collision, self._w_goal = w.collision, w.goal
+        self._w_time, self._w_stall = w.time, w.stall
+        self._substeps = cfg.substeps
+        self._goal_radius = task.goal_radius
+        self._sensing_radius = task.sensing_radius
+        self._max_steps = task.max_decision_steps
+        self._stall_window = cfg.stall_window
+        self._stall_distance = cfg.stall_distance
+        self._stall_rotation = cfg.stall_rotation
+        self._difference_rewards = cfg.difference_rewards
+        self._noisy_forces = cfg.push_force_noise_std > 0.0
+        self._noisy_actions = cfg.action_noise_probability > 0.0
+        self._noisy_reward = cfg.reward_noise
+        self._rng: np.random.Generator | None = None
+        self._noise_b = 0.0
+        self._nan_diffs = np.full(self._n, np.nan)
+        self._started = False
+        self._done = True
+        self._layout: Layout | None = None
+
+    # ------------------------------------------------------------------ interface
+
+    @property
+    def spec(self) -> TaskSpec:
+        """|S| = 2048, Λ_i = {0..5} per robot, Ω empty, encoding ``goal8_obstacle8`` version 1."""
+        return self._spec
+
+    def reset(self, rng: np.random.Generator) -> int:
+        """Draw a new layout from `rng` and return the initial state; `rng` also drives the round's noise."""
+        if not isinstance(rng, np.random.Generator):
+            raise ConfigError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        return self.reset_to(sample_layout(self.task, rng), rng)
+
+    def reset_to(self, layout: Layout, rng: np.random.Generator) -> int:
+        """Start a round from a given layout (to replay one, or to set up an experiment); return s.
+
+        Raises:
+            ConfigError: the start box crosses a wall or overlaps an obstacle.
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise ConfigError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        layout = Layout(tuple(float(v) for v in layout.box_pose), tuple(float(v) for v in layout.goal),
+                        tuple(tuple(float(v) for v in o) for o in layout.obstacles))
+        x, y, yaw = layout.box_pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        if physics.box_hits_walls(x, y, c, s, self._half_length, self._half_width, self._half_arena):
+            raise ConfigError(f"the start box {layout.box_pose} crosses the arena's walls "
+                              f"(±{self._half_arena} m)")
+        for ox, oy, r in layout.obstacles:
+            if physics.box_hits_disc(x, y, c, s, self._half_length, self._half_width, ox, oy, r):
+                raise ConfigError(f"the start box {layout.box_pose} overlaps the obstacle {(ox, oy, r)}")
+        self._rng = rng
+        self._layout = layout
+        self._x, self._y, self._yaw = layout.box_pose
+        self._gx, self._gy = layout.goal
+        self._obstacles = layout.obstacles
+        self._goal_distance = math.hypot(self._gx - self._x, self._gy - self._y)
+        self._steps = 0
+        k = self.config.stall_window
+        self._history = [(self._x, self._y, self._yaw)] * (k + 1)
+        if self.config.reward_noise_reset:
+            self._noise_b = 0.0
+        self._started = True
+        self._done = False
+        return self._state()
+
+    def step(self, actions: Sequence[int]) -> StepResult:
+        """Execute one pushing location per robot (world robot order) for one decision step."""
+        if self._done:
+            raise RuntimeError("call reset() before step(): the round has not started or has ended")
+        key = actions if type(actions) is tuple else tuple(actions)
+        if self._noisy_actions:
+            key = self._perturb_actions(key)
+        if self._noisy_forces:
+            factors = self._force_factors()
+            motion, counterfactuals, sweep = self._noisy_motions(key, factors)
+        else:
+            entry = self._motions.get(key)
+            if entry is None:
+                entry = self._motions[key] = self._build_motions(key)
+            motion, counterfactuals, sweep = entry
+
+        x, y, yaw = self._x, self._y, self._yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        near = self._near(x, y, sweep) if sweep > 0.0 else None
+        gx, gy, d0, r_goal = self._gx, self._gy, self._goal_distance, self._goal_radius
+
+        nx, ny, nyaw, collided = self._move(motion, x, y, yaw, c, s, near)
+        d1 = math.hypot(gx - nx, gy - ny)
+        reached = d1 <= r_goal or (d1 - sweep <= r_goal and self._chord_reaches(x, y, nx, ny))
+
+        # Stall: compare with the pose `window` steps ago, kept in the slot after the current one.
+        self._steps = t = self._steps + 1
+        window = self._stall_window
+        history = self._history
+        slot = t % (window + 1)
+        judge = t >= window
+        if judge:
+            px, py, pyaw = history[(slot + 1) % (window + 1)]
+            stall_d, stall_r = self._stall_distance, self._stall_rotation
+        stalled = (judge and not reached and math.hypot(nx - px, ny - py) < stall_d
+                   and abs(nyaw - pyaw) < stall_r)
+        history[slot] = (nx, ny, nyaw)
+
+        noise = self._noise_b
+        terms = global_reward(self._weights, d0, d1, nyaw - yaw, collided, reached, noise, stalled)
+        g = terms.total
+        if self._noisy_reward:
+            self._noise_b = noise + float(self._rng.normal(self.config.reward_noise_drift,
+                                                           self.config.reward_noise_std))
+
+        if self._difference_rewards:
+            g_true = g - noise
+            wp, wr, wc = self._w_progress, self._w_rotation, self._w_collision
+            wg, ws = self._w_goal, self._w_stall
+            g_still = -self._w_time  # g(all but i) when friction holds the box without robot i
+            if judge and math.hypot(x - px, y - py) < stall_d and abs(yaw - pyaw) < stall_r:
+                g_still -= ws
+            diffs = []
+            for cf in counterfactuals:
+                if cf is None:
+                    diffs.append(g_true - g_still)
+                    continue
+                if near is None:  # the usual case, inlined: nothing within reach, closed-form motion
+                    cx, cy, cyaw = x + c * cf[0] - s * cf[1], y + s * cf[0] + c * cf[1], yaw + cf[2]
+                    ccol = False
+                else:
+                    cx, cy, cyaw, ccol = self._move(cf, x, y, yaw, c, s, near)
+                cd = math.hypot(gx - cx, gy - cy)
+                gi = wp * (d0 - cd) - wr * abs(cyaw - yaw) - self._w_time
+                if ccol:
+                    gi -= wc
+                if cd <= r_goal or (cd - sweep <= r_goal and self._chord_reaches(x, y, cx, cy)):
+                    gi += wg
+                elif judge and math.hypot(cx - px, cy - py) < stall_d and abs(cyaw - pyaw) < stall_r:
+                    gi -= ws
+                diffs.append(g_true - gi)
+            difference_rewards = np.array(diffs)
+        else:
+            difference_rewards = self._nan_diffs.copy()
+
+        self._x, self._y, self._yaw, self._goal_distance = nx, ny, nyaw, d1
+        truncated = not reached and (stalled or t >= self._max_steps)
+        self._done = reached or truncated
+        info = {
+            "reward_terms": terms.as_dict(),
+            "difference_rewards": difference_rewards,
+            "success": reached,
+            "stalled": stalled,
+            "box_pose": np.array((nx, ny, math.remainder(nyaw, 2.0 * math.pi))),
+            "collision": collided,
+            "actions": key,
+            "step": t,
+            "goal_distance": d1,
+        }
+        state = state_encoding.encode_pose(nx, ny, nyaw, gx, gy, self._obstacles, self._half_length,
+                                           self._half_width, self._sensing_radius)
+        return StepResult(state, g, reached, truncated, info)
+
+    # ------------------------------------------------------------------ read-only views
+
+    @property
+    def layout(self) -> Layout:
+        """The current round's start layout."""
+        if self._layout is None:
+            raise RuntimeError("call reset() first: no round has started")
+        return self._layout
+
+    @property
+    def box_pose(self) -> tuple[float, float, float]:
+        """The box's current pose (x [m], y [m], yaw [rad] in (−π, π])."""
+        if not self._started:
+            raise RuntimeError("call reset() first: no round has started")
+        return (self._x, self._y, math.remainder(self._yaw, 2.0 * math.pi))
+
+    @property
+    def goal(self) -> tuple[float, float]:
+        """The goal point (x, y) [m]."""
+        return self.layout.goal
+
+    @property
+    def obstacles(self) -> tuple[tuple[float, float, float], ...]:
+        """The obstacle discs (x [m], y [m], radius [m])."""
+        return self.layout.obstacles
+
+    @property
+    def reward_noise_offset(self) -> float:
+        """b_t, the reward noise that the next step adds."""
+        return self._noise_b
+
+    # ------------------------------------------------------------------ internals
+
+    def _state(self) -> int:
+        return state_encoding.encode_pose(self._x, self._y, self._yaw, self._gx, self._gy, self._obstacles,
+                                          self._half_length, self._half_width, self.task.sensing_radius)
+
+    def _check_actions(self, key: tuple[int, ...]) -> None:
+        if len(key) != self._n:
+            raise ConfigError(f"step() needs one action per robot ({self._n}), got {len(key)}: {key}")
+        for a in key:
+            if not (isinstance(a, (int, np.integer)) and 0 <= a < N_PUSHING_LOCATIONS):
+                raise ConfigError(
+                    f"actions must be pushing locations 0..{N_PUSHING_LOCATIONS - 1}, got {key}"
+                )
+        if len(set(key)) != len(key):
+            raise ConfigError(f"two robots took the same pushing location (Ω is empty), got {key}")
+
+    def _motion(self, fx: float, fy: float, tau: float) -> _Motion:
+        vx, vy, om = physics.body_twist(fx, fy, tau, self._f_max, self._tau_max, self.config.sliding_speed)
+        if vx == 0.0 and vy == 0.0 and om == 0.0:
+            return None
+        duration = self.config.step_duration
+        dx, dy, dpsi = physics.integrate(vx, vy, om, duration)
+        sx, sy, spsi = physics.integrate(vx, vy, om, duration / self._substeps)
+        sweep = (math.hypot(vx, vy) + abs(om) * self._box_radius) * duration
+        return (dx, dy, dpsi, sx, sy, spsi, sweep)
+
+    def _motions_for(self, key: tuple[int, ...], factors: Sequence[float]) -> tuple:
+        loads = [(f * w[0], f * w[1], f * w[2]) for f, w in
+                 zip(factors, (self._wrench[i][a] for i, a in enumerate(key)))]
+        fx = sum(load[0] for load in loads)
+        fy = sum(load[1] for load in loads)
+        tau = sum(load[2] for load in loads)
+        motion = self._motion(fx, fy, tau)
+        counterfactuals = tuple(self._motion(fx - l[0], fy - l[1], tau - l[2]) for l in loads)
+        sweep = max((m[6] for m in (motion, *counterfactuals) if m is not None), default=0.0)
+        return motion, counterfactuals, sweep
+
+    def _build_motions(self, key: tuple[int, ...]) -> tuple:
+        self._check_actions(key)
+        return self._motions_for(key, (1.0,) * self._n)
+
+    def _noisy_motions(self, key: tuple[int, ...], factors: Sequence[float]) -> tuple:
+        if key not in self._motions:
+            self._motions[key] = self._build_motions(key)  # validates the actions once
+        return self._motions_for(key, factors)
+
+    def _force_factors(self) -> list[float]:
+        std = self.config.push_force_noise_std
+        return [max(0.0, 1.0 + std * z) for z in self._rng.standard_normal(self._n).tolist()]
+
+    def _perturb_actions(self, key: tuple[int, ...]) -> tuple[int, ...]:
+        self._check_actions(key)
+        draws = self._rng.random(self._n).tolist()
+        p = self.config.action_noise_probability
+        if min(draws) >= p:
+            return key
+        executed = list(key)
+        for i, u in enumerate(draws):
+            if u < p:
+                free = [a for a in range(N_PUSHING_LOCATIONS) if a not in executed[:i] + executed[i + 1:]]
+                executed[i] = free[int(self._rng.integers(len(free)))]
+        return tuple(executed)
+
+    def _near(self, x: float, y: float, sweep: float):
+        """Obstacles and walls that the box may touch within `sweep`; None when there are none."""
+        reach = self._box_radius + sweep
+        near = []
+        for o in self._obstacles:
+            dx, dy, lim = o[0] - x, o[1] - y, reach + o[2]
+            if dx * dx + dy * dy <= lim * lim:
+                near.append(o)
+        walls = abs(x) + reach >= self._half_arena or abs(y) + reach >= self._half_arena
+        if not near and not walls:
+            return None
+        return near, walls
+
+    def _move(self, motion: _Motion, x: float, y: float, yaw: float, c: float, s: float,
+              near) -> tuple[float, float, float, bool]:
+        """Pose after `motion` from (x, y, yaw), stopping before contact; and whether contact stopped it."""
+        if motion is None:
+            return x, y, yaw, False
+        if near is None:
+            dx, dy = motion[0], motion[1]
+            return x + c * dx - s * dy, y + s * dx + c * dy, yaw + motion[2], False
+        obstacles, walls = near
+        sx, sy, spsi = motion[3], motion[4], motion[5]
+        a, b, half = self._half_length, self._half_width, self._half_arena
+        for _ in range(self._substeps):
+            nx, ny, nyaw = x + c * sx - s * sy, y + s * sx + c * sy, yaw + spsi
+            nc, ns = math.cos(nyaw), math.sin(nyaw)
+            if walls and physics.box_hits_walls(nx, ny, nc, ns, a, b, half):
+                return x, y, yaw, True
+            for ox, oy, r in obstacles:
+                if physics.box_hits_disc(nx, ny, nc, ns, a, b, ox, oy, r):
+                    return x, y, yaw, True
+            x, y, yaw, c, s = nx, ny, nyaw, nc, ns
+        return x, y, yaw, False
+
+    def _chord_reaches(self, x0: float, y0: float, x1: float, y1: float) -> bool:
+        """Whether the straight chord of the step passes within the goal radius.
+
+        Called only when both ends lie outside the goal radius but within a step's sweep of it.
+        """
+        lx, ly = x1 - x0, y1 - y0
+        l2 = lx * lx + ly * ly
+        if l2 == 0.0:
+            return False
+        t = ((self._gx - x0) * lx + (self._gy - y0) * ly) / l2
+        if not 0.0 < t < 1.0:
+            return False
+        return math.hypot(self._gx - x0 - t * lx, self._gy - y0 - t * ly) <= self.task.goal_radius
