@@ -89,6 +89,19 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from analysis.evaluate import evaluate
+    from analysis.train import load_run_config
+
+    run = Path(args.qtables)
+    config = load_run_config(run) if run.is_dir() and (run / "config.json").is_file() else None
+    result = evaluate(args.qtables, rounds=args.rounds, seed=args.seed, threshold=args.threshold, config=config)
+    for name, r in result.items():
+        print(f"{name:>15}: success rate {r['success_rate']:.3f}, {r['mean_steps']:.1f} steps per round, "
+              f"{r['action_changes_per_round']:.1f} formation changes per round")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from analysis import bench
 
@@ -127,6 +140,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("evaluate", help="play trained Q-tables greedily (and with the threshold-keep rule)")
+    p.add_argument("qtables", help="a run directory or a qtables.npz file")
+    p.add_argument("--rounds", type=int, default=200, help="rounds to play (default: 200)")
+    p.add_argument("--seed", type=int, default=10_000, help="layout seed (default: 10000, unseen in training)")
+    p.add_argument("--threshold", type=float, default=0.0,
+                   help="threshold-keep rule: choose anew when the last reward fell below this (default: 0)")
+    p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("bench", help="benchmarks, printed side by side with their baselines")
     p.add_argument("which", nargs="?", default="default",

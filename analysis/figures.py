@@ -102,3 +102,48 @@ def filter_trace(trace: Mapping[str, np.ndarray], path: str | Path, robot_names:
     axes[-1, 0].set_xlabel("decision step")
     fig.suptitle(title)
     _save(fig, path)
+
+
+def planar_rollout(rollout, task, path: str | Path, title: str = "", every: int = 1) -> None:
+    """Top view of one planar round: arena, obstacles with their sensing discs, goal, and the box at each step
+    with arrows at the pushing locations in use."""
+    from matplotlib.patches import Circle, Polygon
+
+    half = task.arena_size / 2
+    a, b = task.box_length / 2, task.box_width / 2
+    fig, ax = plt.subplots(figsize=(6.2, 6.2))
+    ax.add_patch(Polygon([(-half, -half), (half, -half), (half, half), (-half, half)], closed=True, fill=False,
+                         lw=2, color="0.2"))
+    for ox, oy, r in rollout.layout.obstacles:
+        ax.add_patch(Circle((ox, oy), r, color="0.35"))
+        ax.add_patch(Circle((ox, oy), r + task.sensing_radius, fill=False, ls=":", color="0.6", lw=0.8))
+    gx, gy = rollout.layout.goal
+    ax.add_patch(Circle((gx, gy), task.goal_radius, color="tab:green", alpha=0.35))
+    ax.plot(gx, gy, marker="*", color="tab:green", ms=14)
+    locations = task.pushing_locations
+    n = len(rollout.poses)
+    cmap = plt.get_cmap("viridis")
+    for k in range(0, n, every):
+        x, y, yaw = rollout.poses[k]
+        c, s = np.cos(yaw), np.sin(yaw)
+        corners = [(x + c * px - s * py, y + s * px + c * py) for px, py in ((-a, -b), (a, -b), (a, b), (-a, b))]
+        color = cmap(k / max(1, n - 1))
+        ax.add_patch(Polygon(corners, closed=True, fill=k in (0, n - 1), alpha=0.5 if k in (0, n - 1) else 0.8,
+                             ec=color, fc=color, lw=0.8))
+        if k < len(rollout.actions) and (k % max(1, 3 * every) == 0):
+            for action in rollout.actions[k]:
+                loc = locations[action]
+                (cx, cy), (nx, ny) = loc.contact, loc.normal
+                wx, wy = x + c * cx - s * cy, y + s * cx + c * cy
+                dx, dy = c * nx - s * ny, s * nx + c * ny
+                ax.annotate("", xy=(wx, wy), xytext=(wx - 0.35 * dx, wy - 0.35 * dy),
+                            arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 1.2})
+    ax.plot([p[0] for p in rollout.poses], [p[1] for p in rollout.poses], color="0.3", lw=0.8, ls="--")
+    ax.set_xlim(-half - 0.2, half + 0.2)
+    ax.set_ylim(-half - 0.2, half + 0.2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    outcome = "goal reached" if rollout.success else "not reached"
+    ax.set_title(f"{title} ({len(rollout.actions)} steps, {outcome})", fontsize=10)
+    _save(fig, path)

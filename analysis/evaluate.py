@@ -1,0 +1,78 @@
+"""Greedy evaluation of trained Q-tables in the planar world, and single-round rollouts for figures.
+
+`sqkf evaluate RUN_DIR` loads ``RUN_DIR/qtables.npz`` (checked against the world's spec), plays
+rounds with no exploration, with the greedy policy and with the paper's threshold-keep policy, and prints
+success rate and steps for both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sqkf.errors import ConfigError
+
+
+@dataclass
+class Rollout:
+    """One round: the layout, the box pose after each step and the joint actions taken."""
+
+    layout: Any
+    poses: list[tuple[float, float, float]]
+    actions: list[tuple[int, ...]]
+    rewards: list[float]
+    success: bool
+
+
+def play_round(world: Any, policy: Any, rng: np.random.Generator) -> Rollout:
+    """One round of `policy` (greedy or threshold-keep) in `world`."""
+    state = world.reset(rng)
+    poses = [tuple(world.box_pose)]
+    actions: list[tuple[int, ...]] = []
+    rewards: list[float] = []
+    last = None
+    if hasattr(policy, "reset"):
+        policy.reset()
+    while True:
+        decision = policy.act(state, last) if hasattr(policy, "threshold") else policy.act(state)
+        result = world.step(decision.actions)
+        poses.append(tuple(float(v) for v in result.info["box_pose"]))
+        actions.append(tuple(result.info.get("actions", decision.actions)))
+        rewards.append(result.reward)
+        last = result.reward
+        state = result.state
+        if result.terminated or result.truncated:
+            return Rollout(world.layout, poses, actions, rewards, bool(result.info["success"]))
+
+
+def evaluate(qtables: str | Path, rounds: int = 200, seed: int = 10_000, threshold: float = 0.0,
+             config: Any = None) -> dict[str, dict[str, float]]:
+    """Success rate and mean steps of the greedy and the threshold-keep policy over `rounds` rounds.
+
+    The evaluation seed differs from training seeds by default, so the layouts are new to the learner.
+    """
+    from analysis.config import TrainConfig
+    from analysis.factory import build_world
+    from sqkf import GreedyPolicy, ThresholdKeepPolicy
+
+    path = Path(qtables)
+    if path.is_dir():
+        path = path / "qtables.npz"
+    if not path.is_file():
+        raise ConfigError(f"no Q-table file at {str(path)!r}; pass a run directory or a qtables.npz file")
+    if rounds < 1:
+        raise ConfigError(f"rounds must be >= 1, got {rounds}")
+    world = build_world(config or TrainConfig())
+    greedy = GreedyPolicy.from_file(str(path), world.spec)
+    out = {}
+    for name, policy in (("greedy", greedy), ("threshold_keep", ThresholdKeepPolicy(greedy, threshold))):
+        rng = np.random.default_rng(seed)
+        results = [play_round(world, policy, rng) for _ in range(rounds)]
+        out[name] = {"success_rate": float(np.mean([r.success for r in results])),
+                     "mean_steps": float(np.mean([len(r.actions) for r in results])),
+                     "action_changes_per_round": float(np.mean(
+                         [sum(a != b for a, b in zip(r.actions, r.actions[1:])) for r in results]))}
+    return out
