@@ -90,7 +90,7 @@ def main(which: str = "default", quick: bool = False) -> int:
         from analysis.benchmarks import kalman
 
         print("\n[kalman]")
-        kalman.main(quick=quick) if "quick" in kalman.main.__code__.co_varnames else kalman.main()
+        kalman.main(quick=quick)
     if which in ("physics", "all"):
         from analysis.benchmarks import physics
 

@@ -79,9 +79,9 @@ def run(n_states: int = 2048, n_steps: int = 8, seed: int = 0, n_fast_steps: int
     return out
 
 
-def main() -> None:
+def main(quick: bool = False) -> None:
     t0 = time.perf_counter()
-    res = run()
+    res = run(n_steps=2 if quick else 8)
     n = res["n_states"]
     print(f"Kalman reward estimator, |S| = {n} (state dimension {n + 1}), one step = predict + update")
     for case in ("few_keys", "all_keys"):
@@ -91,6 +91,8 @@ def main() -> None:
               f"filterpy {r['filterpy_s_per_step'] * 1e3:8.1f} ms/step ({r['n_filterpy_steps']} steps), "
               f"speedup {r['speedup']:9.0f}x, max rel diff x {r['max_rel_diff_x']:.1e}, "
               f"P {r['max_rel_diff_P']:.1e}")
+    worst = min(res[c]["speedup"] for c in ("few_keys", "all_keys"))
+    print(f"  goal >= 200x in both cases: {'met' if worst >= 200 else 'MISSED'} (worst case x{worst:.0f})")
     print(f"  total benchmark time {time.perf_counter() - t0:.1f} s")
 
 

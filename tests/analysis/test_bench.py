@@ -1,0 +1,14 @@
+"""Smoke test of `sqkf bench --quick`: it runs and prints every figure with its baseline. No timing asserts."""
+
+from tests.analysis.test_cli import sqkf
+
+
+def test_bench_quick_prints_each_goal_with_its_baseline(tmp_path):
+    proc = sqkf("bench", "--quick", cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "world alone, random actions" in out and "SQKF training (world+learner)" in out
+    assert "goal >= 20,000" in out
+    assert "[train] SQKF, 1,000 rounds" in out
+    assert "filterpy" in out and "speedup" in out and "max rel diff" in out
+    assert list(tmp_path.iterdir()) == []  # benchmarks write nothing into the working directory
