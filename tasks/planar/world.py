@@ -61,7 +61,7 @@ class PlanarWorld(DecisionWorld):
     - ``goal``: +w_goal when the box centre came within the goal radius (also checked along the chord
       of the step's motion, so a fast box cannot skip the goal);
     - ``time``: −w_time each step, and ``stall``: −w_stall on the step a stall ends the round; both
-      weights are 0 (off) by default;
+      weights 0.1 and 2 by default (set both to 0 for the design's four terms alone);
     - ``noise``: b_t, the random walk of paper eq. (4), b_{t+1} = b_t + z_t with
       z_t ~ N(reward_noise_drift, reward_noise_std²); 0 when off (the default).
 

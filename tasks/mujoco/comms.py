@@ -1,0 +1,113 @@
+"""Communication between the robots: each robot broadcasts its pose estimate and what it senses.
+
+The paper's robots "inquire the current positions and orientations of its peer robots via the wireless
+Ethernet network" and "exchange [their] sensory information with [their] peers". The channel is ideal by
+default (every message arrives in the same control step). Optionally a message is delivered ``delay`` control
+steps after it was sent, and each (sender, receiver) delivery is lost with probability ``drop_prob``, drawn
+from the random state the task passes in. A receiver keeps the newest message it got from each peer, with its
+age in control steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sqkf.errors import ConfigError
+
+__all__ = ["CommsConfig", "CommunicationChannel"]
+
+
+@dataclass(frozen=True)
+class CommsConfig:
+    """Attributes:
+    delay: Delivery delay [control steps], an integer >= 0.
+    drop_prob: Probability that one delivery (sender -> receiver) is lost, in [0, 1).
+    """
+
+    delay: int = 0
+    drop_prob: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.delay, (int, np.integer)) and self.delay >= 0):
+            raise ConfigError(f"comms delay must be an integer >= 0 [control steps], got {self.delay!r}")
+        if not (isinstance(self.drop_prob, (int, float)) and math.isfinite(self.drop_prob)
+                and 0.0 <= self.drop_prob < 1.0):
+            raise ConfigError(f"comms drop_prob must lie in [0, 1), got {self.drop_prob!r}")
+
+
+class CommunicationChannel:
+    """Broadcast channel between ``n_robots`` robots carrying fixed-size float messages.
+
+    Args:
+        n_robots: Number of robots.
+        message_size: Length of one message vector.
+        config: Delay and loss settings.
+    """
+
+    def __init__(self, n_robots: int, message_size: int, config: CommsConfig = CommsConfig()):
+        self.n_robots = int(n_robots)
+        self.message_size = int(message_size)
+        self.config = config
+        d = config.delay
+        self._sent = np.zeros((d + 1, self.n_robots, self.message_size))  # ring buffer of broadcasts
+        self._sent_step = np.full(d + 1, -1, dtype=np.int64)
+        self.inbox = np.zeros((self.n_robots, self.n_robots, self.message_size))  # [receiver, sender]
+        self.received_step = np.full((self.n_robots, self.n_robots), -1, dtype=np.int64)
+        self.step_count = 0
+        self.sent_count = 0
+        self.dropped_count = 0
+        self._others = [np.array([j for j in range(self.n_robots) if j != i], dtype=int)
+                        for i in range(self.n_robots)]
+        self._links = ~np.eye(self.n_robots, dtype=bool)
+        self._all_others = np.array(self._others, dtype=int).reshape(self.n_robots, self.n_robots - 1)
+        self._all_receivers = np.arange(self.n_robots)[:, None]
+
+    def reset(self) -> None:
+        self._sent[:] = 0.0
+        self._sent_step[:] = -1
+        self.inbox[:] = 0.0
+        self.received_step[:] = -1
+        self.step_count = 0
+        self.sent_count = 0
+        self.dropped_count = 0
+
+    def exchange(self, messages: np.ndarray, random_state: np.random.RandomState) -> None:
+        """Broadcast one message per robot (n_robots, message_size) and deliver what is due this step."""
+        d = self.config.delay
+        slot = self.step_count % (d + 1)
+        self._sent[slot] = messages
+        self._sent_step[slot] = self.step_count
+        due = (self.step_count - d) % (d + 1)
+        if self._sent_step[due] == self.step_count - d:
+            deliver = self._links.copy()
+            n_links = self.n_robots * (self.n_robots - 1)
+            self.sent_count += n_links
+            if self.config.drop_prob > 0.0:
+                lost = random_state.uniform(size=(self.n_robots, self.n_robots)) < self.config.drop_prob
+                self.dropped_count += int(np.count_nonzero(lost & deliver))
+                deliver &= ~lost
+            receivers, senders = np.nonzero(deliver)
+            self.inbox[receivers, senders] = self._sent[due][senders]
+            self.received_step[receivers, senders] = self._sent_step[due]
+        self.step_count += 1
+
+    def all_peers(self) -> tuple[np.ndarray, np.ndarray]:
+        """`peers` for every receiver at once: messages (n, n - 1, message_size) and ages (n, n - 1)."""
+        rows = self._all_others
+        received = self.received_step[self._all_receivers, rows]
+        age = np.where(received >= 0, self.step_count - 1 - received, -1).astype(float)
+        return self.inbox[self._all_receivers, rows], age
+
+    def peers(self, receiver: int) -> tuple[np.ndarray, np.ndarray]:
+        """Newest messages from the other robots (n_robots - 1, message_size) and their ages (n_robots - 1,).
+
+        The age is in control steps since the message was sent; -1 for a peer never heard from (its message
+        row is then zero).
+        """
+        others = self._others[receiver]
+        received = self.received_step[receiver, others]
+        age = np.where(received >= 0, self.step_count - 1 - received, -1).astype(float)
+        return self.inbox[receiver, others], age

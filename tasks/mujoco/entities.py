@@ -1,0 +1,556 @@
+"""Composer entities built from the MJCF in ``models/``: the arena, the Pioneer robots, the box and obstacles.
+
+The models ship with their own ``<freejoint name="root"/>`` so that each scene.xml can drop them anywhere.
+Here that joint is removed and the attachment frame gets the free joint instead (``Arena.add_free_entity``),
+as dm_control's own arenas do, so that ``get_pose``/``set_pose`` work on every movable entity.
+
+Two changes are made to the loaded element trees, both invisible in renders: the arena's floor collision geom
+moves to geom group 4 so that range finders (which see group 3 only) never return the floor, and obstacles
+are attached without joints (static bodies, moved between episodes through ``model.body_pos``).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from dm_control import composer, mjcf
+from dm_control.composer.observation import observable
+from dm_env import specs
+
+import models
+from models import specs as model_specs
+from sqkf.errors import ConfigError
+from tasks.mujoco import noise as noise_lib
+from tasks.mujoco import ranging
+from tasks.mujoco.sensing import SensingConfig
+
+__all__ = [
+    "load_model",
+    "Arena",
+    "Box",
+    "Obstacle",
+    "Robot",
+    "Pioneer3DX",
+    "Pioneer3AT",
+    "RobotReadings",
+    "RobotObservables",
+    "RAY_GROUP",
+    "FLOOR_RAY_HIDDEN_GROUP",
+]
+
+#: Geom group of the collision geoms that range finders see (the models' collision class).
+RAY_GROUP = 3
+#: Geom group the floor's collision geom is moved to so that rays skip it.
+FLOOR_RAY_HIDDEN_GROUP = 4
+
+
+def load_model(name: str, xml_path: str | Path | None = None) -> mjcf.RootElement:
+    """Load the MJCF of model ``name`` (one of ``models.MODEL_NAMES``), or of ``xml_path`` if given.
+
+    Raises:
+        ConfigError: the name is unknown, the file does not exist or does not parse.
+    """
+    if xml_path is None:
+        try:
+            xml_path = models.model_path(name)
+        except KeyError as e:
+            raise ConfigError(str(e)) from None
+    path = Path(xml_path)
+    if not path.is_file():
+        raise ConfigError(
+            f"model file for {name!r} not found: {str(path)!r}; expected an existing MJCF file "
+            f"(default: models/{Path(models.model_path(name)).relative_to(models.MODELS_DIR)})"
+        )
+    try:
+        return mjcf.from_path(str(path))
+    except Exception as e:  # noqa: BLE001 - mjcf raises several unrelated types for a broken file
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ConfigError(f"cannot load model {name!r} from {str(path)!r}: {first}") from None
+
+
+def _ignore(ranges) -> None:
+    del ranges
+
+
+def _quat_to_mat(quat) -> np.ndarray:
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
+    return mat.reshape(3, 3)
+
+
+def _remove_root_freejoint(root: mjcf.RootElement) -> None:
+    joint = root.find("joint", "root")
+    if joint is not None:
+        joint.remove()
+
+
+class Arena(composer.Entity):
+    """The walled arena with the floor, the goal marker (a mocap body) and the overhead/tracking cameras."""
+
+    def _build(self, xml_path: str | Path | None = None):
+        self._mjcf_root = load_model("arena", xml_path)
+        self._floor = self._mjcf_root.find("geom", "floor")
+        self._floor.group = FLOOR_RAY_HIDDEN_GROUP
+        self._goal = self._mjcf_root.find("body", "goal")
+        self._walls = [self._mjcf_root.find("geom", f"wall_{s}") for s in ("px", "nx", "py", "ny")]
+
+    @property
+    def mjcf_model(self):
+        return self._mjcf_root
+
+    @property
+    def floor(self):
+        return self._floor
+
+    @property
+    def goal(self):
+        return self._goal
+
+    @property
+    def walls(self):
+        return self._walls
+
+    def add_free_entity(self, entity: composer.Entity):
+        """Attach ``entity`` through a frame with a free joint; return the frame."""
+        frame = self.attach(entity)
+        frame.add("freejoint")
+        return frame
+
+
+class Box(composer.Entity):
+    """The pushed box with its colored blobs (visual only)."""
+
+    def _build(self, xml_path: str | Path | None = None):
+        self._mjcf_root = load_model("box", xml_path)
+        _remove_root_freejoint(self._mjcf_root)
+        self._body = self._mjcf_root.find("body", "box")
+        self._geom = self._mjcf_root.find("geom", "box_geom")
+
+    @property
+    def mjcf_model(self):
+        return self._mjcf_root
+
+    @property
+    def body(self):
+        return self._body
+
+    @property
+    def geom(self):
+        return self._geom
+
+
+class Obstacle(composer.Entity):
+    """A static obstacle without blobs: ``kind`` is "bin" (a cylinder) or "crate" (a box)."""
+
+    KINDS = ("bin", "crate")
+
+    def _build(self, kind: str, name: str, xml_path: str | Path | None = None):
+        if kind not in self.KINDS:
+            raise ConfigError(f"unknown obstacle kind {kind!r}; accepted: {', '.join(self.KINDS)}")
+        self.kind = kind
+        self._mjcf_root = load_model(kind, xml_path)
+        self._mjcf_root.model = name
+        self._geom = self._mjcf_root.find("geom", f"{kind}_geom")
+
+    @property
+    def mjcf_model(self):
+        return self._mjcf_root
+
+    @property
+    def geom(self):
+        return self._geom
+
+    @property
+    def footprint_radius(self) -> float:
+        """Radius of the obstacle's circumscribed circle in the floor plane [m]."""
+        if self.kind == "bin":
+            return float(self._geom.size[0])
+        return float(math.hypot(self._geom.size[0], self._geom.size[1]))
+
+
+class RobotReadings:
+    """The latest sensor readings of one robot, written by the task once per control step.
+
+    All arrays are replaced, never written in place, so that observation buffers keep their own copies.
+    """
+
+    def __init__(self, n_wheels: int, n_sonar: int, n_beams: int, n_peers: int, message_sonar: int):
+        self.encoders = np.zeros(n_wheels)  # [rad]
+        self.compass = np.zeros(1)  # [rad]
+        self.gyro = np.zeros(3)  # [rad/s]
+        self.accelerometer = np.zeros(3)  # [m/s^2]
+        self.laser = np.zeros(n_beams)  # [m], written by the laser observable
+        self.sonar = np.zeros(n_sonar)  # [m], written by the sonar observable
+        self.pose_estimate = np.zeros(3)  # x [m], y [m], θ [rad]
+        self.wheel_slip = np.zeros(n_wheels)  # [-]
+        self.goal_position = np.zeros(2)  # [m]
+        self.peer_pose_estimates = np.zeros((n_peers, 3))
+        self.peer_message_age = np.full(n_peers, -1.0)  # [control steps]
+        self.peer_laser = np.zeros((n_peers, n_beams))
+        self.peer_sonar = np.zeros((n_peers, message_sonar))
+
+
+class Robot(composer.Entity):
+    """A Pioneer robot, driven at wheel level.
+
+    Action: wheel velocity commands [rad/s], (left, right); for a skid steer each command drives both
+    wheels of its side. Subclasses set the class attributes below.
+    """
+
+    MODEL: str = ""
+    KIND: str = ""
+    SPEC = None
+    WHEELS: tuple[str, ...] = ()
+    LEFT: tuple[str, ...] = ()
+    RIGHT: tuple[str, ...] = ()
+    N_SONAR: int = 0
+
+    def _build(
+        self,
+        name: str,
+        noise: noise_lib.SensorNoise,
+        sensing: SensingConfig,
+        n_peers: int = 2,
+        message_sonar: int = 16,
+        xml_path: str | Path | None = None,
+    ):
+        self._name = name
+        self._mjcf_root = load_model(self.MODEL, xml_path)
+        self._mjcf_root.model = name
+        _remove_root_freejoint(self._mjcf_root)
+        root = self._mjcf_root
+        self._base = root.find("body", "base")
+        self._wheel_joints = [root.find("joint", w) for w in self.WHEELS]
+        self._wheel_geoms = [root.find("geom", f"{w}_geom") for w in self.WHEELS]
+        self._actuators = [root.find("actuator", w) for w in self.WHEELS]
+        missing = [w for w, j, a in zip(self.WHEELS, self._wheel_joints, self._actuators) if j is None or a is None]
+        if missing:
+            raise ConfigError(f"model {self.MODEL!r} lacks wheel joints/actuators {missing}; expected {self.WHEELS}")
+        self._laser_site = root.find("site", "laser")
+        self._sonar_sites = [root.find("site", f"sonar_{i}") for i in range(self.N_SONAR)]
+        self._imu = root.find("site", "imu")
+        self._gyro = root.find("sensor", "gyro")
+        self._accelerometer = root.find("sensor", "accelerometer")
+        self._compass = root.find("sensor", "compass")
+        self._camera = root.find("camera", "onboard")
+        required = {"site laser": self._laser_site, "site imu": self._imu, "sensor gyro": self._gyro,
+                    "sensor accelerometer": self._accelerometer, "sensor compass": self._compass,
+                    "camera onboard": self._camera, "body base": self._base,
+                    **{f"site sonar_{i}": site for i, site in enumerate(self._sonar_sites)}}
+        absent = [key for key, element in required.items() if element is None]
+        if absent:
+            raise ConfigError(f"model {self.MODEL!r} lacks {', '.join(absent)}; the task needs all of "
+                              f"{', '.join(required)}")
+        self.noise = noise
+        self.sensing = sensing
+        self.laser_corruptor = noise_lib.RangeCorruptor(
+            sensing.laser_max_range, noise.laser_noise_std, noise.laser_dropout)
+        self.sonar_corruptor = noise_lib.RangeCorruptor(
+            sensing.sonar_max_range, noise.sonar_noise_std, noise.sonar_dropout, noise.sonar_resolution)
+        self.readings = RobotReadings(len(self.WHEELS), self.N_SONAR, sensing.laser_beams, n_peers, message_sonar)
+        #: Called with each new corrupted laser / sonar reading (the task shares them in messages).
+        self.on_laser = _ignore
+        self.on_sonar = _ignore
+        self._model = self._data = None
+        self._laser_caster: ranging.RayCaster | None = None
+        self._sonar_caster: ranging.RayCaster | None = None
+        # Filled in after_compile.
+        self.root_body_id = -1
+        self.free_qpos_adr = -1
+        self.free_qvel_adr = -1
+        self.wheel_qpos_adr = np.zeros(0, dtype=int)
+        self.wheel_qvel_adr = np.zeros(0, dtype=int)
+        self.actuator_ids = np.zeros(0, dtype=int)
+        self.wheel_geom_ids = np.zeros(0, dtype=int)
+        self.wheel_offsets = np.zeros((0, 3))
+        self.wheel_radii = np.zeros(0)
+        self.wheel_signs = np.zeros(0)
+        self.gyro_adr = -1
+        self.accel_adr = -1
+        self.compass_adr = -1
+        self._left = np.array([self.WHEELS.index(w) for w in self.LEFT])
+        self._right = np.array([self.WHEELS.index(w) for w in self.RIGHT])
+        self._ctrl_map = np.zeros(len(self.WHEELS), dtype=int)  # action index per wheel
+        self._ctrl_map[self._left] = 0
+        self._ctrl_map[self._right] = 1
+        #: (2, n_wheels) weights that average the left and the right wheels' angles.
+        self.side_weights = np.zeros((2, len(self.WHEELS)))
+        self.side_weights[0, self._left] = 1.0 / len(self._left)
+        self.side_weights[1, self._right] = 1.0 / len(self._right)
+
+    def _build_observables(self):
+        return RobotObservables(self)
+
+    @property
+    def mjcf_model(self):
+        return self._mjcf_root
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def wheel_geoms(self):
+        return self._wheel_geoms
+
+    @property
+    def actuators(self):
+        return self._actuators
+
+    @property
+    def left_wheels(self) -> np.ndarray:
+        """Indices of the left wheels in ``WHEELS``."""
+        return self._left
+
+    @property
+    def right_wheels(self) -> np.ndarray:
+        return self._right
+
+    @property
+    def encoder_ticks_per_rev(self) -> float:
+        """Encoder ticks per wheel revolution: 500 per motor revolution, times the gear ratio, times 4 for
+        quadrature decoding (``models.specs``; the 3-AT has no gear ratio there, so the 3-DX's is used)."""
+        gear = getattr(self.SPEC, "gear_ratio", model_specs.PIONEER3DX.gear_ratio)
+        return float(self.SPEC.encoder_ticks) * float(gear) * 4.0
+
+    @property
+    def wheel_radius(self) -> float:
+        return float(self.SPEC.wheel_radius)
+
+    @property
+    def track_width(self) -> float:
+        """Track width the odometry uses [m] (calibrated effective width for a skid steer)."""
+        return 2.0 * float(self.SPEC.wheel_y)
+
+    @property
+    def max_wheel_speed(self) -> float:
+        return float(self._actuators[0].ctrlrange[1])
+
+    @property
+    def action_spec(self) -> specs.BoundedArray:
+        w = self.max_wheel_speed
+        return specs.BoundedArray(
+            shape=(2,), dtype=np.float64, minimum=-w, maximum=w, name=f"{self._name}/wheel_velocity")
+
+    def bind_physics(self, physics) -> None:
+        """Cache ids and addresses in the compiled model and build the ray casters (called by the task's
+        ``after_compile``, which composer runs before the entities' own hooks)."""
+        m = physics.model.ptr
+        # The raw MuJoCo structs, for the casts (valid until the next recompilation, which rebinds).
+        self._model, self._data = m, physics.data.ptr
+        free_joint = physics.bind(mjcf.get_frame_joints(self._mjcf_root)[0]).element_id
+        self.free_qpos_adr = int(m.jnt_qposadr[free_joint])
+        self.free_qvel_adr = int(m.jnt_dofadr[free_joint])
+        self.root_body_id = int(m.jnt_bodyid[free_joint])
+        self.wheel_qpos_adr = np.array(physics.bind(self._wheel_joints).qposadr, dtype=int)
+        self.wheel_qvel_adr = np.array(physics.bind(self._wheel_joints).dofadr, dtype=int)
+        self.actuator_ids = np.array(physics.bind(self._actuators).element_id, dtype=int)
+        self.wheel_geom_ids = np.array(physics.bind(self._wheel_geoms).element_id, dtype=int)
+        self.wheel_radii = np.array(physics.bind(self._wheel_geoms).size[:, 0], dtype=float)
+        wheel_joint_ids = physics.bind(self._wheel_joints).element_id
+        wheel_bodies = m.jnt_bodyid[wheel_joint_ids]
+        # +1 where a positive joint velocity rolls the robot forward (axis along +y of the base).
+        self.wheel_signs = np.sign(m.jnt_axis[wheel_joint_ids, 1]).astype(float)
+        if not np.all(self.wheel_signs == 1.0):
+            raise ConfigError(f"model {self.MODEL!r}: wheel joint axes must point along +y of the base, as "
+                              "the encoders and the dead reckoning assume")
+        # Wheel centres in the root frame, from the model's local body positions (base at the frame origin).
+        base_id = physics.bind(self._base).element_id
+        base_pos = m.body_pos[base_id]
+        self.wheel_offsets = np.array([m.body_pos[b] + base_pos for b in wheel_bodies])
+        self.gyro_adr = int(m.sensor_adr[physics.bind(self._gyro).element_id])
+        self.accel_adr = int(m.sensor_adr[physics.bind(self._accelerometer).element_id])
+        if self.accel_adr != self.gyro_adr + 3:
+            raise ConfigError(f"model {self.MODEL!r}: the accelerometer must follow the gyro in <sensor>")
+        self.compass_adr = int(m.sensor_adr[physics.bind(self._compass).element_id])
+        bodies = {int(b) for b in physics.bind(self._mjcf_root.find_all("body")).element_id}
+        bodies.add(self.root_body_id)
+        own_geoms = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in bodies]
+        s = self.sensing
+        laser = physics.bind(self._laser_site).element_id
+        rot = _quat_to_mat(m.site_quat[laser])
+        self._laser_caster = ranging.RayCaster(
+            m, int(m.site_bodyid[laser]), m.site_pos[laser],
+            ranging.fan_directions(s.laser_beams, ranging.LASER_FOV) @ rot.T, None,
+            s.laser_max_range, own_geoms, [RAY_GROUP])
+        sonar = physics.bind(self._sonar_sites).element_id
+        positions = m.site_pos[sonar]
+        origin = positions.mean(axis=0)
+        cone = ranging.fan_directions(s.sonar_rays, math.radians(s.sonar_cone_deg))
+        directions = np.concatenate([cone @ _quat_to_mat(m.site_quat[k]).T for k in sonar])
+        offsets = np.einsum("ij,ij->i", np.repeat(positions - origin, s.sonar_rays, axis=0), directions)
+        self._sonar_caster = ranging.RayCaster(
+            m, int(m.site_bodyid[sonar[0]]), origin, directions, offsets,
+            s.sonar_max_range, own_geoms, [RAY_GROUP])
+
+    # --- sensing -------------------------------------------------------------------------------------------
+
+    def cast_laser(self, physics) -> np.ndarray:
+        """True laser ranges (n_beams,) [m], right (-90°) to left (+90°); max range where nothing is hit."""
+        return self._laser_caster.cast(self._model, self._data)
+
+    def cast_sonar(self, physics) -> np.ndarray:
+        """True sonar ranges (n_sonar,) [m]: the nearest return within each transducer's cone."""
+        ranges = self._sonar_caster.cast(self._model, self._data)
+        return ranges.reshape(self.N_SONAR, self.sensing.sonar_rays).min(axis=1)
+
+    def true_pose(self, physics) -> np.ndarray:
+        """Ground-truth (x [m], y [m], yaw [rad]) of the robot frame."""
+        d = physics.data.ptr
+        x, y = d.xpos[self.root_body_id, :2]
+        rot = d.xmat[self.root_body_id]
+        return np.array([x, y, math.atan2(rot[3], rot[0])])
+
+    def true_heading(self, physics) -> float:
+        """Heading of the IMU site's x axis in the floor plane, from the framexaxis 'compass' sensor [rad]."""
+        sd = physics.data.ptr.sensordata
+        return math.atan2(sd[self.compass_adr + 1], sd[self.compass_adr])
+
+    def apply_action(self, physics, action) -> None:
+        physics.data.ptr.ctrl[self.actuator_ids] = np.asarray(action, dtype=float)[self._ctrl_map]
+
+
+class Pioneer3DX(Robot):
+    """Pioneer 3-DX: differential drive with a rear caster. Action: (left, right) wheel speeds [rad/s]."""
+
+    MODEL = "pioneer3dx"
+    KIND = "p3dx"
+    SPEC = model_specs.PIONEER3DX
+    WHEELS = ("left_wheel", "right_wheel")
+    LEFT = ("left_wheel",)
+    RIGHT = ("right_wheel",)
+    N_SONAR = 8
+
+
+class Pioneer3AT(Robot):
+    """Pioneer 3-AT: four-wheel skid steer. Action: (left pair, right pair) wheel speeds [rad/s]."""
+
+    MODEL = "pioneer3at"
+    KIND = "p3at"
+    SPEC = model_specs.PIONEER3AT
+    WHEELS = ("front_left_wheel", "rear_left_wheel", "front_right_wheel", "rear_right_wheel")
+    LEFT = ("front_left_wheel", "rear_left_wheel")
+    RIGHT = ("front_right_wheel", "rear_right_wheel")
+    N_SONAR = 16
+
+    @property
+    def track_width(self) -> float:
+        """The calibrated effective track width of ``models.specs`` (skid steer turns slower than kinematics)."""
+        return float(self.SPEC.effective_track_width)
+
+
+ROBOT_CLASSES = {"p3dx": Pioneer3DX, "p3at": Pioneer3AT}
+
+
+def _reader(attr: str):
+    def read(physics):
+        del physics
+        return getattr(read.readings, attr)
+
+    return read
+
+
+class RobotObservables(composer.Observables):
+    """Per-robot observables. Proprioceptive readings, the pose estimate, slip and messages are written
+    by the task once per control step; laser and sonar are cast by their own observables at the sensing rate.
+
+    ========================  ===================  ======================================================
+    name                      shape                meaning
+    ========================  ===================  ======================================================
+    wheel_encoders            (n_wheels,)          wheel angles from the encoders [rad] (quantized, noisy)
+    compass                   (1,)                 heading [rad] with bias and noise
+    gyro                      (3,)                 angular velocity, IMU frame [rad/s]
+    accelerometer             (3,)                 specific force, IMU frame [m/s^2]
+    laser                     (n_beams,)           ranges -90°..+90° [m]; max range = no return
+    sonar                     (n_sonar,)           ranges per transducer [m]; max range = no return
+    pose_estimate             (3,)                 dead-reckoned x [m], y [m], θ [rad]
+    wheel_slip                (n_wheels,)          slip ratio per wheel [-] (ground truth, for analysis)
+    goal_position             (2,)                 the goal, known in advance [m]
+    peer_pose_estimates       (n_peers, 3)         the peers' shared pose estimates
+    peer_message_age          (n_peers,)           control steps since each peer's message; -1 none yet
+    peer_laser                (n_peers, n_beams)   the peers' shared laser scans [m]
+    peer_sonar                (n_peers, 16)        the peers' shared sonar ranges [m], padded with max range
+    onboard_camera            (h, w, 3)            RGB render (disabled by default)
+    ========================  ===================  ======================================================
+    """
+
+    def _generic(self, attr: str) -> observable.Generic:
+        read = _reader(attr)
+        read.readings = self._entity.readings
+        return observable.Generic(read)
+
+    @composer.observable
+    def wheel_encoders(self):
+        return self._generic("encoders")
+
+    @composer.observable
+    def compass(self):
+        return self._generic("compass")
+
+    @composer.observable
+    def gyro(self):
+        return self._generic("gyro")
+
+    @composer.observable
+    def accelerometer(self):
+        return self._generic("accelerometer")
+
+    @composer.observable
+    def pose_estimate(self):
+        return self._generic("pose_estimate")
+
+    @composer.observable
+    def wheel_slip(self):
+        return self._generic("wheel_slip")
+
+    @composer.observable
+    def goal_position(self):
+        return self._generic("goal_position")
+
+    @composer.observable
+    def peer_pose_estimates(self):
+        return self._generic("peer_pose_estimates")
+
+    @composer.observable
+    def peer_message_age(self):
+        return self._generic("peer_message_age")
+
+    @composer.observable
+    def peer_laser(self):
+        return self._generic("peer_laser")
+
+    @composer.observable
+    def peer_sonar(self):
+        return self._generic("peer_sonar")
+
+    @composer.observable
+    def laser(self):
+        robot = self._entity
+        corrupt = robot.laser_corruptor
+
+        def corruptor(value, random_state):
+            robot.readings.laser = corrupt(value, random_state)
+            robot.on_laser(robot.readings.laser)
+            return robot.readings.laser
+
+        return observable.Generic(robot.cast_laser, corruptor=corruptor)
+
+    @composer.observable
+    def sonar(self):
+        robot = self._entity
+        corrupt = robot.sonar_corruptor
+
+        def corruptor(value, random_state):
+            robot.readings.sonar = corrupt(value, random_state)
+            robot.on_sonar(robot.readings.sonar)
+            return robot.readings.sonar
+
+        return observable.Generic(robot.cast_sonar, corruptor=corruptor)
+
+    @composer.observable
+    def onboard_camera(self):
+        return observable.MJCFCamera(self._entity._camera, height=240, width=320)
+

@@ -1,0 +1,242 @@
+"""Builds the composer environment of the MuJoCo world."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import dm_env
+import numpy as np
+from dm_control import composer
+from dm_control.composer import environment as composer_environment
+from dm_control.composer.observation import updater as updater_lib
+from dm_control.rl import control
+
+from sqkf.errors import ConfigError
+from tasks.mujoco.config import MujocoTaskConfig
+from tasks.mujoco.task import BoxPushing
+
+__all__ = ["make_task", "make_env", "as_random_state", "BoxPushingEnvironment"]
+
+
+class _ScheduledUpdater(updater_lib.Updater):
+    """dm_control's observation updater with a fast path for periodic observables.
+
+    An observable without delay, buffer or aggregator whose update interval is 1 or a whole number of
+    control steps only ever shows the value taken at the end of a control step (for interval 1, that is
+    also all dm_control's scheduler evaluates, since the buffer keeps one value). Such observables are
+    evaluated there directly, every ``period`` control steps, and their latest value kept, without the
+    schedule deques and buffers. Every other observable (one a user configures with a delay, a buffer or
+    an odd interval) goes through dm_control's own schedule. The updater also remembers the earliest step
+    at which anything is due, so that the substeps before it cost nothing.
+    """
+
+    def reset(self, physics, random_state):
+        super().reset(physics, random_state)
+        n = self._physics_steps_per_control_step
+        self._periodic: list[tuple[object, int]] = []  # (enabled, period in control steps)
+        self._scheduled = []
+        self._latest: dict[int, np.ndarray] = {}  # id(enabled) -> latest value of a periodic observable
+        for enabled in self._enabled_list:
+            interval = enabled.update_interval
+            fast = (isinstance(interval, (int, np.integer)) and (interval == 1 or interval % n == 0)
+                    and enabled.delay == updater_lib.DEFAULT_DELAY and enabled.buffer_size == 1
+                    and enabled.observable.aggregator is None and n > 1)
+            if fast:
+                self._latest[id(enabled)] = enabled.buffer.read(self._step_counter)
+                self._periodic.append((enabled, max(1, int(interval) // n)))
+            else:
+                self._scheduled.append(enabled)
+        # Values re-evaluated every control step are fresh arrays each time and need no copy when read.
+        self._fresh = {id(e) for e, period in self._periodic if period == 1}
+        self._control_end = self._step_counter
+        self._control_count = 0
+        self.next_due = 0
+
+    def _refresh_next_due(self) -> None:
+        due = [e.update_schedule[0][0] for e in self._scheduled if e.update_schedule]
+        if self._periodic and self._control_end > self._step_counter:
+            due.append(self._control_end)
+        self.next_due = min(due, default=math.inf)
+
+    def prepare_for_next_control_step(self):
+        if self._enabled_structure is None:
+            raise RuntimeError("`reset` must be called before `before_step`.")
+        n = self._physics_steps_per_control_step
+        self._control_end = self._step_counter + n
+        for enabled in self._scheduled:  # dm_control's scheduling, unchanged
+            if (enabled.update_interval == updater_lib.DEFAULT_UPDATE_INTERVAL
+                    and enabled.delay == updater_lib.DEFAULT_DELAY and enabled.buffer_size < n):
+                for i in reversed(range(enabled.buffer_size)):
+                    enabled.update_schedule.append((self._step_counter + n - i, updater_lib.DEFAULT_DELAY))
+            else:
+                last = enabled.update_schedule[-1][0] if enabled.update_schedule else self._step_counter
+                max_step = self._step_counter + 2 * n
+                while last < max_step:
+                    step = last + updater_lib._call_if_callable(enabled.update_interval)
+                    enabled.update_schedule.append((step, updater_lib._call_if_callable(enabled.delay)))
+                    last = step
+                enabled.buffer.drop_unobserved_upcoming_items(enabled.update_schedule, n)
+        self._refresh_next_due()
+
+    def update(self):
+        if self._enabled_structure is None:
+            raise RuntimeError("`reset` must be called before `after_substep`.")
+        self._step_counter += 1
+        counter = self._step_counter
+        if counter < self.next_due:
+            return
+        for enabled in self._scheduled:
+            if enabled.update_schedule and enabled.update_schedule[0][0] == counter:
+                timestamp, delay = enabled.update_schedule.popleft()
+                enabled.buffer.insert(timestamp, delay, enabled.observation_callable())
+        if counter == self._control_end:
+            self._control_count += 1
+            latest, k = self._latest, self._control_count
+            for enabled, period in self._periodic:
+                if k % period == 0:
+                    latest[id(enabled)] = np.array(enabled.observation_callable(), dtype=enabled.buffer.dtype)
+        self._refresh_next_due()
+
+    def advance(self, n: int) -> None:
+        """Count ``n`` physics steps at which nothing is due."""
+        self._step_counter += n
+
+    @property
+    def step_counter(self) -> int:
+        return self._step_counter
+
+    def get_observation(self):
+        if self._enabled_structure is None:
+            raise RuntimeError("`reset` must be called before `observation`.")
+        counter, latest, fresh = self._step_counter, self._latest, self._fresh
+
+        def read(enabled):
+            value = latest.get(id(enabled))
+            if value is not None:  # a fresh array per evaluation (see `update`)
+                return value if id(enabled) in fresh else value.copy()
+            value = enabled.buffer.read(counter)
+            aggregator = enabled.observable.aggregator
+            return aggregator(value) if aggregator else value
+
+        if self._is_nested:
+            return type(self._enabled_structure)(
+                type(d)((name, read(e)) for name, e in d.items()) for d in self._enabled_structure)
+        return type(self._enabled_structure)((name, read(e)) for name, e in self._enabled_structure.items())
+
+
+class BoxPushingEnvironment(composer.Environment):
+    """``composer.Environment`` that steps the physics of a control step in one call when it can.
+
+    When no substep hook is set (the task has none) and no observable is due before the last substep,
+    ``physics.step(n)`` runs the n substeps in one call. With dm_control's legacy stepping that is the same
+    sequence of ``mj_step2``/``mj_step1`` calls as n separate substeps, so trajectories are bit-identical;
+    the physics-warning check then runs once per control step instead of once per substep.
+    """
+
+    def _make_observation_updater(self):
+        pad = self._delayed_observation_padding == composer_environment.ObservationPadding.INITIAL_VALUE
+        return _ScheduledUpdater(self._task.observables, self._task.physics_steps_per_control_step,
+                                 self._strip_singleton_obs_buffer_dim, pad)
+
+    def _substeps_are_trivial(self) -> bool:
+        hooks = self._hooks
+        task = type(self._task)
+        return (
+            composer_environment._callable_is_trivial(task.before_substep)
+            and composer_environment._callable_is_trivial(task.after_substep)
+            and not hooks._before_substep.entity_hooks and not hooks._before_substep.extra_hooks
+            and not hooks._after_substep.entity_hooks and not hooks._after_substep.extra_hooks
+        )
+
+    def step(self, action):
+        if self._reset_next_step:
+            self._reset_next_step = False
+            return self.reset()
+        updater = self._observation_updater
+        self._hooks.before_step(self._physics_proxy, action, self._random_state)
+        updater.prepare_for_next_control_step()
+        n = self._n_sub_steps
+        batch = (self._overridden_n_sub_steps is None and self._substeps_are_trivial()
+                 and updater.next_due >= updater.step_counter + n)
+        try:
+            if batch:
+                self._physics.step(n)
+                updater.advance(n - 1)
+            else:
+                for i in range(n):
+                    self._substep(action)
+                    if i < n - 1:
+                        updater.update()
+            physics_is_divergent = False
+        except control.PhysicsError as e:
+            if not self._raise_exception_on_physics_error:
+                composer_environment.logging.warning(e)
+                physics_is_divergent = True
+            else:
+                raise
+        self._hooks.after_step(self._physics_proxy, self._random_state)
+        updater.update()
+        if not physics_is_divergent:
+            reward = self._task.get_reward(self._physics_proxy)
+            discount = self._task.get_discount(self._physics_proxy)
+            terminating = (self._task.should_terminate_episode(self._physics_proxy)
+                           or self._physics.time() >= self._time_limit)
+        else:
+            reward = [np.float64(0.0) for _ in self._task.robots]
+            discount = np.float64(0.0)
+            terminating = True
+        obs = updater.get_observation()
+        if not terminating:
+            return dm_env.TimeStep(dm_env.StepType.MID, reward, discount, obs)
+        self._reset_next_step = True
+        return dm_env.TimeStep(dm_env.StepType.LAST, reward, discount, obs)
+
+
+def as_random_state(seed) -> np.random.RandomState:
+    """An explicit ``RandomState`` from an int seed, a ``RandomState`` or a ``numpy.random.Generator``."""
+    if isinstance(seed, np.random.RandomState):
+        return seed
+    if isinstance(seed, np.random.Generator):
+        return np.random.RandomState(int(seed.integers(2**32, dtype=np.uint64)))
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0:
+        return np.random.RandomState(int(seed))
+    raise ConfigError(
+        f"seed must be an integer >= 0, a numpy RandomState or a numpy Generator, got {seed!r}")
+
+
+def make_task(preset=None, config: MujocoTaskConfig | None = None, model_paths=None, **overrides) -> BoxPushing:
+    """The composer task; ``preset`` (a noise preset name) and ``overrides`` replace fields of ``config``."""
+    config = config or MujocoTaskConfig()
+    if preset is not None:
+        overrides["noise"] = preset
+    if overrides:
+        names = {f.name for f in dataclasses.fields(MujocoTaskConfig)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ConfigError(f"unknown MuJoCo world option(s) {unknown}; accepted: {', '.join(sorted(names))}")
+        config = dataclasses.replace(config, **overrides)
+    return BoxPushing(config, model_paths=model_paths)
+
+
+def make_env(preset="realistic", seed=0, config: MujocoTaskConfig | None = None, model_paths=None,
+             **overrides) -> BoxPushingEnvironment:
+    """The MuJoCo world as a dm_env environment with per-robot action, observation and reward lists.
+
+    Args:
+        preset: Sensor noise preset, one of ``tasks.mujoco.preset_names()`` ("perfect", "realistic", "noisy"),
+            or a ``SensorNoise``.
+        seed: Int seed, ``numpy.random.RandomState`` or ``numpy.random.Generator``: the only randomness source.
+        config: Base configuration (default ``MujocoTaskConfig()``).
+        model_paths: Optional MJCF file per model name, replacing the files in ``models/``.
+        **overrides: Fields of ``MujocoTaskConfig`` to replace (e.g. ``localization="ground_truth"``).
+    """
+    random_state = as_random_state(seed)
+    task = make_task(preset=preset, config=config, model_paths=model_paths, **overrides)
+    return BoxPushingEnvironment(
+        task,
+        time_limit=task.config.time_limit,
+        random_state=random_state,
+        strip_singleton_obs_buffer_dim=True,
+        recompile_mjcf_every_episode=False,
+    )

@@ -1,0 +1,251 @@
+"""Sensor noise: named presets (frozen settings) and the corruptors that apply them.
+
+Each corruptor has dm_control's corruptor signature ``corruptor(value, random_state) -> value`` and draws all
+of its randomness from the ``random_state`` it is given (never from the global numpy RNG). Per-episode
+quantities (compass and gyro biases) are drawn in ``reset(random_state)``.
+
+Sources of the ``realistic`` numbers:
+- encoders: 500 ticks per motor revolution (Pioneer 3 operations manual / Webots guide), times the gear ratio
+  of ``models/specs.py``; a read jitter of 1 tick.
+- compass: the Pioneer TCM2 compass module is specified at about 1° heading accuracy; we use a per-episode
+  bias with a 1° standard deviation and 0.5° read noise.
+- laser: SICK LMS-2xx, 180° field, 1° resolution, ±15 mm typical range error (SICK datasheet); 1% dropouts.
+- sonar: Polaroid 6500-series transducers on Pioneer rings, beam about 30° wide, a few cm of range error;
+  we quantize to 2 cm and add 3 cm noise and 2% missed echoes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sqkf.errors import ConfigError
+
+__all__ = [
+    "SensorNoise",
+    "PRESETS",
+    "preset_names",
+    "get_preset",
+    "EncoderCorruptor",
+    "CompassCorruptor",
+    "VectorCorruptor",
+    "RangeCorruptor",
+]
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Noise settings of all simulated sensors (frozen; one instance per named preset).
+
+    Attributes:
+        quantize_encoders: Round encoder angles to whole ticks.
+        encoder_noise_ticks: Std. dev. of the additive read jitter [ticks].
+        compass_bias_std: Std. dev. of the per-episode compass bias [rad].
+        compass_noise_std: Std. dev. of the per-reading compass noise [rad].
+        gyro_bias_std: Std. dev. of the per-episode gyro bias [rad/s].
+        gyro_noise_std: Std. dev. of the gyro read noise [rad/s].
+        accel_noise_std: Std. dev. of the accelerometer read noise [m/s^2].
+        laser_noise_std: Std. dev. of the laser range noise [m].
+        laser_dropout: Probability that a laser beam returns nothing (reads max range) [-].
+        sonar_noise_std: Std. dev. of the sonar range noise [m].
+        sonar_resolution: Sonar range quantum [m]; 0 disables the quantization.
+        sonar_dropout: Probability that a sonar misses its echo (reads max range) [-].
+    """
+
+    quantize_encoders: bool = False
+    encoder_noise_ticks: float = 0.0
+    compass_bias_std: float = 0.0
+    compass_noise_std: float = 0.0
+    gyro_bias_std: float = 0.0
+    gyro_noise_std: float = 0.0
+    accel_noise_std: float = 0.0
+    laser_noise_std: float = 0.0
+    laser_dropout: float = 0.0
+    sonar_noise_std: float = 0.0
+    sonar_resolution: float = 0.0
+    sonar_dropout: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            if f.name == "quantize_encoders":
+                continue
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise ConfigError(f"sensor noise {f.name} must be a finite number >= 0, got {value!r}")
+        for name in ("laser_dropout", "sonar_dropout"):
+            if getattr(self, name) > 1.0:
+                raise ConfigError(f"sensor noise {name} is a probability in [0, 1], got {getattr(self, name)!r}")
+
+    def scaled(self, factor: float) -> SensorNoise:
+        """The same preset with every noise magnitude and probability multiplied by ``factor``."""
+        if not (math.isfinite(factor) and factor >= 0.0):
+            raise ConfigError(f"noise scale factor must be a finite number >= 0, got {factor!r}")
+        changes = {
+            f.name: min(getattr(self, f.name) * factor, 1.0) if f.name.endswith("dropout")
+            else getattr(self, f.name) * factor
+            for f in dataclasses.fields(self)
+            if f.name not in ("quantize_encoders", "sonar_resolution")
+        }
+        return dataclasses.replace(self, **changes)
+
+
+_REALISTIC = SensorNoise(
+    quantize_encoders=True,
+    encoder_noise_ticks=1.0,
+    compass_bias_std=math.radians(1.0),
+    compass_noise_std=math.radians(0.5),
+    gyro_bias_std=0.002,
+    gyro_noise_std=0.005,
+    accel_noise_std=0.05,
+    laser_noise_std=0.01,
+    laser_dropout=0.01,
+    sonar_noise_std=0.03,
+    sonar_resolution=0.02,
+    sonar_dropout=0.02,
+)
+
+#: Named presets: ``perfect`` (noise-free features, for debugging and ablations), ``realistic`` (the
+#: published sensor specifications, the default) and ``noisy`` (three times the realistic noise).
+PRESETS: dict[str, SensorNoise] = {
+    "perfect": SensorNoise(),
+    "realistic": _REALISTIC,
+    "noisy": _REALISTIC.scaled(3.0),
+}
+
+
+def preset_names() -> tuple[str, ...]:
+    """The accepted preset names."""
+    return tuple(PRESETS)
+
+
+def get_preset(name: str | SensorNoise) -> SensorNoise:
+    """Return the noise preset called ``name`` (a ``SensorNoise`` is passed through).
+
+    Raises:
+        ConfigError: ``name`` is not one of `preset_names()`.
+    """
+    if isinstance(name, SensorNoise):
+        return name
+    try:
+        return PRESETS[name]
+    except (KeyError, TypeError):
+        raise ConfigError(
+            f"unknown sensor noise preset {name!r}; accepted: {', '.join(preset_names())}"
+        ) from None
+
+
+class EncoderCorruptor:
+    """Quantizes wheel angles to whole encoder ticks and adds read jitter.
+
+    Args:
+        ticks_per_rev: Encoder ticks per wheel revolution (motor ticks times the gear ratio) [-], a scalar
+            or one per wheel.
+        noise: The noise settings.
+    """
+
+    def __init__(self, ticks_per_rev, noise: SensorNoise):
+        ticks = np.asarray(ticks_per_rev, dtype=float)
+        if not np.all(ticks > 0):
+            raise ConfigError(f"encoder ticks_per_rev must be > 0, got {ticks_per_rev!r}")
+        self.resolution = 2.0 * math.pi / ticks  # [rad/tick], a scalar or one per wheel
+        self._quantize = noise.quantize_encoders
+        self._jitter = noise.encoder_noise_ticks
+
+    def __call__(self, value: np.ndarray, random_state: np.random.RandomState) -> np.ndarray:
+        """Wheel angles [rad] (n_wheels,) -> measured wheel angles [rad] (n_wheels,)."""
+        if not self._quantize and self._jitter == 0.0:
+            return np.array(value, dtype=float)
+        ticks = value / self.resolution
+        if self._jitter > 0.0:
+            ticks = ticks + random_state.normal(0.0, self._jitter, size=ticks.shape)
+        if self._quantize:
+            ticks = np.round(ticks)
+        return ticks * self.resolution
+
+
+def _wrap(angle):
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class CompassCorruptor:
+    """Adds a per-episode bias and read noise to headings and wraps them to [-π, π).
+
+    Args:
+        noise: The noise settings.
+        size: Number of compasses corrupted together (None: one scalar heading).
+    """
+
+    def __init__(self, noise: SensorNoise, size: int | None = None):
+        self._bias_std = noise.compass_bias_std
+        self._noise_std = noise.compass_noise_std
+        self._size = size
+        self.bias: float | np.ndarray = 0.0  # [rad], drawn in reset()
+
+    def reset(self, random_state: np.random.RandomState) -> None:
+        self.bias = random_state.normal(0.0, self._bias_std, size=self._size) if self._bias_std > 0.0 else 0.0
+
+    def __call__(self, value, random_state: np.random.RandomState):
+        """True heading(s) [rad] -> measured heading(s) [rad]."""
+        noise = random_state.normal(0.0, self._noise_std, size=self._size) if self._noise_std > 0.0 else 0.0
+        out = _wrap(value + self.bias + noise)
+        return float(out) if self._size is None else out
+
+
+class VectorCorruptor:
+    """Adds a per-episode bias and white noise to a vector reading (gyro, accelerometer).
+
+    Args:
+        noise_std: Noise std. dev., a scalar or one per component.
+        bias_std: Std. dev. of the per-episode bias, a scalar or one per component.
+    """
+
+    def __init__(self, noise_std, bias_std=0.0):
+        self._noise_std = np.asarray(noise_std, dtype=float)
+        self._bias_std = np.asarray(bias_std, dtype=float)
+        self._noisy = bool(np.any(self._noise_std > 0.0))
+        self.bias: np.ndarray | float = 0.0
+
+    def reset(self, random_state: np.random.RandomState, size: int | None = None) -> None:
+        if np.any(self._bias_std > 0.0):
+            shape = np.shape(self._bias_std) if size is None else size
+            self.bias = random_state.normal(0.0, 1.0, size=shape) * self._bias_std
+        else:
+            self.bias = 0.0
+
+    def __call__(self, value: np.ndarray, random_state: np.random.RandomState) -> np.ndarray:
+        out = value + self.bias
+        if self._noisy:
+            out += random_state.normal(0.0, 1.0, size=np.shape(value)) * self._noise_std
+        return out
+
+
+class RangeCorruptor:
+    """Range-finder noise: Gaussian range error, optional quantization, dropouts, clipping to max range.
+
+    A beam without a return, and a dropped beam, reads ``max_range`` (the convention of the SICK LMS and
+    of ARIA's sonar readings), so that observations never hold NaN or infinity.
+    """
+
+    def __init__(self, max_range: float, noise_std: float, dropout: float, resolution: float = 0.0):
+        self.max_range = float(max_range)
+        self._noise_std = noise_std
+        self._dropout = dropout
+        self._resolution = resolution
+
+    def __call__(self, value: np.ndarray, random_state: np.random.RandomState) -> np.ndarray:
+        """True ranges [m] (n,) with ``max_range`` for no return -> measured ranges [m] (n,)."""
+        if self._noise_std == 0.0 and self._dropout == 0.0 and self._resolution == 0.0:
+            return np.array(value, dtype=float)
+        miss = value >= self.max_range
+        out = value + random_state.normal(0.0, self._noise_std, size=value.shape) if self._noise_std > 0.0 \
+            else np.array(value, dtype=float)
+        if self._resolution > 0.0:
+            out = np.round(out / self._resolution) * self._resolution
+        if self._dropout > 0.0:
+            miss |= random_state.uniform(size=value.shape) < self._dropout
+        np.clip(out, 0.0, self.max_range, out=out)
+        out[miss] = self.max_range
+        return out

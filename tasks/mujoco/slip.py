@@ -1,0 +1,97 @@
+"""Per-wheel longitudinal slip, measured from the contact physics.
+
+For each wheel the rim speed is v_rim = r·ω (ω the wheel joint velocity, signed so that positive rolls the
+robot forward) and the ground speed is v, the velocity of the wheel centre along the robot's heading. The slip
+ratio is
+
+    s = (v_rim − v) / max(|v_rim|, |v|, v_min)
+
+so s = 0 for pure rolling, s > 0 when the wheel spins faster than the ground moves under it (traction slip,
+e.g. pushing a heavy box), s = 1 for a wheel spinning in place, and s < 0 for a wheel dragged faster than
+it turns (skidding). ``v_min`` keeps s bounded near standstill.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["slip_ratio", "WheelSlipGauge"]
+
+#: Speeds below this count as standstill in the slip ratio's denominator [m/s].
+V_MIN = 0.02
+
+
+def slip_ratio(rim_speed: np.ndarray, ground_speed: np.ndarray, v_min: float = V_MIN) -> np.ndarray:
+    """Slip ratio (n,) from rim speeds (n,) [m/s] and wheel-centre ground speeds along the heading (n,) [m/s]."""
+    denom = np.maximum(np.maximum(np.abs(rim_speed), np.abs(ground_speed)), v_min)
+    return (rim_speed - ground_speed) / denom
+
+
+class WheelSlipGauge:
+    """Measures the wheels' rim and ground speeds of one robot whose base has a free joint.
+
+    Args:
+        free_qvel_adr: Address of the base free joint in qvel (linear velocity in world coordinates, then
+            angular velocity in the base frame, as MuJoCo stores them).
+        base_body: Body id of the base.
+        wheel_qvel_adr: Addresses of the wheel joints in qvel (n,).
+        wheel_offsets: Wheel centres in the base frame (n, 3) [m].
+        wheel_signs: +1 or -1 per wheel, so that sign·ω > 0 rolls forward (n,).
+        wheel_radii: Wheel radii (n,) [m].
+    """
+
+    def __init__(self, free_qvel_adr, base_body, wheel_qvel_adr, wheel_offsets, wheel_signs, wheel_radii):
+        self._lin = slice(int(free_qvel_adr), int(free_qvel_adr) + 3)
+        self._ang = slice(int(free_qvel_adr) + 3, int(free_qvel_adr) + 6)
+        self._base = int(base_body)
+        self._wheels = np.asarray(wheel_qvel_adr, dtype=int)
+        self._offsets = np.asarray(wheel_offsets, dtype=float)
+        self._rim_scale = np.asarray(wheel_signs, dtype=float) * np.asarray(wheel_radii, dtype=float)
+
+    def speeds(self, data) -> tuple[np.ndarray, np.ndarray]:
+        """Rim speeds (n,) and ground speeds of the wheel centres along the heading (n,) [m/s]."""
+        rot = data.xmat[self._base].reshape(3, 3)
+        heading = rot[:, 0]
+        v_base = heading @ data.qvel[self._lin]  # forward speed of the base origin
+        omega = data.qvel[self._ang]  # base frame
+        # x component (base frame) of ω × p for each wheel offset p: ω_y p_z − ω_z p_y.
+        ground = v_base + omega[1] * self._offsets[:, 2] - omega[2] * self._offsets[:, 1]
+        rim = self._rim_scale * data.qvel[self._wheels]
+        return rim, ground
+
+    def slip(self, data) -> np.ndarray:
+        """Slip ratio per wheel (n,)."""
+        rim, ground = self.speeds(data)
+        return slip_ratio(rim, ground)
+
+
+class TeamSlipGauge:
+    """`WheelSlipGauge` for all wheels of a team at once.
+
+    Args:
+        gauges: One ``WheelSlipGauge`` per robot.
+    """
+
+    def __init__(self, gauges):
+        self._bases = np.array([g._base for g in gauges])
+        self._lin = np.array([np.arange(g._lin.start, g._lin.stop) for g in gauges])  # (n_robots, 3)
+        self._ang = np.array([np.arange(g._ang.start, g._ang.stop) for g in gauges])
+        self._robot = np.concatenate([np.full(len(g._wheels), i) for i, g in enumerate(gauges)])
+        self._wheels = np.concatenate([g._wheels for g in gauges])
+        offsets = np.concatenate([g._offsets for g in gauges])
+        self._pz, self._py = offsets[:, 2], offsets[:, 1]
+        self._rim_scale = np.concatenate([g._rim_scale for g in gauges])
+        self.splits = np.cumsum([len(g._wheels) for g in gauges])[:-1]
+        bounds = np.concatenate([[0], np.cumsum([len(g._wheels) for g in gauges])])
+        #: Each robot's slice of the team's wheel arrays.
+        self.slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+
+    def speeds(self, data) -> tuple[np.ndarray, np.ndarray]:
+        """Rim speeds and wheel-centre ground speeds along the heading of every wheel (n_wheels,) [m/s]."""
+        qvel = data.qvel
+        heading = data.xmat[self._bases][:, [0, 3, 6]]  # base x axes in world coordinates (n_robots, 3)
+        v_base = np.einsum("ij,ij->i", heading, qvel[self._lin])
+        omega = qvel[self._ang]
+        r = self._robot
+        ground = v_base[r] + omega[r, 1] * self._pz - omega[r, 2] * self._py
+        return self._rim_scale * qvel[self._wheels], ground

@@ -1,0 +1,513 @@
+"""The composer task: three Pioneers, the blob-marked box and random obstacles in the walled arena.
+
+Multi-agent conventions follow dm_control's soccer task: ``action_spec()`` is a list with one
+``BoundedArray`` per robot, the observables (and so the observation) are a list with one dict per robot,
+and the reward is a list with one scalar per robot.
+
+=====================  =========================================================================================
+Action (per robot)     (2,) wheel velocity commands [rad/s]: 3-DX (left, right); 3-AT (left pair, right pair),
+                       within ±top speed / wheel radius. Held for one control step (100 ms by default).
+Observation            per robot, see ``entities.RobotObservables``.
+Reward (per robot)     the team's progress: decrease of the box-centre distance to the goal this step [m].
+Discount               1; 0 on the step the box reaches the goal.
+Start state            random box pose and goal (at least ``min_start_goal_distance`` apart), robots facing
+                       distinct random pushing locations, random obstacles; random wheel and box friction,
+                       box mass and motor strength (``config.Randomization``).
+Episode end            the box centre within ``goal_radius`` of the goal, or the time limit.
+=====================  =========================================================================================
+
+Lifecycle: ``initialize_episode`` draws everything with the environment's ``random_state`` through
+``dm_control.composer.variation`` distributions and writes it into the compiled model (no recompilation).
+``before_step`` writes the wheel commands; ``after_step`` samples the proprioceptive sensors of all robots
+through their corruptors (``proprioception``; one reading that the observation, the dead reckoning and the
+messages all use), updates each robot's dead reckoning, measures the wheel slip and exchanges the robots'
+messages. The laser and sonar are observables with corruptors, cast at their update interval (the sensing
+rate). Nothing runs per physics substep.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from dm_control import composer
+from dm_control.composer.variation import distributions
+from dm_env import specs
+
+from sqkf.errors import ConfigError
+from tasks.mujoco import calibration, entities
+from tasks.mujoco.comms import CommunicationChannel
+from tasks.mujoco.config import MujocoTaskConfig
+from tasks.mujoco.odometry import DeadReckoning, wrap_angle
+from tasks.mujoco.proprioception import Proprioception
+from tasks.mujoco.slip import TeamSlipGauge, WheelSlipGauge, slip_ratio
+
+__all__ = ["BoxPushing"]
+
+#: Where unused obstacles wait: outside the walls, out of every sensor's reach [m].
+_PARK = np.array([40.0, 40.0, 0.0])
+_MESSAGE_SONAR = 16  # the 3-AT's ring; the 3-DX's 8 are padded with max range
+
+
+def _yaw_quat(yaw: float) -> np.ndarray:
+    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+
+
+class BoxPushing(composer.Task):
+    """Multirobot box pushing at wheel level (see the module docstring for the specification)."""
+
+    def __init__(self, config: MujocoTaskConfig | None = None, model_paths: dict[str, str] | None = None):
+        """Args:
+        config: The world's configuration (defaults: ``MujocoTaskConfig()``).
+        model_paths: Optional MJCF file per model name ("arena", "box", "bin", "crate", "pioneer3dx",
+            "pioneer3at") replacing the files in ``models/``.
+        """
+        self.config = config or MujocoTaskConfig()
+        paths = dict(model_paths or {})
+        cfg = self.config
+        d = cfg.definition
+        self._arena = entities.Arena(xml_path=paths.get("arena"))
+        self.box = entities.Box(xml_path=paths.get("box"))
+        self._arena.add_free_entity(self.box)
+        n = len(d.robot_kinds)
+        self.robots: list[entities.Robot] = []
+        for kind, name in zip(d.robot_kinds, d.robot_names):
+            cls = entities.ROBOT_CLASSES[kind]
+            robot = cls(name=name, noise=cfg.noise, sensing=cfg.sensing, n_peers=n - 1,
+                        message_sonar=_MESSAGE_SONAR, xml_path=paths.get(cls.MODEL))
+            self._arena.add_free_entity(robot)
+            self.robots.append(robot)
+        self.obstacles: list[entities.Obstacle] = []
+        self._obstacle_frames = []
+        for kind in entities.Obstacle.KINDS:
+            for k in range(cfg.n_obstacle_slots):
+                obstacle = entities.Obstacle(kind=kind, name=f"{kind}_{k}", xml_path=paths.get(kind))
+                frame = self._arena.attach(obstacle)
+                frame.pos = _PARK + np.array([3.0 * len(self.obstacles), 0.0, 0.0])
+                self.obstacles.append(obstacle)
+                self._obstacle_frames.append(frame)
+        self.set_timesteps(control_timestep=cfg.control_timestep, physics_timestep=cfg.physics_timestep)
+
+        for robot in self.robots:
+            robot.observables.enable_all()
+            robot.observables.onboard_camera.enabled = False
+            robot.observables.laser.update_interval = cfg.sensing_steps
+            robot.observables.sonar.update_interval = cfg.sonar_steps
+
+        # Variation distributions, each called with the environment's random state.
+        r = cfg.randomization
+        half = d.arena_size / 2
+        robot_margin = 0.6  # room for a robot (about 0.5 m long) behind every pushing location [m]
+        box_reach = half - d.box_radius - d.wall_clearance - robot_margin
+        goal_reach = half - d.goal_radius - d.wall_clearance
+        self._box_xy = distributions.Uniform(-box_reach, box_reach)
+        self._yaw = distributions.Uniform(-math.pi, math.pi)
+        self._goal_xy = distributions.Uniform(-goal_reach, goal_reach)
+        self._obstacle_xy = distributions.Uniform(-(half - d.wall_clearance), half - d.wall_clearance)
+        lo, hi = d.obstacle_count_range
+        self._obstacle_count = distributions.UniformInteger(lo, min(hi, len(self.obstacles)) + 1)
+        self._obstacle_kind = distributions.UniformChoice(entities.Obstacle.KINDS)
+        self._unit = distributions.Uniform(0.0, 1.0)
+        self._wheel_friction = distributions.Uniform(*r.wheel_friction)
+        self._box_friction = distributions.Uniform(*r.box_friction)
+        self._box_mass = distributions.Uniform(*r.box_mass)
+        self._motor_strength = distributions.Uniform(*r.motor_strength)
+
+        self.channel = CommunicationChannel(n, 3 + cfg.sensing.laser_beams + _MESSAGE_SONAR, cfg.comms)
+        # Message layout: pose estimate (3), laser (n_beams), sonar padded with max range (16).
+        self._messages = np.full((n, self.channel.message_size), cfg.sensing.sonar_max_range)
+        #: Odometry constants per robot: measured (``calibration.calibrate``) or the nominal geometry.
+        self.odometry_constants = []
+        for rb in self.robots:
+            if cfg.calibrate_odometry:
+                cal = calibration.calibrate(type(rb), cfg.physics_timestep, paths.get(rb.MODEL))
+                self.odometry_constants.append((cal.wheel_radius, cal.track_width))
+            else:
+                self.odometry_constants.append((rb.wheel_radius, rb.track_width))
+        self.odometry = [DeadReckoning(r, b, cfg.compass_gain) for r, b in self.odometry_constants]
+        self.gauges: list[WheelSlipGauge] = []
+        # Set in after_compile, once the model is compiled.
+        self.team_slip: TeamSlipGauge | None = None
+        self.proprioception: Proprioception | None = None
+        self._box_body = self._box_geom = self._goal_body = self._goal_mocap = -1
+        self._obstacle_bodies = self._obstacle_frame_bodies = np.zeros(0, dtype=int)
+        self._wheel_geoms = np.zeros(0, dtype=int)
+        self._front_extent: list[float] = []
+        #: Per-episode draws, for analysis: wheel_friction, box_friction, box_mass, motor_strength (list),
+        #: obstacles (list of (kind, x, y, radius)), goal (x, y), pushing_locations (one per robot).
+        self.episode_parameters: dict = {}
+        n_wheels = sum(len(rb.WHEELS) for rb in self.robots)
+        self._slip_sum = np.zeros(n_wheels)  # over all wheels of all robots, in robot order
+        self._slip_abs_sum = np.zeros(n_wheels)
+        self._slip_count = np.zeros(n_wheels)
+        for i, robot in enumerate(self.robots):
+            robot.on_laser = functools.partial(self._on_laser, i)
+            robot.on_sonar = functools.partial(self._on_sonar, i)
+        self._goal = np.zeros(2)
+        self._box_distance = 0.0
+        self._at_goal = False
+        self._reward = 0.0
+        self._nominal: dict[str, np.ndarray] = {}
+
+    # --- composer plumbing ---------------------------------------------------------------------------------
+
+    @property
+    def root_entity(self):
+        return self._arena
+
+    @property
+    def arena(self) -> entities.Arena:
+        return self._arena
+
+    @property
+    def observables(self):
+        """One dict of observables per robot (dm_control's multi-agent convention)."""
+        return [robot.observables.as_dict(fully_qualified=False) for robot in self.robots]
+
+    def action_spec(self, physics):
+        """One (2,) wheel-velocity spec per robot [rad/s]."""
+        del physics
+        return [robot.action_spec for robot in self.robots]
+
+    def get_reward_spec(self):
+        return [specs.Array(shape=(), dtype=np.float64, name=f"{rb.name}/reward") for rb in self.robots]
+
+    def get_discount_spec(self):
+        return specs.BoundedArray(shape=(), dtype=np.float64, minimum=0.0, maximum=1.0, name="discount")
+
+    def after_compile(self, physics, random_state):
+        super().after_compile(physics, random_state)
+        m = physics.model.ptr
+        for robot in self.robots:
+            robot.bind_physics(physics)
+        self._box_body = int(physics.bind(self.box.body).element_id)
+        self._box_geom = int(physics.bind(self.box.geom).element_id)
+        self._goal_body = int(m.body(self._arena.goal.full_identifier).id)
+        self._goal_mocap = int(m.body_mocapid[self._goal_body])
+        self._obstacle_bodies = np.array(
+            [int(m.geom_bodyid[physics.bind(o.geom).element_id]) for o in self.obstacles], dtype=int)
+        self._obstacle_frame_bodies = np.array(
+            [int(physics.bind(f).element_id) for f in self._obstacle_frames], dtype=int)
+        self._wheel_geoms = np.concatenate([rb.wheel_geom_ids for rb in self.robots])
+        self.gauges = [
+            WheelSlipGauge(rb.free_qvel_adr, rb.root_body_id, rb.wheel_qvel_adr, rb.wheel_offsets,
+                           rb.wheel_signs, rb.wheel_radii)
+            for rb in self.robots
+        ]
+        self.team_slip = TeamSlipGauge(self.gauges)
+        self.proprioception = Proprioception(self.robots, self.config.noise)
+        self._nominal = {
+            "box_mass": float(m.body_mass[self._box_body]),
+            "box_inertia": m.body_inertia[self._box_body].copy(),
+            "gain": [m.actuator_gainprm[rb.actuator_ids, 0].copy() for rb in self.robots],
+            "bias": [m.actuator_biasprm[rb.actuator_ids, 2].copy() for rb in self.robots],
+            "forcerange": [m.actuator_forcerange[rb.actuator_ids].copy() for rb in self.robots],
+        }
+        self._front_extent = [self._front(rb) for rb in self.robots]
+
+    @staticmethod
+    def _front(robot: entities.Robot) -> float:
+        bumper = robot.mjcf_model.find("geom", "bumper")
+        return float(bumper.pos[0] + bumper.size[0])
+
+    # --- episode initialization ----------------------------------------------------------------------------
+
+    def initialize_episode(self, physics, random_state):
+        super().initialize_episode(physics, random_state)
+        m, data = physics.model.ptr, physics.data.ptr
+        d = self.config.definition
+        params: dict = {}
+
+        # Physics parameters (written into the compiled model).
+        mu = float(self._wheel_friction(random_state=random_state))
+        m.geom_friction[self._wheel_geoms, 0] = mu
+        box_mu = float(self._box_friction(random_state=random_state))
+        m.geom_friction[self._box_geom, 0] = box_mu
+        mass = float(self._box_mass(random_state=random_state))
+        m.body_mass[self._box_body] = mass
+        m.body_inertia[self._box_body] = self._nominal["box_inertia"] * (mass / self._nominal["box_mass"])
+        strengths = []
+        for i, rb in enumerate(self.robots):
+            s = float(self._motor_strength(random_state=random_state))
+            m.actuator_gainprm[rb.actuator_ids, 0] = self._nominal["gain"][i] * s
+            m.actuator_biasprm[rb.actuator_ids, 2] = self._nominal["bias"][i] * s
+            m.actuator_forcerange[rb.actuator_ids] = self._nominal["forcerange"][i] * s
+            strengths.append(s)
+        params.update(wheel_friction=mu, box_friction=box_mu, box_mass=mass, motor_strength=strengths)
+
+        # Box and goal.
+        box_xy = np.array([self._box_xy(random_state=random_state) for _ in range(2)])
+        box_yaw = float(self._yaw(random_state=random_state))
+        goal = box_xy
+        for _ in range(200):
+            goal = np.array([self._goal_xy(random_state=random_state) for _ in range(2)])
+            if np.linalg.norm(goal - box_xy) >= d.min_start_goal_distance:
+                break
+        self.box.set_pose(physics, position=[box_xy[0], box_xy[1], 0.0], quaternion=_yaw_quat(box_yaw))
+        self.box.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
+        data.mocap_pos[self._goal_mocap] = [goal[0], goal[1], 0.0]
+        self._goal = goal
+
+        # Robots facing distinct random pushing locations.
+        locations = random_state.choice(len(d.pushing_locations), size=len(self.robots), replace=False)
+        c, s = math.cos(box_yaw), math.sin(box_yaw)
+        rot = np.array([[c, -s], [s, c]])
+        robot_xy = []
+        for rb, loc, front in zip(self.robots, locations, self._front_extent):
+            p = d.pushing_locations[int(loc)]
+            normal = rot @ np.array(p.normal)  # inward push direction, world frame
+            xy = box_xy + rot @ np.array(p.contact) - normal * (front + self.config.robot_standoff)
+            yaw = math.atan2(normal[1], normal[0])
+            rb.set_pose(physics, position=[xy[0], xy[1], 0.0], quaternion=_yaw_quat(yaw))
+            rb.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
+            data.qpos[rb.wheel_qpos_adr] = 0.0
+            data.qvel[rb.wheel_qvel_adr] = 0.0
+            robot_xy.append(xy)
+        params["pushing_locations"] = [int(x) for x in locations]
+
+        # Obstacles: a random number of the pre-built slots, the rest parked.
+        placed = self._place_obstacles(physics, random_state, box_xy, goal, robot_xy)
+        params["obstacles"] = placed
+        params["goal"] = (float(goal[0]), float(goal[1]))
+        self.episode_parameters = params
+
+        data.ctrl[:] = 0.0
+        physics.forward()
+        for rb in self.robots:
+            rb.readings.goal_position = goal.copy()
+            rb.readings.laser = np.full(rb.sensing.laser_beams, rb.sensing.laser_max_range)
+            rb.readings.sonar = np.full(rb.N_SONAR, rb.sensing.sonar_max_range)
+        self.proprioception.reset(random_state)
+        self._messages[:] = self.config.sensing.sonar_max_range
+        self._messages[:, 3:3 + self.config.sensing.laser_beams] = self.config.sensing.laser_max_range
+        self.channel.reset()
+        self._restart_estimates(physics)
+        self._sense(physics, random_state, integrate=False)
+        self._reward = 0.0
+
+    def _place_obstacles(self, physics, random_state, box_xy, goal, robot_xy) -> list:
+        m = physics.model.ptr
+        d = self.config.definition
+        count = int(self._obstacle_count(random_state=random_state))
+        free = {kind: [i for i, o in enumerate(self.obstacles) if o.kind == kind] for kind in entities.Obstacle.KINDS}
+        for k, frame_body in enumerate(self._obstacle_frame_bodies):
+            m.body_pos[frame_body] = _PARK + np.array([3.0 * k, 0.0, 0.0])
+        placed: list[tuple[str, float, float, float]] = []
+        half = d.arena_size / 2 - d.wall_clearance
+        for j in range(count):
+            kind = str(self._obstacle_kind(random_state=random_state))
+            if not free[kind]:
+                kind = next(k for k, v in free.items() if v)
+            slot = free[kind][0]
+            radius = self.obstacles[slot].footprint_radius
+            near_path = j == 0 and float(self._unit(random_state=random_state)) < d.path_obstacle_probability
+            for _ in range(200):
+                if near_path:
+                    t = 0.35 + 0.4 * float(self._unit(random_state=random_state))
+                    lateral = 0.5 * (2.0 * float(self._unit(random_state=random_state)) - 1.0)
+                    direction = (goal - box_xy) / max(np.linalg.norm(goal - box_xy), 1e-9)
+                    xy = box_xy + t * (goal - box_xy) + lateral * np.array([-direction[1], direction[0]])
+                else:
+                    xy = np.array([self._obstacle_xy(random_state=random_state) for _ in range(2)])
+                if self._obstacle_fits(xy, radius, box_xy, goal, robot_xy, placed, half):
+                    break
+                near_path = False
+            else:
+                continue
+            yaw = float(self._yaw(random_state=random_state))
+            frame_body = self._obstacle_frame_bodies[slot]
+            m.body_pos[frame_body] = [xy[0], xy[1], 0.0]
+            m.body_quat[frame_body] = _yaw_quat(yaw)
+            free[kind].remove(slot)
+            placed.append((kind, float(xy[0]), float(xy[1]), radius))
+        return placed
+
+    def _obstacle_fits(self, xy, radius, box_xy, goal, robot_xy, placed, half) -> bool:
+        d = self.config.definition
+        if np.any(np.abs(xy) > half - radius):
+            return False
+        if np.linalg.norm(xy - box_xy) < d.box_radius + radius + 0.7:  # keeps the robots' start room
+            return False
+        if np.linalg.norm(xy - goal) < d.goal_radius + radius + d.box_radius:
+            return False
+        if any(np.linalg.norm(xy - r) < radius + 0.45 for r in robot_xy):
+            return False
+        return all(math.hypot(xy[0] - x, xy[1] - y) >= radius + r + d.wall_clearance for _, x, y, r in placed)
+
+    def place(self, physics, box=None, robots=None, obstacles=None, goal=None) -> None:
+        """Set a layout by hand (for scripted experiments and tests), then restart the dead reckoning,
+        the slip statistics and the messages from it.
+
+        Args:
+            box: (x, y, yaw) of the box, or None to keep it.
+            robots: One (x, y, yaw) or None per robot, or None to keep them all.
+            obstacles: Sequence of (kind, x, y) or (kind, x, y, yaw) with kind "bin" or "crate" (every other
+                obstacle is parked), or None to keep them.
+            goal: (x, y) of the goal, or None to keep it.
+        """
+        m, data = physics.model.ptr, physics.data.ptr
+        if box is not None:
+            self.box.set_pose(physics, position=[box[0], box[1], 0.0], quaternion=_yaw_quat(box[2]))
+            self.box.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
+        for rb, pose in zip(self.robots, robots or ()):
+            if pose is not None:
+                rb.set_pose(physics, position=[pose[0], pose[1], 0.0], quaternion=_yaw_quat(pose[2]))
+                rb.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
+                data.qvel[rb.wheel_qvel_adr] = 0.0
+        if obstacles is not None:
+            for k, frame_body in enumerate(self._obstacle_frame_bodies):
+                m.body_pos[frame_body] = _PARK + np.array([3.0 * k, 0.0, 0.0])
+            free = {kind: [i for i, o in enumerate(self.obstacles) if o.kind == kind]
+                    for kind in entities.Obstacle.KINDS}
+            placed = []
+            for spec in obstacles:
+                kind, x, y = spec[0], float(spec[1]), float(spec[2])
+                yaw = float(spec[3]) if len(spec) > 3 else 0.0
+                if kind not in free:
+                    raise ConfigError(f"unknown obstacle kind {kind!r}; accepted: {', '.join(free)}")
+                if not free[kind]:
+                    raise ConfigError(f"more {kind} obstacles than the {self.config.n_obstacle_slots} pre-built slots")
+                slot = free[kind].pop(0)
+                m.body_pos[self._obstacle_frame_bodies[slot]] = [x, y, 0.0]
+                m.body_quat[self._obstacle_frame_bodies[slot]] = _yaw_quat(yaw)
+                placed.append((kind, x, y, self.obstacles[slot].footprint_radius))
+            self.episode_parameters["obstacles"] = placed
+        if goal is not None:
+            self._goal = np.array(goal, dtype=float)
+            data.mocap_pos[self._goal_mocap] = [goal[0], goal[1], 0.0]
+            for rb in self.robots:
+                rb.readings.goal_position = self._goal.copy()
+        physics.forward()
+        self._restart_estimates(physics)
+
+    def _restart_estimates(self, physics) -> None:
+        data = physics.data.ptr
+        for i, rb in enumerate(self.robots):
+            enc = data.qpos[rb.wheel_qpos_adr]
+            left, right = rb.side_weights @ enc
+            self.odometry[i].reset(rb.true_pose(physics), left, right)
+            rb.readings.pose_estimate = self.odometry[i].pose.copy()
+        self._slip_sum[:] = 0.0
+        self._slip_abs_sum[:] = 0.0
+        self._slip_count[:] = 0.0
+        self._box_distance = self._distance_to_goal(physics)
+        self._at_goal = self._box_distance <= self.config.definition.goal_radius
+
+    # --- stepping ------------------------------------------------------------------------------------------
+
+    def before_step(self, physics, action, random_state):
+        del random_state
+        for robot, a in zip(self.robots, action):
+            robot.apply_action(physics, a)
+
+    def after_step(self, physics, random_state):
+        self._sense(physics, random_state, integrate=True)
+        distance = self._distance_to_goal(physics)
+        self._at_goal = distance <= self.config.definition.goal_radius
+        self._reward = self._box_distance - distance
+        self._box_distance = distance
+
+    def _sense(self, physics, random_state, integrate: bool) -> None:
+        data = physics.data.ptr
+        reading = self.proprioception.sample(data, random_state)
+        rim, ground = self.team_slip.speeds(data)
+        slip = slip_ratio(rim, ground)
+        if integrate:
+            moving = np.maximum(np.abs(rim), np.abs(ground)) > 0.05
+            self._slip_sum += np.where(moving, slip, 0.0)
+            self._slip_abs_sum += np.where(moving, np.abs(slip), 0.0)
+            self._slip_count += moving
+        ground_truth = self.config.localization == "ground_truth"
+        poses = self._messages[:, :3]
+        for i, rb in enumerate(self.robots):
+            rd = rb.readings
+            rd.encoders = reading.encoders[i]
+            rd.compass = reading.compass[i:i + 1]
+            rd.gyro = reading.gyro[i]
+            rd.accelerometer = reading.accelerometer[i]
+            rd.wheel_slip = slip[self.team_slip.slices[i]]
+            if ground_truth:
+                rd.pose_estimate = rb.true_pose(physics)
+            else:
+                odo = self.odometry[i]
+                if integrate:
+                    left, right = reading.sides[i]
+                    odo.update(left, right, reading.compass[i])
+                rd.pose_estimate = odo.pose.copy()
+            poses[i] = rd.pose_estimate
+        self.channel.exchange(self._messages, random_state)
+        inbox, age = self.channel.all_peers()
+        nb = self.config.sensing.laser_beams
+        for i, rb in enumerate(self.robots):
+            rd = rb.readings
+            rd.peer_pose_estimates = inbox[i, :, :3]
+            rd.peer_message_age = age[i]
+            rd.peer_laser = inbox[i, :, 3:3 + nb]
+            rd.peer_sonar = inbox[i, :, 3 + nb:]
+
+    def _on_laser(self, index: int, ranges: np.ndarray) -> None:
+        """A new laser scan of robot ``index``: it goes into the robot's next message."""
+        self._messages[index, 3:3 + self.config.sensing.laser_beams] = ranges
+
+    def _on_sonar(self, index: int, ranges: np.ndarray) -> None:
+        start = 3 + self.config.sensing.laser_beams
+        self._messages[index, start:start + len(ranges)] = ranges
+
+    def _distance_to_goal(self, physics) -> float:
+        return float(np.linalg.norm(physics.data.ptr.xpos[self._box_body, :2] - self._goal))
+
+    def get_reward(self, physics):
+        del physics
+        return [np.float64(self._reward) for _ in self.robots]
+
+    def get_discount(self, physics):
+        del physics
+        return np.float64(0.0 if self._at_goal else 1.0)
+
+    def should_terminate_episode(self, physics):
+        """The box centre is within the goal radius (as of the last control step)."""
+        del physics
+        return self._at_goal
+
+    # --- analysis ------------------------------------------------------------------------------------------
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The goal point (x, y) of this episode [m]."""
+        return self._goal.copy()
+
+    def box_pose(self, physics) -> np.ndarray:
+        """Ground-truth box pose (x [m], y [m], yaw [rad])."""
+        data = physics.data.ptr
+        rot = data.xmat[self._box_body]
+        return np.array([*data.xpos[self._box_body, :2], math.atan2(rot[3], rot[0])])
+
+    def true_poses(self, physics) -> np.ndarray:
+        """Ground-truth robot poses (n_robots, 3): x [m], y [m], yaw [rad]."""
+        return np.array([rb.true_pose(physics) for rb in self.robots])
+
+    def pose_errors(self, physics) -> np.ndarray:
+        """Dead-reckoning errors (n_robots, 3): position error x, y [m] and heading error [rad]."""
+        est = np.array([rb.readings.pose_estimate for rb in self.robots])
+        err = est - self.true_poses(physics)
+        err[:, 2] = wrap_angle(err[:, 2])
+        return err
+
+    def slip_ratios(self, physics) -> list[np.ndarray]:
+        """The wheels' slip ratios now, one array (n_wheels,) per robot."""
+        return [g.slip(physics.data.ptr) for g in self.gauges]
+
+    def slip_summary(self) -> list[dict[str, np.ndarray]]:
+        """Per robot, the mean slip ratio and the mean |slip| per wheel over this episode's control steps
+        in which the wheel moved (rim or ground speed above 5 cm/s)."""
+        out = []
+        splits = self.team_slip.splits
+        for s, a, n in zip(*(np.split(x, splits) for x in (self._slip_sum, self._slip_abs_sum, self._slip_count))):
+            k = np.maximum(n, 1.0)
+            out.append({"mean": s / k, "mean_abs": a / k, "steps": n.copy()})
+        return out
+
+    def odometry_distance(self) -> np.ndarray:
+        """Path length each robot has driven according to its own encoders this episode (n_robots,) [m]."""
+        return np.array([o.distance for o in self.odometry])

@@ -1,0 +1,120 @@
+"""Noise presets and corruptors, the communication model and the dead-reckoning arithmetic."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sqkf.errors import ConfigError
+from tasks.mujoco import noise
+from tasks.mujoco.comms import CommsConfig, CommunicationChannel
+from tasks.mujoco.odometry import DeadReckoning
+
+
+def test_presets_are_frozen_and_named():
+    assert set(noise.preset_names()) >= {"perfect", "realistic"}
+    p = noise.get_preset("realistic")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.laser_noise_std = 0.0
+    perfect = noise.get_preset("perfect")
+    assert all(getattr(perfect, f.name) in (0.0, False) for f in dataclasses.fields(perfect))
+
+
+def test_unknown_preset_lists_accepted():
+    with pytest.raises(ConfigError, match=r"unknown sensor noise preset 'shiny'; accepted: perfect, realistic"):
+        noise.get_preset("shiny")
+
+
+def test_negative_noise_rejected():
+    with pytest.raises(ConfigError, match=r"compass_noise_std must be a finite number >= 0, got -0.1"):
+        noise.SensorNoise(compass_noise_std=-0.1)
+    with pytest.raises(ConfigError, match=r"laser_dropout is a probability in \[0, 1\]"):
+        noise.SensorNoise(laser_dropout=1.5)
+
+
+def test_encoder_quantization_and_jitter():
+    rs = np.random.RandomState(0)
+    enc = noise.EncoderCorruptor(500 * 38.3 * 4, noise.get_preset("realistic"))
+    angles = np.array([0.1234567, -2.0])
+    out = enc(angles, rs)
+    ticks = out / enc.resolution
+    np.testing.assert_allclose(ticks, np.round(ticks), atol=1e-9)
+    assert np.all(np.abs(out - angles) < 6 * enc.resolution)
+    exact = noise.EncoderCorruptor(1000, noise.get_preset("perfect"))
+    np.testing.assert_array_equal(exact(angles, rs), angles)
+
+
+def test_compass_bias_is_per_episode():
+    rs = np.random.RandomState(1)
+    c = noise.CompassCorruptor(noise.SensorNoise(compass_bias_std=0.1))
+    c.reset(rs)
+    first = [c(0.0, rs) for _ in range(3)]
+    assert first[0] == first[1] == first[2] == pytest.approx(c.bias)
+    c.reset(rs)
+    assert c(0.0, rs) != first[0]
+    assert -math.pi <= c(math.pi - 1e-9 + 1.0, rs) < math.pi
+
+
+def test_range_noise_dropout_and_max_range():
+    rs = np.random.RandomState(2)
+    r = noise.RangeCorruptor(1.5, noise_std=0.01, dropout=0.5)
+    true = np.full(2000, 1.0)
+    true[:10] = 1.5
+    out = r(true, rs)
+    assert np.all(out[:10] == 1.5)  # no return stays no return
+    hits = out[10:] < 1.5
+    assert 0.4 < hits.mean() < 0.6
+    assert abs(np.std(out[10:][hits]) - 0.01) < 0.002
+    assert np.all((out >= 0.0) & (out <= 1.5))
+
+
+def test_comms_ideal_delay_and_drop():
+    rs = np.random.RandomState(3)
+    ideal = CommunicationChannel(3, 2)
+    ideal.exchange(np.arange(6.0).reshape(3, 2), rs)
+    msgs, age = ideal.peers(0)
+    np.testing.assert_array_equal(msgs, [[2, 3], [4, 5]])
+    np.testing.assert_array_equal(age, [0, 0])
+
+    delayed = CommunicationChannel(2, 1, CommsConfig(delay=2))
+    for t in range(4):
+        delayed.exchange(np.array([[10.0 + t], [20.0 + t]]), rs)
+        msgs, age = delayed.peers(1)
+        if t < 2:
+            assert age[0] == -1
+        else:
+            assert msgs[0, 0] == 10.0 + t - 2 and age[0] == 2
+
+    lossy = CommunicationChannel(3, 1, CommsConfig(drop_prob=0.5))
+    for _ in range(200):
+        lossy.exchange(np.zeros((3, 1)), rs)
+    assert 0.4 < lossy.dropped_count / lossy.sent_count < 0.6
+    with pytest.raises(ConfigError, match=r"drop_prob must lie in \[0, 1\)"):
+        CommsConfig(drop_prob=1.0)
+    with pytest.raises(ConfigError, match=r"delay must be an integer >= 0"):
+        CommsConfig(delay=-1)
+
+
+def test_dead_reckoning_arc_matches_geometry():
+    """Constant wheel speeds trace a circle of radius b/2 (v_r + v_l)/(v_r - v_l)."""
+    r, b = 0.1, 0.4
+    odo = DeadReckoning(r, b, compass_gain=0.0)
+    odo.reset(np.zeros(3), 0.0, 0.0)
+    wl, wr, dt, steps = 2.0, 3.0, 0.01, 1000
+    for k in range(1, steps + 1):
+        odo.update(wl * dt * k, wr * dt * k, None)
+    v, omega = r * (wl + wr) / 2, r * (wr - wl) / b
+    t = steps * dt
+    expected = np.array([v / omega * math.sin(omega * t), v / omega * (1 - math.cos(omega * t))])
+    np.testing.assert_allclose(odo.pose[:2], expected, atol=1e-4)
+    assert odo.pose[2] == pytest.approx(math.remainder(omega * t, 2 * math.pi), abs=1e-9)
+
+
+def test_dead_reckoning_compass_gain_one_follows_compass():
+    odo = DeadReckoning(0.1, 0.4, compass_gain=1.0)
+    odo.reset(np.zeros(3), 0.0, 0.0)
+    odo.update(1.0, 1.5, 0.3)
+    assert odo.pose[2] == pytest.approx(0.3)
+    with pytest.raises(ConfigError, match=r"compass_gain must lie in \[0, 1\]"):
+        DeadReckoning(0.1, 0.4, compass_gain=2.0)

@@ -1,0 +1,106 @@
+"""Ray casting on a small hand-built model, and the laser in the full task."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from tasks.mujoco import ranging
+
+from .helpers import PARKED, scripted_env, settle
+
+_XML = """
+<mujoco>
+  <worldbody>
+    <body name="robot" pos="0 0 0.3">
+      <geom name="own" type="box" size="0.2 0.2 0.2" group="3"/>
+    </body>
+    <geom name="wall" type="box" pos="1.0 0 0.3" size="0.05 2 0.3" group="3"/>
+    <geom name="visual" type="box" pos="0.5 0 0.3" size="0.01 2 0.3" group="2" contype="0" conaffinity="0"/>
+    <geom name="far" type="box" pos="0 -3 0.3" size="2 0.05 0.3" group="3"/>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_ray_caster_hides_own_geoms_and_visuals():
+    m = mujoco.MjModel.from_xml_string(_XML)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    body = m.body("robot").id
+    own = [m.geom("own").id]
+    caster = ranging.RayCaster(m, body, np.zeros(3), ranging.fan_directions(3, math.pi), None, 1.5, own, [3])
+    ranges = caster.cast(m, d)
+    # -90° (toward -y): the far wall is 2.95 m away, beyond the 1.5 m range; 0°: the wall at 0.95 m.
+    np.testing.assert_allclose(ranges, [1.5, 0.95, 1.5], atol=1e-9)
+    assert caster.geom_ids[1] == m.geom("wall").id and caster.geom_ids[0] == -1
+    assert m.geom_group[own[0]] == 3  # restored after the cast
+
+
+def test_fan_directions():
+    dirs = ranging.fan_directions(181, math.pi)
+    assert dirs.shape == (181, 3)
+    np.testing.assert_allclose(dirs[[0, 90, 180]], [[0, -1, 0], [1, 0, 0], [0, 1, 0]], atol=1e-12)
+
+
+def test_laser_sees_box_face_and_obstacle_at_true_ranges():
+    """A 3-DX faces the box's rear face 1.0 m away; a bin stands 1.2 m to its left; a crate 2.5 m ahead-right
+    is beyond the 1.5 m detection radius and must not show."""
+    env = scripted_env("realistic", seed=4)
+    task, physics = env.task, env.physics
+    robots = list(PARKED)
+    robots[1] = (-2.0, 0.0, 0.0)
+    task.place(physics, box=(-2.0 + 0.018 + 1.0 + 0.6, 0.0, 0.0), robots=robots,
+               obstacles=[("bin", -2.0 + 0.018, 1.2 + 0.25, 0.0), ("crate", 0.5, -1.5, 0.0)], goal=(3.0, 3.0))
+    settle(env, 3)
+    rb = task.robots[1]
+    true = rb.cast_laser(physics)
+    obs = env.step([np.zeros(2)] * 3).observation[1]["laser"]
+    angles = np.linspace(-90, 90, 181)
+    ahead = np.abs(angles) < 1
+    left = np.abs(angles - 90) < 1
+    laser_x = task.true_poses(physics)[1][0] + 0.018
+    box_rear = task.box_pose(physics)[0] - 0.6
+    bin_edge = 1.2  # from the laser axis to the bin's surface (site y = 0)
+    np.testing.assert_allclose(true[ahead], box_rear - laser_x, atol=2e-3)
+    np.testing.assert_allclose(true[left], bin_edge, atol=2e-3)
+    sigma = rb.noise.laser_noise_std
+    hits = obs < rb.sensing.laser_max_range
+    assert np.all(np.abs(obs[ahead & hits] - (box_rear - laser_x)) < 5 * sigma + 2e-3)
+    # Nothing beyond the detection radius: every return lies within it, and the crate (2.5 m) is absent.
+    assert np.all(true <= rb.sensing.laser_max_range)
+    right = (angles < -30) & (angles > -80)
+    assert np.all(true[right] == rb.sensing.laser_max_range)
+    print(f"\nlaser: box face {true[ahead].mean():.4f} m (true {box_rear - laser_x:.4f}), "
+          f"bin {true[left].mean():.4f} m (true {bin_edge:.4f}), noisy box face {obs[ahead].round(3)}")
+
+
+def test_sonar_sees_the_box():
+    env = scripted_env("perfect")
+    task, physics = env.task, env.physics
+    robots = list(PARKED)
+    robots[1] = (-2.0, 0.0, 0.0)
+    task.place(physics, box=(-2.0 + 0.8 + 0.6, 0.0, 0.0), robots=robots, obstacles=[])
+    sonar = task.robots[1].cast_sonar(physics)
+    # Front sonars 3 and 4 sit at x = 0.166 m and look ±10° off the axis; the face is at x = 0.8 m.
+    assert sonar[3] == pytest.approx(0.8 - 0.166, abs=0.03)
+    assert sonar[0] == task.robots[1].sensing.sonar_max_range
+
+
+def test_scans_are_cast_only_at_the_sensing_rate():
+    env = scripted_env("realistic")
+    calls = {"laser": 0, "sonar": 0}
+    for robot in env.task.robots:
+        for kind in calls:
+            caster = getattr(robot, f"_{kind}_caster")
+            original = caster.cast
+
+            def counted(model, data, _original=original, _kind=kind):
+                calls[_kind] += 1
+                return _original(model, data)
+
+            caster.cast = counted
+    for _ in range(8):  # 0.8 s: laser every 0.2 s, sonar every 0.4 s
+        env.step([np.zeros(2)] * 3)
+    assert calls == {"laser": 3 * 4, "sonar": 3 * 2}
