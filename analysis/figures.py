@@ -147,3 +147,31 @@ def planar_rollout(rollout, task, path: str | Path, title: str = "", every: int 
     outcome = "goal reached" if rollout.success else "not reached"
     ax.set_title(f"{title} ({len(rollout.actions)} steps, {outcome})", fontsize=10)
     _save(fig, path)
+
+
+def odometry_paths(box_path: np.ndarray, true_paths: np.ndarray, est_paths: np.ndarray,
+                   robot_names: Sequence[str], goal, obstacles, path: str | Path, title: str = "") -> None:
+    """Top view of a MuJoCo run: the box's path, each robot's true path and its dead-reckoned estimate.
+
+    Args:
+        box_path: (T, 2) box centre [m].
+        true_paths, est_paths: (T, n_robots, 2) true and dead-reckoned robot positions [m].
+    """
+    from matplotlib.patches import Circle
+
+    fig, ax = plt.subplots(figsize=(6.5, 6.0))
+    for ox, oy, r in obstacles:
+        ax.add_patch(Circle((ox, oy), r, color="0.4"))
+    ax.plot(*goal, marker="*", color="tab:green", ms=14, label="goal")
+    ax.plot(box_path[:, 0], box_path[:, 1], color="tab:brown", lw=2.5, label="box centre")
+    for i, name in enumerate(robot_names):
+        (line,) = ax.plot(true_paths[:, i, 0], true_paths[:, i, 1], lw=1.3, label=f"{name} true")
+        ax.plot(est_paths[:, i, 0], est_paths[:, i, 1], lw=1.0, ls="--", color=line.get_color(),
+                label=f"{name} dead reckoning")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(title, fontsize=9)
+    _save(fig, path)
