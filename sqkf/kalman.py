@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import ctypes
+import math
 from typing import Any
 
 import numpy as np
-from scipy.linalg.blas import dsyr
+import scipy.linalg.cython_blas as _cython_blas
 
 from sqkf._validate import non_negative, positive_int
 from sqkf.errors import ConfigError
@@ -15,6 +17,72 @@ from sqkf.noise import NoiseParameterEstimator
 DEGENERATE_S_RTOL = 1e-12
 
 _INITIAL_CAPACITY = 8
+
+#: Pending rank-1 updates folded into the stored covariance at once (one BLAS-3 `dsyrk`). Measured here at
+#: ~560 and ~2,600 active keys, one thread: 16 to 64 cost about the same at 560 keys, 32–64 are best at
+#: 2,600; per update the filter then costs about 1/5 of the per-step `dsyr` on the capacity-sized array.
+FOLD_EVERY = 32
+
+
+def _blas_function(name: str, n_args: int) -> Any:
+    """A BLAS routine from scipy's `cython_blas` table, callable through ctypes (it takes leading dimensions,
+    which scipy's Python wrappers do not, so a routine can work on the leading block of a larger array)."""
+    capsule = _cython_blas.__pyx_capi__[name]
+    api = ctypes.pythonapi
+    api.PyCapsule_GetName.restype = ctypes.c_char_p
+    api.PyCapsule_GetName.argtypes = [ctypes.py_object]
+    api.PyCapsule_GetPointer.restype = ctypes.c_void_p
+    api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+    ptr = api.PyCapsule_GetPointer(capsule, api.PyCapsule_GetName(capsule))
+    return ctypes.CFUNCTYPE(None, *([ctypes.c_void_p] * n_args))(ptr)
+
+
+class _DlInfo(ctypes.Structure):
+    _fields_ = [("dli_fname", ctypes.c_char_p), ("dli_fbase", ctypes.c_void_p),
+                ("dli_sname", ctypes.c_char_p), ("dli_saddr", ctypes.c_void_p)]
+
+
+def _thread_limiter(fn: Any) -> Any:
+    """``openblas_set_num_threads_local`` of the BLAS library behind `fn` (found through the module that holds
+    it and that module's dependencies), or None where there is no such function.
+
+    The filter's BLAS calls run with one thread, set for the calling thread only and restored after each
+    call. OpenBLAS threads a gemv from ~9,000 matrix entries and a syrk from small sizes on; with 2 shared
+    cores, waking its threads cost far more than the work (measured in `sqkf train`, state key mode: the
+    filter step took 2–5× longer with the default thread count), and sweeps already run one process per core.
+    """
+    try:
+        libdl = ctypes.CDLL(None)
+        info = _DlInfo()
+        if not libdl.dladdr(ctypes.cast(fn, ctypes.c_void_p), ctypes.byref(info)) or not info.dli_fname:
+            return None
+        setter = ctypes.CDLL(info.dli_fname.decode()).openblas_set_num_threads_local
+    except (OSError, AttributeError):
+        return None
+    setter.restype = ctypes.c_int
+    setter.argtypes = [ctypes.c_int]
+    return setter
+
+
+_dsyrk = _blas_function("dsyrk", 10)
+#: OpenBLAS runs a gemv on one thread below 2304·4 matrix entries (interface/gemv.c); below this size the
+#: per-step gemv goes through numpy, which has less call overhead than ctypes plus the thread switch.
+_GEMV_ONE_THREAD_BELOW = 9216
+_dgemv = _blas_function("dgemv", 11)
+_set_threads_local = _thread_limiter(_dgemv)
+
+
+def _syrk_lower_minus(c: np.ndarray, a: np.ndarray, n: int, k: int) -> None:
+    """c[:n, :n] −= a[:n, :k] a[:n, :k]ᵀ on the lower triangle, in place (both Fortran-ordered float64)."""
+    if n == 0 or k == 0:
+        return
+    if not (c.flags.f_contiguous and a.flags.f_contiguous and c.dtype == a.dtype == np.float64
+            and n <= c.shape[0] == c.shape[1] and n <= a.shape[0] and k <= a.shape[1]):
+        raise ValueError("_syrk_lower_minus needs Fortran-ordered float64 arrays that hold the block")
+    byref = ctypes.byref
+    _dsyrk(ctypes.c_char_p(b"L"), ctypes.c_char_p(b"N"), byref(ctypes.c_int(n)), byref(ctypes.c_int(k)),
+           byref(ctypes.c_double(-1.0)), ctypes.c_void_p(a.ctypes.data), byref(ctypes.c_int(a.shape[0])),
+           byref(ctypes.c_double(1.0)), ctypes.c_void_p(c.ctypes.data), byref(ctypes.c_int(c.shape[0])))
 
 
 class KalmanRewardEstimator:
@@ -31,10 +99,18 @@ class KalmanRewardEstimator:
     so v_j = P̂(j,key) + P̂(j,b) = 0 whenever j ≠ key; its row, column and x_j therefore never change until
     the key is observed. The filter keeps a dense covariance only over b and the keys seen so far (b in slot
     0), grown by amortised doubling; unused slots hold identity rows, and because v is 0 there the rank-1
-    update leaves them unchanged. The update P −= v vᵀ/S is done in place on the lower triangle of a
-    Fortran-ordered array with BLAS `dsyr` (measured ~35× faster than a numpy outer product at 2049 and ~4×
-    at 8 keys). Results equal the full (K+1)-dimensional filter up to rounding; `tests/sqkf/test_kalman.py`
-    checks this.
+    update leaves them unchanged. Results equal the full (K+1)-dimensional filter up to rounding;
+    `tests/sqkf/test_sqkf_kalman.py` checks this.
+
+    **Deferred rank-1 updates.** The covariance is kept as P = P_base − W Wᵀ, where the columns of W are the
+    last t ≤ `FOLD_EVERY` update vectors w = v/√S. A step only needs columns `key` and b of P̂, which it
+    rebuilds as P_base[:, j] − W (W[j, :])ᵀ in O(n·t); it then appends w to W. When t reaches `FOLD_EVERY`
+    the pending updates are folded into P_base with one BLAS-3 `dsyrk` on the lower triangle of the active
+    n×n block only (Fortran order; called through scipy's `cython_blas` table, which takes the leading
+    dimension), so the block is streamed once per `FOLD_EVERY` steps instead of once per step. The fold
+    schedule depends only on the number of non-degenerate updates, and `state_dict` stores P_base and W as
+    they are, so a reloaded filter continues bit for bit. Rounding differs from a per-step rank-1 update by
+    the order of the subtractions only.
 
     **Zero innovation variance.** If S ≤ `DEGENERATE_S_RTOL`·(P̂(key,key) + P̂(b,b)) (e.g. the same key observed
     twice with σ_w² = 0), C x̂ is already known without error: the observation carries no information about
@@ -64,21 +140,36 @@ class KalmanRewardEstimator:
         self.n_degenerate = 0
         self._slot = [0] * self.n_keys  # slot of each key in the compact arrays; 0 = not seen yet
         self._keys: list[int] = []  # key of slot 1, 2, ...
+        self._t = 0  # pending updates: columns of W
+        self._fold_every = FOLD_EVERY
         self._alloc(min(_INITIAL_CAPACITY, self.n_keys + 1))
 
     # ----------------------------------------------------------------------------------------------------
     def _alloc(self, cap: int) -> None:
         P = np.asfortranarray(np.eye(cap))
         x = np.zeros(cap)
+        W = np.zeros((cap, self._fold_every), order="F")
         old = getattr(self, "_P", None)
         if old is not None:
             n = self.n_active
             P[:n, :n] = old[:n, :n]
             x[:n] = self._x[:n]
-        self._P = P  # (cap, cap), only the lower triangle of the active block is kept up to date
+            W[:n] = self._W[:n]
+        self._P = P  # (cap, cap) P_base; only the lower triangle of the active block is kept up to date
+        self._W = W  # (cap, fold_every) pending update vectors; rows outside the active block stay 0
         self._x = x  # (cap,), slot 0 is b
-        self._v = np.zeros(cap)  # scratch for P̂Cᵀ; zero outside the active block
+        self._v = np.zeros(cap)  # scratch for P̂Cᵀ
         self._cap = cap
+        # Fixed dgemv arguments for v −= W[:n, :t] c (m = n and n = t are set per call).
+        self._gemv_m = ctypes.c_int(0)
+        self._gemv_n = ctypes.c_int(0)
+        self._gemv_scalars = (ctypes.c_double(-1.0), ctypes.c_int(cap), ctypes.c_int(1), ctypes.c_double(1.0))
+        self._c = np.zeros(self._fold_every)  # scratch for c = W[j, :t] + W[b, :t]
+        alpha, lda, one, beta = self._gemv_scalars
+        byref = ctypes.byref
+        self._gemv_args = (ctypes.c_char_p(b"N"), byref(self._gemv_m), byref(self._gemv_n), byref(alpha),
+                           ctypes.c_void_p(W.ctypes.data), byref(lda), ctypes.c_void_p(self._c.ctypes.data),
+                           byref(one), byref(beta), ctypes.c_void_p(self._v.ctypes.data), byref(one))
 
     @property
     def n_active(self) -> int:
@@ -95,6 +186,20 @@ class KalmanRewardEstimator:
         self._slot[key] = slot
         return slot
 
+    def _fold(self) -> None:
+        """P_base −= W Wᵀ over the active block; W becomes empty."""
+        t = self._t
+        if t:
+            n = self.n_active
+            if _set_threads_local is not None:
+                threads = _set_threads_local(1)
+                _syrk_lower_minus(self._P, self._W, n, t)
+                _set_threads_local(threads)
+            else:
+                _syrk_lower_minus(self._P, self._W, n, t)
+            self._W[:n, :t] = 0.0
+            self._t = 0
+
     # ----------------------------------------------------------------------------------------------------
     def update(self, key: int, g: float) -> float:
         """Run one predict and update with the observation g of key `key`; return x(key)."""
@@ -104,30 +209,50 @@ class KalmanRewardEstimator:
         n = len(self._keys) + 1
         P = self._P
         x = self._x
-        # Predict (A = I): only b moves.
+        t = self._t
+        # Predict (A = I): only b moves. Σ₁ adds to P_base directly (P = P_base − W Wᵀ).
         x[0] += self.mu_b
         P[0, 0] += self.sigma_w2
         # v = P̂ Cᵀ = P̂[:, key] + P̂[:, b]; only the lower triangle is stored, so column j is P[j:, j] below the
         # diagonal and row P[j, :j] above it.
-        v = self._v
-        v[:n] = P[:n, 0]
-        v[j:n] += P[j:n, j]
-        v[1:j] += P[j, 1:j]
-        v[0] += P[j, 0]
-        vj = v[j]
-        v0 = v[0]
-        S = vj + v0
-        if S <= DEGENERATE_S_RTOL * (P[j, j] + P[0, 0]):
+        v = self._v[:n]
+        np.add(P[:j, 0], P[j, :j], out=v[:j])  # rows 0..j−1: P[i, b] + P[j, i]
+        np.add(P[j:n, 0], P[j:n, j], out=v[j:])  # rows j..n−1: P[i, b] + P[i, j]
+        pj0 = P.item(j, 0)
+        if t:
+            W = self._W
+            wj = W[j, :t]
+            w0 = W[0, :t]
+            c = np.add(wj, w0, out=self._c[:t])
+            if n * t < _GEMV_ONE_THREAD_BELOW:
+                v -= W[:n, :t] @ c  # numpy's BLAS; OpenBLAS does not thread a gemv this small
+            else:
+                # v −= W[:n, :t] c, in place, by dgemv with the leading dimension of W, on one thread.
+                self._gemv_m.value = n
+                self._gemv_n.value = t
+                if _set_threads_local is not None:
+                    threads = _set_threads_local(1)
+                    _dgemv(*self._gemv_args)
+                    _set_threads_local(threads)
+                else:
+                    _dgemv(*self._gemv_args)
+            pj0 -= float(np.dot(wj, w0))
+        S = v.item(j) + v.item(0)
+        # P̂(j,j) + P̂(b,b) = S − 2 P̂(j,b)
+        if S <= DEGENERATE_S_RTOL * (S - 2.0 * pj0):
             self.n_degenerate += 1
         else:
-            xj = x[j]
-            resid = g - xj - x[0]
-            x[:n] += (resid / S) * v[:n]
-            dsyr(-1.0 / S, v, lower=1, a=P, overwrite_a=1)
+            resid = g - x.item(j) - x.item(0)
+            x[:n] += (resid / S) * v
+            np.multiply(v, 1.0 / math.sqrt(S), out=self._W[:n, t])
+            t += 1
+            self._t = t
+            if t == self._fold_every:
+                self._fold()
         self.n_steps += 1
         if self.noise is not None:
-            self.mu_b, self.sigma_w2 = self.noise.push(float(x[0]))
-        return float(x[j])
+            self.mu_b, self.sigma_w2 = self.noise.push(x.item(0))
+        return x.item(j)
 
     # ----------------------------------------------------------------------------------------------------
     def reward(self, key: int) -> float:
@@ -146,7 +271,19 @@ class KalmanRewardEstimator:
         return np.asarray(self._keys, dtype=np.int64)
 
     def compact_covariance(self) -> np.ndarray:
-        """The dense block of P over (b, seen keys...) as a symmetric copy, shape (n_active, n_active)."""
+        """The dense block of P over (b, seen keys...) as a symmetric copy, shape (n_active, n_active).
+
+        Includes the pending updates (P = P_base − W Wᵀ) without folding them into the stored state.
+        """
+        n = self.n_active
+        L = np.tril(self._P[:n, :n])
+        if self._t:
+            Wn = self._W[:n, : self._t]
+            L -= np.tril(Wn @ Wn.T)
+        return L + np.tril(L, -1).T
+
+    def _base_covariance(self) -> np.ndarray:
+        """P_base over the active block as a symmetric copy."""
         n = self.n_active
         L = np.tril(self._P[:n, :n])
         return L + np.tril(L, -1).T
@@ -170,10 +307,14 @@ class KalmanRewardEstimator:
 
     # ----------------------------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
+        """The filter state. ``P`` is P_base and ``pending`` the pending update vectors W (n_active, t), so that
+        the covariance is ``P − pending @ pending.T``; they are stored apart so that a reloaded filter folds on
+        the same schedule and continues bit for bit. Nothing is folded in place."""
         out: dict[str, Any] = {
             "keys": self.seen_keys,
             "x": self._x[: self.n_active].copy(),
-            "P": self.compact_covariance(),
+            "P": self._base_covariance(),
+            "pending": self._W[: self.n_active, : self._t].copy(),
             "mu_b": self.mu_b,
             "sigma_w2": self.sigma_w2,
             "n_steps": self.n_steps,
@@ -193,12 +334,19 @@ class KalmanRewardEstimator:
             cap = min(2 * cap, self.n_keys + 1)
         self._P = None
         self._keys = []
+        self._t = 0
         self._alloc(cap)
         self._slot = [0] * self.n_keys
         for i, k in enumerate(keys):
             self._slot[k] = i + 1
         self._keys = keys
         self._P[:n, :n] = np.asarray(state["P"], dtype=float)
+        pending = np.asarray(state.get("pending", np.zeros((n, 0))), dtype=float)
+        if pending.ndim != 2 or pending.shape[0] != n or pending.shape[1] >= self._fold_every:
+            raise ConfigError(f"filter state holds pending updates of shape {pending.shape}, expected ({n}, t) "
+                              f"with t < {self._fold_every}")
+        self._t = pending.shape[1]
+        self._W[:n, : self._t] = pending
         self._x[:n] = np.asarray(state["x"], dtype=float)
         self.mu_b = float(state["mu_b"])
         self.sigma_w2 = float(state["sigma_w2"])

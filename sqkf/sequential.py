@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
+from bisect import bisect_right
+from itertools import accumulate
 from typing import Any
 
 import numpy as np
 
-from sqkf.boltzmann import boltzmann_index
 from sqkf.errors import ConfigError, NoAvailableActionError
 from sqkf.learner import Decision, LearnInfo
 from sqkf.order import RobotOrder
@@ -53,6 +55,57 @@ class SequentialQLearner(TabularQLearner):
             shape.append(self._m[robot])
             self._tables.append(np.zeros(shape))
         self._omega_set = set(spec.omega)
+        self._fast_seq: list[int] | None = None  # the sequence the per-position tables below were built for
+        self._dirty = True  # the float mirrors must be rebuilt from the numpy tables before the next step
+
+    # ----------------------------------------------------------------------------------------------------
+    # Fast path. The numpy tables are the truth. For speed, each step works on plain Python mirrors:
+    # `_flat[pos]`, the table at position pos flattened in C order (entry index e = ((s·m1 + k1)·m2 + k2)…),
+    # and `_max[pos][s]`, max over the whole index tuple of Q_pos[s] (eq. 2), kept up to date incrementally.
+    # Every update writes both the mirror and the numpy table. The mirrors are rebuilt from the numpy tables
+    # after `q_tables()` (whose arrays a caller may edit) and after `load_state_dict`.
+    def _sync(self) -> None:
+        if self._dirty:
+            self._flat = [t.ravel().tolist() for t in self._tables]
+            self._flat_np = [t.reshape(-1) for t in self._tables]  # views: writes go to the tables
+            self._max = [t.reshape(t.shape[0], -1).max(axis=1).tolist() for t in self._tables]
+            self._row = [t[0].size for t in self._tables]  # entries per state at each position
+            self._dirty = False
+        seq = self.order.sequence
+        if seq is not self._fast_seq:
+            self._build_sequence_tables(seq)
+        self._plan = [(pos, robot, self._m[robot], self._action_sets[robot], self._flat[pos], self._avail[pos])
+                      for pos, robot in enumerate(seq)]
+        self._learn_plan = [(robot, self._m[robot], self._flat[pos], self._flat_np[pos], self._max[pos],
+                             self._row[pos]) for pos, robot in enumerate(seq)]
+
+    def _build_sequence_tables(self, seq: list[int]) -> None:
+        """Per position: m of its robot, its action set, and Δ for every combination of earlier choices.
+
+        `_avail[pos][c]` is None when all of Λ is available, else the available indices into Λ (empty when
+        none is), where c = ((k1·m2 + k2)·m3 + …) codes the action indices chosen at positions 1..pos−1.
+        """
+        omega = self._omega_set
+        avail: list[list[list[int] | None]] = []
+        combos: list[list[int]] = [[]]  # earlier actions (not indices) per code c
+        for robot in seq:
+            aset = self._action_sets[robot]
+            row: list[list[int] | None] = []
+            for chosen in combos:
+                blocked = {a for a in chosen if a not in omega}
+                ok = [k for k, a in enumerate(aset) if a not in blocked]
+                row.append(None if len(ok) == len(aset) else ok)
+            avail.append(row)
+            combos = [chosen + [a] for chosen in combos for a in aset]
+        self._avail = avail
+        self._fast_seq = seq
+
+    def _no_action(self, pos: int, robot: int, actions: list[int]) -> NoAvailableActionError:
+        blocked = sorted({actions[r] for r in self.order.sequence[:pos]} - self._omega_set)
+        return NoAvailableActionError(
+            f"no action available for robot {robot} at sequence position {pos}: all of "
+            f"{list(self._action_sets[robot])} were taken by earlier robots ({blocked}) and are not in Omega"
+        )
 
     # ----------------------------------------------------------------------------------------------------
     @property
@@ -61,47 +114,71 @@ class SequentialQLearner(TabularQLearner):
         return list(self.order.sequence)
 
     def act(self, state: int) -> Decision:
-        seq = self.order.sequence
+        if self._dirty or self.order.sequence is not self._fast_seq:
+            self._sync()
         tau = self.temperature.tau
-        omega = self._omega_set
         rand = self.rng.random
-        blocked: set[int] = set()
-        idx: list[int] = []
+        exp = math.exp
         actions = [0] * self.n_robots
-        for pos, robot in enumerate(seq):
-            aset = self._action_sets[robot]
-            q = self._tables[pos][(state, *idx)].tolist()
-            if blocked:
-                avail = [k for k, a in enumerate(aset) if a not in blocked]
-                if not avail:
-                    raise NoAvailableActionError(
-                        f"no action available for robot {robot} at sequence position {pos}: all of "
-                        f"{list(aset)} were taken by earlier robots ({sorted(blocked)}) and are not in Omega"
-                    )
-                k = avail[boltzmann_index([q[c] for c in avail], tau, rand())]
-            else:
-                k = boltzmann_index(q, tau, rand())
-            idx.append(k)
-            a = aset[k]
-            actions[robot] = a
-            if a not in omega:
-                blocked.add(a)
+        e = state  # flat index of the entry chosen at the previous position (the state at the start)
+        c = 0  # code of the indices chosen so far
+        for pos, robot, m, aset, fl, avail in self._plan:
+            off = e * m
+            q = fl[off:off + m]
+            ok = avail[c]
+            if ok is not None:
+                if not ok:
+                    raise self._no_action(pos, robot, actions)
+                q = [q[k] for k in ok]
+            # Eq. (1) with τ: invert the CDF at one uniform draw (as `boltzmann_index` does).
+            top = max(q)
+            cum = list(accumulate([exp((v - top) / tau) for v in q]))
+            k = bisect_right(cum, rand() * cum[-1])
+            if k == len(cum):
+                k -= 1
+            if ok is not None:
+                k = ok[k]
+            e = off + k
+            c = c * m + k
+            actions[robot] = aset[k]
         return Decision(tuple(actions), 0)
 
     def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
               terminal: bool) -> LearnInfo:
         ai = self._action_indices(actions)
         r = self.reward_model.local_rewards(state, ai, reward)
-        seq = self.order.sequence
-        key = [state]
-        for pos, robot in enumerate(seq):
-            key.append(ai[robot])
-            self._q_update(self._tables[pos], tuple(key), r[robot], next_state, terminal)
-        self._end_step()
+        if self._dirty or self.order.sequence is not self._fast_seq:
+            self._sync()
+        eps = self.epsilon
+        keep = 1.0 - eps
+        mu = self.mu
+        e = state
+        for robot, m, fl, fl_np, mx, row in self._learn_plan:
+            e = e * m + ai[robot]
+            boot = 0.0 if terminal else mu * mx[next_state]
+            old = fl[e]
+            new = keep * old + eps * (r[robot] + boot)
+            fl[e] = new
+            fl_np[e] = new
+            # Keep max Q_pos[s] over the whole index tuple up to date; it can fall only if the max entry fell.
+            cur = mx[state]
+            if new >= cur:
+                mx[state] = new
+            elif old == cur:
+                lo = state * row
+                mx[state] = max(fl[lo:lo + row])
+        self.temperature.step()
+        self.steps += 1
         self.order.observe(r)
         return LearnInfo(np.asarray(r))
 
     def q_tables(self) -> list[np.ndarray]:
+        """The learner's own tables (not copies), world robot order.
+
+        Edits made through them before the next `act`/`learn` are seen: that step re-reads the tables. Edits
+        made later, after a step has run, are not; call `q_tables()` again before editing.
+        """
+        self._dirty = True  # the caller may edit the arrays; re-read them before the next step
         out: list[np.ndarray] = [None] * self.n_robots  # type: ignore[list-item]
         for pos, robot in enumerate(self.order.sequence):
             out[robot] = self._tables[pos]
@@ -109,6 +186,12 @@ class SequentialQLearner(TabularQLearner):
 
     def _own_tables(self) -> list[np.ndarray]:
         return self._tables
+
+    def q_table_entries(self) -> list[int]:
+        out = [0] * self.n_robots
+        for pos, robot in enumerate(self.order.sequence):
+            out[robot] = int(self._tables[pos].size)
+        return out
 
     def state_dict(self) -> dict[str, Any]:
         out = super().state_dict()
@@ -118,6 +201,7 @@ class SequentialQLearner(TabularQLearner):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
         self.order.load_state_dict({k[len("order/"):]: v for k, v in state.items() if k.startswith("order/")})
+        self._dirty = True
 
 
 class SQKFLearner(KalmanMixin, SequentialQLearner):

@@ -16,8 +16,8 @@ def test_all_names_resolve() -> None:
 
 def test_imports_stay_inside_numpy_scipy() -> None:
     allowed = {"numpy", "scipy", "sqkf", "__future__"}
-    stdlib = {"abc", "collections", "dataclasses", "itertools", "json", "math", "os", "pathlib", "tempfile",
-              "typing", "zipfile"}
+    stdlib = {"abc", "bisect", "collections", "ctypes", "dataclasses", "itertools", "json", "math", "os",
+              "pathlib", "tempfile", "typing", "zipfile"}
     for path in Path(sqkf.__file__).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import | ast.ImportFrom):

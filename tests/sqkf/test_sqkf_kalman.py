@@ -173,3 +173,21 @@ def test_bad_filter_input() -> None:
         KalmanRewardEstimator(4, sigma_w2=-1)
     with pytest.raises(ConfigError, match=r"key_mode must be one of \['state', 'state_action'\], got 'x'"):
         KalmanLocalReward(4, [2], "x")
+
+
+def test_state_dict_does_not_disturb_the_fold_schedule() -> None:
+    # Pending rank-1 updates are folded every FOLD_EVERY updates; taking a state_dict in between must not fold.
+    states, _, g = _observations(40, 1, 500, seed=5)
+    a = KalmanRewardEstimator(40, estimate_noise=True, window=201)
+    b = KalmanRewardEstimator(40, estimate_noise=True, window=201)
+    for t, (s, gt) in enumerate(zip(states, g)):
+        if t % 7 == 3:
+            state = a.state_dict()
+            assert state["pending"].shape == (a.n_active, a._t)
+            a.compact_covariance()
+        assert a.update(s, gt) == b.update(s, gt)
+    np.testing.assert_array_equal(a.P, b.P)
+    c = KalmanRewardEstimator(40, estimate_noise=True, window=201)
+    c.load_state_dict(b.state_dict())
+    np.testing.assert_array_equal(c.P, b.P)
+    np.testing.assert_array_equal(c.x, b.x)

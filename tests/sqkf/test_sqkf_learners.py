@@ -218,3 +218,24 @@ def test_learn_rejects_foreign_actions() -> None:
     msg = r"actions outside the robots' action sets \(robot, action\): \[\(1, 7\)\]"
     with pytest.raises(ConfigError, match=msg):
         L.learn(0, (0, 7), 1.0, 0, False)
+
+
+@pytest.mark.parametrize(("name", "order"), [("sequential_q", "fixed"), ("sqkf", "fixed"), ("sqkf", "adaptive")])
+def test_sequential_float_mirrors_match_tables(name: str, order: str) -> None:
+    # act/learn work on Python mirrors of the tables and a running max over each Q_i[s]; both must stay exact.
+    spec = TaskSpec(n_states=6, action_sets=((0, 1, 2, 3),) * 3)
+    L = make_learner(name, spec, np.random.default_rng(5), order=order, reorder_every=100)
+    rng = np.random.default_rng(6)
+    s = 0
+    for t in range(3000):
+        d = L.act(s)
+        s2 = int(rng.integers(6))
+        L.learn(s, d.actions, float(rng.normal() - (t % 3)), s2, t % 40 == 39)
+        s = s2
+    for pos, table in enumerate(L._tables):
+        np.testing.assert_array_equal(np.asarray(L._flat[pos]), table.ravel())
+        np.testing.assert_array_equal(np.asarray(L._max[pos]), table.reshape(6, -1).max(axis=1))
+    # Edits through q_tables() are seen by the next step.
+    first = L.sequence[0]
+    L.q_tables()[first][1] = [-50.0, -50.0, 100.0, -50.0]
+    assert L.act(1).actions[first] == 2
