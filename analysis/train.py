@@ -68,12 +68,16 @@ class _Trace:
         self.difference = np.zeros((size, n_robots))
         self.count = 0
 
-    def record(self, g: float, estimated: np.ndarray, difference: np.ndarray) -> None:
-        i = self.count % self.size
-        self.global_reward[i] = g
-        self.estimated[i] = estimated
-        self.difference[i] = difference
-        self.count += 1
+    def extend(self, g: np.ndarray, estimated: np.ndarray, difference: np.ndarray) -> None:
+        """Append one round's steps: g (T,), estimated and difference (T, n_robots)."""
+        if not self.size:
+            return
+        keep = min(len(g), self.size)
+        idx = np.arange(self.count + len(g) - keep, self.count + len(g)) % self.size
+        self.global_reward[idx] = g[-keep:]
+        self.estimated[idx] = estimated[-keep:]
+        self.difference[idx] = difference[-keep:]
+        self.count += len(g)
 
     def ordered(self) -> dict[str, np.ndarray]:
         n = min(self.count, self.size)
@@ -171,30 +175,29 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
                    unit="round", mininterval=0.5, dynamic_ncols=True)
     steps_m, success_m, return_m = metrics["steps"], metrics["success"], metrics["return"]
     conflicts_m, error_m = metrics["conflicts"], metrics["filter_error"]
-    record = trace.record if trace.size else None
     t0 = time.perf_counter()
     for rnd in range(start_round, config.rounds):
         state = world.reset(rng)
-        steps = conflicts = 0
-        ret = err = 0.0
+        conflicts = 0
+        rewards: list[float] = []
+        local: list[np.ndarray] = []  # the round's r_i and d_i, reduced once per round (cheaper than per step)
+        diff: list[np.ndarray] = []
         while True:
             decision = learner.act(state)
             result = world.step(decision.actions)
             learned = learner.learn(state, decision.actions, result.reward, result.state, result.terminated)
-            diff = result.info["difference_rewards"]
-            local = learned.local_rewards
-            for i in range(n):
-                err += abs(local[i] - diff[i])
-            if record is not None:
-                record(result.reward, local, diff)
-            ret += result.reward
+            rewards.append(result.reward)
+            local.append(learned.local_rewards)
+            diff.append(result.info["difference_rewards"])
             conflicts += decision.conflicts
-            steps += 1
             state = result.state
             if result.terminated or result.truncated:
                 break
-        steps_m[rnd], success_m[rnd], return_m[rnd] = steps, result.info["success"], ret
-        conflicts_m[rnd], error_m[rnd] = conflicts, err / (steps * n)
+        g, r_hat, d = np.array(rewards), np.array(local, dtype=float), np.array(diff, dtype=float)
+        steps = len(rewards)
+        steps_m[rnd], success_m[rnd], return_m[rnd] = steps, result.info["success"], g.sum()
+        conflicts_m[rnd], error_m[rnd] = conflicts, np.abs(r_hat - d).mean()
+        trace.extend(g, r_hat, d)
         decision_steps += steps
         done = rnd + 1
         if bar is not None:
