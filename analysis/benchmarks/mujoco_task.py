@@ -5,6 +5,22 @@ Run with ``python -m analysis.benchmarks.mujoco_task``. The task runs with three
 wheel commands, and no camera. The same physics trajectory is then replayed from the same start state with
 bare ``mujoco.mj_step`` calls and the same controls. Both are timed several times, interleaved, and the
 fastest of each is kept, which cancels most of the noise of a shared machine. Everything runs on one core.
+
+Where the time goes (3 robots, default settings; ratios to bare ``mj_step``, measured interleaved on a
+shared 2-core machine, where single runs of this benchmark still scatter by +-0.1):
+
+- before the per-step optimisation: median 1.59x over four runs (1.52-1.62x, one outlier 1.95x);
+  1.25-1.34x without laser and sonar;
+- now: median 1.37x (1.34-1.46x); 1.12-1.21x without laser and sonar. The goal of 1.25x is missed by
+  about 0.1x; the real-time factor stays above 50x (about 70x).
+- What is in the way, measured by stubbing parts out: the ray casts themselves (``mj_multiRay``, 543
+  laser rays every second control step and 160 sonar rays every fourth, cast in ``ranging.RayScene``)
+  cost 0.13-0.15x on their own, more than half the 0.25x budget (about 0.1-0.3 us per ray, a third to a
+  half of it the fixed cost of a ray that hits nothing); their Python side (pose, corruption with
+  dropouts and noise, messages) 0.05-0.13x; everything else per control step (proprioception, slip,
+  dead reckoning, messages, observation assembly, the physics-step wrapper) 0.12-0.2x. The Python parts
+  are a few dozen small numpy calls per control step, each a few microseconds right after the physics
+  step, when numpy's code and data are out of the caches.
 """
 
 from __future__ import annotations

@@ -64,6 +64,7 @@ class CommunicationChannel:
         self._links = ~np.eye(self.n_robots, dtype=bool)
         self._all_others = np.array(self._others, dtype=int).reshape(self.n_robots, self.n_robots - 1)
         self._all_receivers = np.arange(self.n_robots)[:, None]
+        self._link_receivers, self._link_senders = np.nonzero(self._links)  # every (receiver, sender) pair
 
     def reset(self) -> None:
         self._sent[:] = 0.0
@@ -82,23 +83,40 @@ class CommunicationChannel:
         self._sent_step[slot] = self.step_count
         due = (self.step_count - d) % (d + 1)
         if self._sent_step[due] == self.step_count - d:
-            deliver = self._links.copy()
-            n_links = self.n_robots * (self.n_robots - 1)
-            self.sent_count += n_links
+            self.sent_count += len(self._link_receivers)
             if self.config.drop_prob > 0.0:
+                deliver = self._links.copy()
                 lost = random_state.uniform(size=(self.n_robots, self.n_robots)) < self.config.drop_prob
                 self.dropped_count += int(np.count_nonzero(lost & deliver))
                 deliver &= ~lost
-            receivers, senders = np.nonzero(deliver)
+                receivers, senders = np.nonzero(deliver)
+            else:
+                receivers, senders = self._link_receivers, self._link_senders
             self.inbox[receivers, senders] = self._sent[due][senders]
-            self.received_step[receivers, senders] = self._sent_step[due]
+            self.received_step[receivers, senders] = self.step_count - d
         self.step_count += 1
+
+    def exchange_all(self, messages: np.ndarray, random_state: np.random.RandomState) -> tuple[np.ndarray, np.ndarray]:
+        """`exchange`, then `all_peers`. On an ideal channel (no delay, no loss) every receiver gets every
+        message of this step, which takes four array operations instead of about ten."""
+        if self.config.delay or self.config.drop_prob > 0.0:
+            self.exchange(messages, random_state)
+            return self.all_peers()
+        rows = self._all_others
+        peers = messages[rows]  # (n, n - 1, message_size): receiver i's messages from its peers
+        self.inbox[self._all_receivers, rows] = peers
+        self.received_step[self._link_receivers, self._link_senders] = self.step_count
+        self._sent_step[0] = self.step_count
+        self.sent_count += len(self._link_receivers)
+        self.step_count += 1
+        return peers, np.zeros(rows.shape)
 
     def all_peers(self) -> tuple[np.ndarray, np.ndarray]:
         """`peers` for every receiver at once: messages (n, n - 1, message_size) and ages (n, n - 1)."""
         rows = self._all_others
         received = self.received_step[self._all_receivers, rows]
-        age = np.where(received >= 0, self.step_count - 1 - received, -1).astype(float)
+        age = np.subtract(float(self.step_count - 1), received)
+        np.copyto(age, -1.0, where=received < 0)
         return self.inbox[self._all_receivers, rows], age
 
     def peers(self, receiver: int) -> tuple[np.ndarray, np.ndarray]:

@@ -174,7 +174,9 @@ class Obstacle(composer.Entity):
 class RobotReadings:
     """The latest sensor readings of one robot, written by the task once per control step.
 
-    All arrays are replaced, never written in place, so that observation buffers keep their own copies.
+    All arrays are replaced, never written in place. Those replaced at every control step (all but the goal,
+    the laser and the sonar) are handed out as observations without a copy; the observations that persist
+    across control steps are copied whenever they are read.
     """
 
     def __init__(self, n_wheels: int, n_sonar: int, n_beams: int, n_peers: int, message_sonar: int):
@@ -251,6 +253,9 @@ class Robot(composer.Entity):
         self.sonar_corruptor = noise_lib.RangeCorruptor(
             sensing.sonar_max_range, noise.sonar_noise_std, noise.sonar_dropout, noise.sonar_resolution)
         self.readings = RobotReadings(len(self.WHEELS), self.N_SONAR, sensing.laser_beams, n_peers, message_sonar)
+        #: Where the laser and sonar corruptors draw their noise; None: the random state dm_control passes
+        #: them. The task sets a generator seeded from the environment's random state at each episode.
+        self.noise_random_state: np.random.Generator | None = None
         #: Called with each new corrupted laser / sonar reading (the task shares them in messages).
         self.on_laser = _ignore
         self.on_sonar = _ignore
@@ -268,6 +273,7 @@ class Robot(composer.Entity):
         self.wheel_offsets = np.zeros((0, 3))
         self.wheel_radii = np.zeros(0)
         self.wheel_signs = np.zeros(0)
+        self.own_geom_ids = np.zeros(0, dtype=int)
         self.gyro_adr = -1
         self.accel_adr = -1
         self.compass_adr = -1
@@ -368,15 +374,24 @@ class Robot(composer.Entity):
         self.compass_adr = int(m.sensor_adr[physics.bind(self._compass).element_id])
         bodies = {int(b) for b in physics.bind(self._mjcf_root.find_all("body")).element_id}
         bodies.add(self.root_body_id)
-        own_geoms = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in bodies]
+        #: The robot's own geoms (hidden from its own range finders).
+        self.own_geom_ids = np.array([g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in bodies], dtype=int)
+        self._laser_site_id = int(physics.bind(self._laser_site).element_id)
+        self._sonar_site_ids = np.array(physics.bind(self._sonar_sites).element_id, dtype=int)
+        self.use_ray_scene(None)
+
+    def use_ray_scene(self, scene: ranging.RayScene | None, owner: int | None = None) -> None:
+        """Cast the laser and sonar in ``scene`` (``ranging.RayScene``, in which this robot is owner number
+        ``owner``), or in the compiled model itself for None. Called after ``bind_physics``."""
+        m = self._model
         s = self.sensing
-        laser = physics.bind(self._laser_site).element_id
+        laser = self._laser_site_id
         rot = _quat_to_mat(m.site_quat[laser])
         self._laser_caster = ranging.RayCaster(
             m, int(m.site_bodyid[laser]), m.site_pos[laser],
             ranging.fan_directions(s.laser_beams, ranging.LASER_FOV) @ rot.T, None,
-            s.laser_max_range, own_geoms, [RAY_GROUP])
-        sonar = physics.bind(self._sonar_sites).element_id
+            s.laser_max_range, self.own_geom_ids, [RAY_GROUP], scene=scene, owner=owner, origin_site=laser)
+        sonar = self._sonar_site_ids
         positions = m.site_pos[sonar]
         origin = positions.mean(axis=0)
         cone = ranging.fan_directions(s.sonar_rays, math.radians(s.sonar_cone_deg))
@@ -384,18 +399,27 @@ class Robot(composer.Entity):
         offsets = np.einsum("ij,ij->i", np.repeat(positions - origin, s.sonar_rays, axis=0), directions)
         self._sonar_caster = ranging.RayCaster(
             m, int(m.site_bodyid[sonar[0]]), origin, directions, offsets,
-            s.sonar_max_range, own_geoms, [RAY_GROUP])
+            s.sonar_max_range, self.own_geom_ids, [RAY_GROUP], scene=scene, owner=owner)
 
     # --- sensing -------------------------------------------------------------------------------------------
 
-    def cast_laser(self, physics) -> np.ndarray:
-        """True laser ranges (n_beams,) [m], right (-90°) to left (+90°); max range where nothing is hit."""
-        return self._laser_caster.cast(self._model, self._data)
+    def cast_laser(self, physics, sync_key=None) -> np.ndarray:
+        """True laser ranges (n_beams,) [m], right (-90°) to left (+90°); max range where nothing is hit.
 
-    def cast_sonar(self, physics) -> np.ndarray:
+        ``sync_key``: see ``ranging.RayScene.sync`` (the observables pass the simulation time)."""
+        return self._laser_caster.cast(self._model, self._data, sync_key)
+
+    def cast_sonar(self, physics, sync_key=None) -> np.ndarray:
         """True sonar ranges (n_sonar,) [m]: the nearest return within each transducer's cone."""
-        ranges = self._sonar_caster.cast(self._model, self._data)
-        return ranges.reshape(self.N_SONAR, self.sensing.sonar_rays).min(axis=1)
+        ranges = self._sonar_caster.cast(self._model, self._data, sync_key)
+        return np.minimum.reduce(ranges.reshape(self.N_SONAR, self.sensing.sonar_rays), axis=1)
+
+    def _observe_laser(self, physics) -> np.ndarray:
+        # At the end of a control step: the scene's poses are copied once for all casts at this time.
+        return self.cast_laser(physics, self._data.time)
+
+    def _observe_sonar(self, physics) -> np.ndarray:
+        return self.cast_sonar(physics, self._data.time)
 
     def true_pose(self, physics) -> np.ndarray:
         """Ground-truth (x [m], y [m], yaw [rad]) of the robot frame."""
@@ -445,6 +469,20 @@ class Pioneer3AT(Robot):
 ROBOT_CLASSES = {"p3dx": Pioneer3DX, "p3at": Pioneer3AT}
 
 
+#: Readings the task replaces with new arrays at every control step (``RobotReadings``); the goal stays.
+_FRESH_READINGS = frozenset({
+    "encoders", "compass", "gyro", "accelerometer", "pose_estimate", "wheel_slip", "peer_pose_estimates",
+    "peer_message_age", "peer_laser", "peer_sonar"})
+
+
+def _fresh(obs: observable.Observable, fresh: bool = True) -> observable.Observable:
+    """Mark ``obs`` as returning, at every evaluation, a new float64 array that nothing writes to later, so
+    that the environment's updater hands it out without a copy (``environment._ScheduledUpdater``). The
+    mark holds while the observable has no corruptor or one marked ``fresh_values`` as well."""
+    obs.fresh_values = fresh
+    return obs
+
+
 def _reader(attr: str):
     def read(physics):
         del physics
@@ -480,7 +518,7 @@ class RobotObservables(composer.Observables):
     def _generic(self, attr: str) -> observable.Generic:
         read = _reader(attr)
         read.readings = self._entity.readings
-        return observable.Generic(read)
+        return _fresh(observable.Generic(read), attr in _FRESH_READINGS)
 
     @composer.observable
     def wheel_encoders(self):
@@ -532,11 +570,13 @@ class RobotObservables(composer.Observables):
         corrupt = robot.laser_corruptor
 
         def corruptor(value, random_state):
-            robot.readings.laser = corrupt(value, random_state)
-            robot.on_laser(robot.readings.laser)
-            return robot.readings.laser
+            ranges = corrupt(value, robot.noise_random_state or random_state)
+            robot.readings.laser = ranges
+            robot.on_laser(ranges)
+            return ranges
 
-        return observable.Generic(robot.cast_laser, corruptor=corruptor)
+        corruptor.fresh_values = True
+        return _fresh(observable.Generic(robot._observe_laser, corruptor=corruptor))
 
     @composer.observable
     def sonar(self):
@@ -544,11 +584,13 @@ class RobotObservables(composer.Observables):
         corrupt = robot.sonar_corruptor
 
         def corruptor(value, random_state):
-            robot.readings.sonar = corrupt(value, random_state)
-            robot.on_sonar(robot.readings.sonar)
-            return robot.readings.sonar
+            ranges = corrupt(value, robot.noise_random_state or random_state)
+            robot.readings.sonar = ranges
+            robot.on_sonar(ranges)
+            return ranges
 
-        return observable.Generic(robot.cast_sonar, corruptor=corruptor)
+        corruptor.fresh_values = True
+        return _fresh(observable.Generic(robot._observe_sonar, corruptor=corruptor))
 
     @composer.observable
     def onboard_camera(self):

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import operator
 
 import dm_env
 import numpy as np
 from dm_control import composer
 from dm_control.composer import environment as composer_environment
+from dm_control.composer.observation import observable as observable_lib
 from dm_control.composer.observation import updater as updater_lib
 from dm_control.rl import control
 
@@ -25,36 +28,71 @@ class _ScheduledUpdater(updater_lib.Updater):
     An observable without delay, buffer or aggregator whose update interval is 1 or a whole number of
     control steps only ever shows the value taken at the end of a control step (for interval 1, that is
     also all dm_control's scheduler evaluates, since the buffer keeps one value). Such observables are
-    evaluated there directly, every ``period`` control steps, and their latest value kept, without the
-    schedule deques and buffers. Every other observable (one a user configures with a delay, a buffer or
-    an odd interval) goes through dm_control's own schedule. The updater also remembers the earliest step
-    at which anything is due, so that the substeps before it cost nothing.
+    evaluated there directly, every ``period`` control steps, in dm_control's order, and their latest value
+    kept, without the schedule deques and buffers. Every other observable (one a user configures with a
+    delay, a buffer or an odd interval) goes through dm_control's own schedule. The updater also remembers
+    the earliest step at which anything is due, so that the substeps before it cost nothing.
+
+    An observable marked ``fresh_values`` (the task's own: each evaluation returns a new float64 array that
+    nothing writes to later), without a corruptor or with one marked the same, is kept without the copy that
+    dm_control makes of every value; one kept across control steps is still copied whenever it is read.
+
+    Values live in one list with a slot per enabled observable; which slots are due at a control step
+    depends only on the control step count modulo the periods' least common multiple, so the due lists are
+    made once per episode, and the observation dicts are assembled from precomputed names and slots.
     """
+
+    #: Longest cycle of due lists precomputed; longer cycles check each observable's period every step.
+    _MAX_CYCLE = 64
 
     def reset(self, physics, random_state):
         super().reset(physics, random_state)
         n = self._physics_steps_per_control_step
-        self._periodic: list[tuple[object, int]] = []  # (enabled, period in control steps)
-        self._scheduled = []
-        self._latest: dict[int, np.ndarray] = {}  # id(enabled) -> latest value of a periodic observable
-        for enabled in self._enabled_list:
+        self._values: list = []  # latest value per slot (periodic observables)
+        self._scheduled: list[tuple[int, object]] = []  # (slot, enabled) on dm_control's schedule
+        periodic: list[tuple[int, object, object, int]] = []  # (slot, callable, dtype, period) in order
+        slots = {}
+        for slot, enabled in enumerate(self._enabled_list):
+            slots[id(enabled)] = slot
             interval = enabled.update_interval
             fast = (isinstance(interval, (int, np.integer)) and (interval == 1 or interval % n == 0)
                     and enabled.delay == updater_lib.DEFAULT_DELAY and enabled.buffer_size == 1
-                    and enabled.observable.aggregator is None and n > 1)
+                    and enabled.observable.aggregator is None and n > 1 and self._strip_singleton_buffer_dim)
             if fast:
-                self._latest[id(enabled)] = enabled.buffer.read(self._step_counter)
-                self._periodic.append((enabled, max(1, int(interval) // n)))
+                self._values.append(enabled.buffer.read(self._step_counter))
+                obs = enabled.observable
+                fn = enabled.observation_callable
+                corruptor = getattr(obs, "corruptor", None)
+                if (getattr(obs, "fresh_values", False) and enabled.buffer.dtype == np.float64
+                        and (corruptor is None or getattr(corruptor, "fresh_values", False))):
+                    if isinstance(obs, observable_lib.Generic) and obs.corruptor is None:
+                        fn = functools.partial(obs._raw_callable, physics)  # dm_control's lambda, one call less
+                    dtype = None  # a new array at every evaluation: no copy
+                else:
+                    dtype = enabled.buffer.dtype
+                periodic.append((slot, fn, dtype, max(1, int(interval) // n)))
             else:
-                self._scheduled.append(enabled)
-        # Values re-evaluated every control step are fresh arrays each time and need no copy when read.
-        self._fresh = {id(e) for e, period in self._periodic if period == 1}
+                self._values.append(None)
+                self._scheduled.append((slot, enabled))
+        self._periodic = periodic
+        # Values re-evaluated at every control step are fresh arrays each time and need no copy when read.
+        self._copy_on_read = [slot for slot, _, _, period in periodic if period > 1]
+        cycle = math.lcm(*(period for *_, period in periodic)) if periodic else 1
+        self._cycle = cycle if cycle <= self._MAX_CYCLE else None
+        if self._cycle is not None:
+            self._due = [[(slot, fn, dtype) for slot, fn, dtype, period in periodic if k % period == 0]
+                         for k in range(cycle)]
+        dicts = self._enabled_structure if self._is_nested else [self._enabled_structure]
+        self._layout = [(type(d), tuple(d), _getter([slots[id(e)] for e in d.values()])) for d in dicts]
         self._control_end = self._step_counter
         self._control_count = 0
         self.next_due = 0
 
     def _refresh_next_due(self) -> None:
-        due = [e.update_schedule[0][0] for e in self._scheduled if e.update_schedule]
+        if self._scheduled:
+            due = [e.update_schedule[0][0] for _, e in self._scheduled if e.update_schedule]
+        else:
+            due = []
         if self._periodic and self._control_end > self._step_counter:
             due.append(self._control_end)
         self.next_due = min(due, default=math.inf)
@@ -64,7 +102,7 @@ class _ScheduledUpdater(updater_lib.Updater):
             raise RuntimeError("`reset` must be called before `before_step`.")
         n = self._physics_steps_per_control_step
         self._control_end = self._step_counter + n
-        for enabled in self._scheduled:  # dm_control's scheduling, unchanged
+        for _, enabled in self._scheduled:  # dm_control's scheduling, unchanged
             if (enabled.update_interval == updater_lib.DEFAULT_UPDATE_INTERVAL
                     and enabled.delay == updater_lib.DEFAULT_DELAY and enabled.buffer_size < n):
                 for i in reversed(range(enabled.buffer_size)):
@@ -86,16 +124,20 @@ class _ScheduledUpdater(updater_lib.Updater):
         counter = self._step_counter
         if counter < self.next_due:
             return
-        for enabled in self._scheduled:
+        for _, enabled in self._scheduled:
             if enabled.update_schedule and enabled.update_schedule[0][0] == counter:
                 timestamp, delay = enabled.update_schedule.popleft()
                 enabled.buffer.insert(timestamp, delay, enabled.observation_callable())
         if counter == self._control_end:
             self._control_count += 1
-            latest, k = self._latest, self._control_count
-            for enabled, period in self._periodic:
-                if k % period == 0:
-                    latest[id(enabled)] = np.array(enabled.observation_callable(), dtype=enabled.buffer.dtype)
+            k, values = self._control_count, self._values
+            if self._cycle is not None:
+                for slot, fn, dtype in self._due[k % self._cycle]:
+                    values[slot] = fn() if dtype is None else np.array(fn(), dtype=dtype)
+            else:
+                for slot, fn, dtype, period in self._periodic:
+                    if k % period == 0:
+                        values[slot] = fn() if dtype is None else np.array(fn(), dtype=dtype)
         self._refresh_next_due()
 
     def advance(self, n: int) -> None:
@@ -109,20 +151,25 @@ class _ScheduledUpdater(updater_lib.Updater):
     def get_observation(self):
         if self._enabled_structure is None:
             raise RuntimeError("`reset` must be called before `observation`.")
-        counter, latest, fresh = self._step_counter, self._latest, self._fresh
-
-        def read(enabled):
-            value = latest.get(id(enabled))
-            if value is not None:  # a fresh array per evaluation (see `update`)
-                return value if id(enabled) in fresh else value.copy()
-            value = enabled.buffer.read(counter)
+        values = list(self._values)
+        for slot in self._copy_on_read:  # kept across control steps: a fresh array per evaluation
+            values[slot] = values[slot].copy()
+        for slot, enabled in self._scheduled:
+            value = enabled.buffer.read(self._step_counter)
             aggregator = enabled.observable.aggregator
-            return aggregator(value) if aggregator else value
-
+            values[slot] = aggregator(value) if aggregator else value
         if self._is_nested:
             return type(self._enabled_structure)(
-                type(d)((name, read(e)) for name, e in d.items()) for d in self._enabled_structure)
-        return type(self._enabled_structure)((name, read(e)) for name, e in self._enabled_structure.items())
+                kind(zip(names, get(values))) for kind, names, get in self._layout)
+        kind, names, get = self._layout[0]
+        return kind(zip(names, get(values)))
+
+
+def _getter(slots: list[int]):
+    """A callable picking ``slots`` from a list, as a tuple (also for zero or one slot)."""
+    if len(slots) > 1:
+        return operator.itemgetter(*slots)
+    return lambda values: tuple(values[s] for s in slots)
 
 
 class BoxPushingEnvironment(composer.Environment):

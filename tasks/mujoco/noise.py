@@ -1,8 +1,10 @@
 """Sensor noise: named presets (frozen settings) and the corruptors that apply them.
 
 Each corruptor has dm_control's corruptor signature ``corruptor(value, random_state) -> value`` and draws all
-of its randomness from the ``random_state`` it is given (never from the global numpy RNG). Per-episode
-quantities (compass and gyro biases) are drawn in ``reset(random_state)``.
+of its randomness from the ``random_state`` it is given (never from the global numpy RNG): a
+``numpy.random.RandomState`` or a ``numpy.random.Generator`` (the task passes a generator seeded from the
+environment's random state at each episode). Per-episode quantities (compass and gyro biases) are drawn in
+``reset(random_state)``.
 
 Sources of the ``realistic`` numbers:
 - encoders: 500 ticks per motor revolution (Pioneer 3 operations manual / Webots guide), times the gear ratio
@@ -158,12 +160,13 @@ class EncoderCorruptor:
         """Wheel angles [rad] (n_wheels,) -> measured wheel angles [rad] (n_wheels,)."""
         if not self._quantize and self._jitter == 0.0:
             return np.array(value, dtype=float)
-        ticks = value / self.resolution
+        ticks = np.divide(value, self.resolution)
         if self._jitter > 0.0:
-            ticks = ticks + random_state.normal(0.0, self._jitter, size=ticks.shape)
+            ticks += random_state.normal(0.0, self._jitter, size=ticks.shape)
         if self._quantize:
-            ticks = np.round(ticks)
-        return ticks * self.resolution
+            np.rint(ticks, out=ticks)  # half to even, as np.round
+        ticks *= self.resolution
+        return ticks
 
 
 def _wrap(angle):
@@ -190,8 +193,14 @@ class CompassCorruptor:
     def __call__(self, value, random_state: np.random.RandomState):
         """True heading(s) [rad] -> measured heading(s) [rad]."""
         noise = random_state.normal(0.0, self._noise_std, size=self._size) if self._noise_std > 0.0 else 0.0
-        out = _wrap(value + self.bias + noise)
-        return float(out) if self._size is None else out
+        if self._size is None:
+            return float(_wrap(value + self.bias + noise))
+        out = np.add(value, self.bias)
+        out += noise
+        out += np.pi  # _wrap, in place
+        np.remainder(out, 2.0 * np.pi, out=out)
+        out -= np.pi
+        return out
 
 
 class VectorCorruptor:
@@ -239,13 +248,20 @@ class RangeCorruptor:
         """True ranges [m] (n,) with ``max_range`` for no return -> measured ranges [m] (n,)."""
         if self._noise_std == 0.0 and self._dropout == 0.0 and self._resolution == 0.0:
             return np.array(value, dtype=float)
+        value = np.asarray(value, dtype=float)
         miss = value >= self.max_range
-        out = value + random_state.normal(0.0, self._noise_std, size=value.shape) if self._noise_std > 0.0 \
-            else np.array(value, dtype=float)
+        if self._noise_std > 0.0:
+            out = random_state.normal(0.0, self._noise_std, size=value.shape)
+            out += value
+        else:
+            out = np.array(value, dtype=float)
         if self._resolution > 0.0:
-            out = np.round(out / self._resolution) * self._resolution
+            out /= self._resolution
+            np.rint(out, out=out)  # half to even, as np.round
+            out *= self._resolution
         if self._dropout > 0.0:
-            miss |= random_state.uniform(size=value.shape) < self._dropout
-        np.clip(out, 0.0, self.max_range, out=out)
-        out[miss] = self.max_range
+            miss |= random_state.random(value.shape) < self._dropout  # uniform in [0, 1)
+        np.minimum(out, self.max_range, out=out)
+        np.maximum(out, 0.0, out=out)
+        np.copyto(out, self.max_range, where=miss)
         return out

@@ -57,33 +57,51 @@ class DeadReckoning:
         self.wheel_radius = float(wheel_radius)
         self.track_width = float(track_width)
         self.compass_gain = float(compass_gain)
-        self.pose = np.zeros(3)
+        # The state in Python floats: scalar arithmetic on three numbers is cheaper than numpy's.
+        self._x = self._y = self._theta = 0.0
         self.distance = 0.0  # total path length driven according to the encoders [m]
-        self._last = np.zeros(2)
+        self._left = self._right = 0.0
+
+    @property
+    def pose(self) -> np.ndarray:
+        """The estimate (x [m], y [m], θ [rad]), a new array at each access."""
+        return np.array([self._x, self._y, self._theta])
+
+    @pose.setter
+    def pose(self, pose) -> None:
+        self._x, self._y, self._theta = (float(v) for v in pose)
 
     def reset(self, pose: np.ndarray, left_angle: float, right_angle: float) -> None:
         """Start from a known pose (x, y, θ) and the current encoder angles [rad]."""
-        self.pose = np.array(pose, dtype=float)
-        self.pose[2] = float(wrap_angle(self.pose[2]))
+        x, y, theta = (float(v) for v in pose)
+        self._x, self._y, self._theta = x, y, _wrap(theta)
         self.distance = 0.0
-        self._last = np.array([left_angle, right_angle], dtype=float)
+        self._left, self._right = float(left_angle), float(right_angle)
 
     def update(self, left_angle: float, right_angle: float, compass: float | None) -> np.ndarray:
         """Integrate new encoder angles [rad] and a compass heading [rad] (None: no compass); return the pose."""
-        d_left = left_angle - self._last[0]
-        d_right = right_angle - self._last[1]
-        self._last[0] = left_angle
-        self._last[1] = right_angle
+        self.advance(float(left_angle), float(right_angle), None if compass is None else float(compass))
+        return self.pose
+
+    def advance(self, left_angle: float, right_angle: float, compass: float | None) -> None:
+        """`update` for Python floats, without building the pose array."""
+        d_left = left_angle - self._left
+        d_right = right_angle - self._right
+        self._left = left_angle
+        self._right = right_angle
         r = self.wheel_radius
-        ds = 0.5 * r * float(d_right + d_left)
-        theta_prev = float(self.pose[2])
-        theta = theta_prev + r * float(d_right - d_left) / self.track_width
+        ds = 0.5 * r * (d_right + d_left)
+        theta_prev = self._theta
+        theta = theta_prev + r * (d_right - d_left) / self.track_width
         if compass is not None and self.compass_gain > 0.0:
-            theta += self.compass_gain * _wrap(float(compass) - theta)
+            theta += self.compass_gain * _wrap(compass - theta)
         theta = _wrap(theta)
         theta_mid = theta_prev + 0.5 * _wrap(theta - theta_prev)
-        self.pose[0] += ds * math.cos(theta_mid)
-        self.pose[1] += ds * math.sin(theta_mid)
-        self.pose[2] = theta
+        self._x += ds * math.cos(theta_mid)
+        self._y += ds * math.sin(theta_mid)
+        self._theta = theta
         self.distance += abs(ds)
-        return self.pose
+
+    def state(self) -> tuple[float, float, float]:
+        """The estimate (x, y, θ) as Python floats."""
+        return self._x, self._y, self._theta

@@ -4,8 +4,18 @@ A scan is cast only when the task asks for it (at the sensing rate), instead of 
 ``rangefinder`` sensors: hundreds of rays every physics step would dominate the step cost.
 
 The robot's own geoms are left out of every cast. ``mj_multiRay`` takes one excluded body and a geom-group
-mask; a robot is several bodies (base, wheels, caster), so during its cast the caster moves its own geoms into
-a group that the mask leaves out and restores them afterwards (two small index writes into ``model.geom_group``).
+mask; a robot is several bodies (base, wheels, caster), so its geoms are told apart by geom group:
+
+- With a ``RayScene`` (what the task uses), rays are cast in a small model of their own that holds only the
+  ray-visible geoms of the world, copied from the compiled model with their types and sizes, all in its
+  world body, with each robot's geoms in a geom group of their own. Before a cast the scene copies the geoms'
+  current world poses from the simulation (two array copies), and a robot's cast masks out its own group.
+  ``mj_multiRay`` loops over every body and geom of the model it is given, for every ray; the scene has one
+  body and only the geoms rays can hit, which about halves the cost of a scan, and the ranges are the same
+  (the same ray-geom intersections on the same poses).
+- Without a scene, the rays are cast in the compiled model itself, and during a cast the caster moves the
+  robot's own geoms into a group that the mask leaves out and restores them afterwards (two small index
+  writes into ``model.geom_group``).
 """
 
 from __future__ import annotations
@@ -18,13 +28,21 @@ import numpy as np
 
 from sqkf.errors import ConfigError
 
-__all__ = ["fan_directions", "RayCaster", "LASER_FOV", "HIDDEN_GROUP"]
+__all__ = ["fan_directions", "RayCaster", "RayScene", "LASER_FOV", "HIDDEN_GROUP"]
 
 #: Field of view of the SICK LMS-2xx scan on the Pioneers [rad].
 LASER_FOV = math.pi
 
 #: Geom group that no cast sees. Geoms of the casting robot sit here during its cast.
 HIDDEN_GROUP = 5
+
+_NGROUP = mujoco.mjNGROUP
+#: Geom types a ``RayScene`` can copy (their ray intersection needs nothing beyond type, size and pose).
+_PRIMITIVES = {int(t) for t in (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_SPHERE,
+                                mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                                mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_BOX)}
+#: Half-size of the bounding box given to the scene's world body [m]: every geom lies inside it.
+_SCENE_EXTENT = 1e6
 
 
 def fan_directions(n: int, fov: float, center: float = 0.0) -> np.ndarray:
@@ -36,6 +54,98 @@ def fan_directions(n: int, fov: float, center: float = 0.0) -> np.ndarray:
         raise ConfigError(f"a ray fan needs at least 1 ray, got {n}")
     angles = np.array([center]) if n == 1 else center + np.linspace(-fov / 2.0, fov / 2.0, n)
     return np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
+
+
+class RayScene:
+    """The ray-visible geoms of a compiled model, copied into a model of their own for fast casts.
+
+    Build it with ``RayScene.build``, which returns None where the scene cannot stand in for the model
+    (a visible geom that is not a primitive, such as a mesh or a height field).
+
+    Args:
+        model: The compiled model.
+        visible_groups: Geom groups the rays can hit.
+        owners: Per sensor-carrying robot, the ids of its geoms (hidden from its own casts).
+    """
+
+    def __init__(self, model: mujoco.MjModel, visible_groups: Sequence[int], owners: Sequence[Sequence[int]]):
+        self.visible_groups = tuple(int(g) for g in visible_groups)
+        source = np.flatnonzero(np.isin(model.geom_group, self.visible_groups))
+        if not np.all(np.isin(model.geom_type[source], list(_PRIMITIVES))):
+            raise ConfigError("a RayScene copies primitive geoms only (no meshes, height fields or SDFs)")
+        #: Geom id in the compiled model of each scene geom.
+        self.source = source.astype(np.int32)
+        # Scene geom groups: 0 for geoms no robot owns, 1.. for each robot's own geoms (while groups last).
+        self.own_groups = len(owners) <= _NGROUP - 1
+        groups = np.zeros(len(source), dtype=int)
+        index = {int(g): k for k, g in enumerate(source)}
+        self._owned: list[np.ndarray] = []
+        for k, own in enumerate(owners):
+            members = np.array(sorted(index[int(g)] for g in own if int(g) in index), dtype=int)
+            self._owned.append(members)
+            if self.own_groups:
+                groups[members] = k + 1
+        names = {int(t): mujoco.mjtGeom(t).name[len("mjGEOM_"):].lower() for t in _PRIMITIVES}
+        geoms = "".join(f'<geom type="{names[int(t)]}" size="1 1 1" group="{g}"/>'
+                        for t, g in zip(model.geom_type[source], groups))
+        self.model = mujoco.MjModel.from_xml_string(f"<mujoco><worldbody>{geoms}</worldbody></mujoco>")
+        m = self.model
+        # Exact copies of what the intersections use; the poses come from the simulation at every cast.
+        m.geom_size[:] = model.geom_size[source]
+        m.geom_aabb[:] = model.geom_aabb[source]
+        m.geom_rbound[:] = model.geom_rbound[source]
+        # The world body's bounding volume must hold the geoms wherever they move.
+        m.bvh_aabb[:] = [0.0, 0.0, 0.0, _SCENE_EXTENT, _SCENE_EXTENT, _SCENE_EXTENT]
+        self.data = mujoco.MjData(m)
+        self._xpos = self.data.geom_xpos
+        self._xmat = self.data.geom_xmat
+        self._views_of: tuple[int, int] | None = None
+        self._synced_key = None
+
+    @classmethod
+    def build(cls, model: mujoco.MjModel, visible_groups: Sequence[int],
+              owners: Sequence[Sequence[int]]) -> RayScene | None:
+        """A scene for ``model``, or None where some visible geom is not a primitive."""
+        visible = np.isin(model.geom_group, [int(g) for g in visible_groups])
+        if not np.all(np.isin(model.geom_type[visible], list(_PRIMITIVES))):
+            return None
+        return cls(model, visible_groups, owners)
+
+    def mask(self, owner: int | None) -> np.ndarray:
+        """The geom-group mask of a cast by robot ``owner`` (None: a sensor no robot carries)."""
+        mask = np.zeros(_NGROUP, dtype=np.uint8)
+        mask[0] = 1
+        if self.own_groups:
+            mask[1:1 + len(self._owned)] = 1
+            if owner is not None:
+                mask[1 + owner] = 0
+        return mask
+
+    def owned(self, owner: int | None) -> np.ndarray:
+        """Scene geoms of ``owner`` that its casts must hide by hand (none where owners have groups)."""
+        if owner is None or self.own_groups:
+            return np.zeros(0, dtype=int)
+        return self._owned[owner]
+
+    def sync(self, data: mujoco.MjData, key=None) -> None:
+        """Copy the current world poses of the scene's geoms from the simulation.
+
+        With a ``key`` (the caller's name for the simulation state, such as its time), nothing is copied when
+        the last sync had the same key; ``invalidate`` forgets it.
+        """
+        if key is not None and key == self._synced_key and self._views_of == (id(data),):
+            return
+        if self._views_of != (id(data),):
+            self._views_of = (id(data),)
+            self._data_xpos = data.geom_xpos
+            self._data_xmat = data.geom_xmat
+        self._data_xpos.take(self.source, axis=0, out=self._xpos)
+        self._data_xmat.take(self.source, axis=0, out=self._xmat)
+        self._synced_key = key
+
+    def invalidate(self) -> None:
+        """Make the next sync copy the poses whatever its key (after the state changed in place)."""
+        self._synced_key = None
 
 
 class RayCaster:
@@ -58,6 +168,10 @@ class RayCaster:
         own_geom_ids: Geoms of the casting robot, hidden during the cast.
         visible_groups: Geom groups the rays can hit (collision geoms of the box, obstacles, walls and
             other robots).
+        scene: Optional ``RayScene`` of ``model`` to cast in (same visible groups).
+        owner: The casting robot's index among the scene's owners (its geoms are then ``own_geom_ids``).
+        origin_site: Optional site at ``origin`` on ``body_id``: its world position (``data.site_xpos``,
+            which the kinematics computes anyway) is then the rays' origin.
     """
 
     def __init__(
@@ -70,11 +184,16 @@ class RayCaster:
         max_range: float,
         own_geom_ids: Sequence[int],
         visible_groups: Sequence[int],
+        scene: RayScene | None = None,
+        owner: int | None = None,
+        origin_site: int | None = None,
     ):
         if not (math.isfinite(max_range) and max_range > 0.0):
             raise ConfigError(f"range finder max_range must be a finite number > 0 [m], got {max_range!r}")
         if HIDDEN_GROUP in visible_groups:
             raise ConfigError(f"geom group {HIDDEN_GROUP} is reserved for hiding the casting robot")
+        if scene is not None and scene.visible_groups != tuple(int(g) for g in visible_groups):
+            raise ConfigError("a RayCaster's scene must show the caster's visible groups")
         self._body = int(body_id)
         self._origin = np.asarray(origin, dtype=float)
         self._directions = np.ascontiguousarray(directions, dtype=float)  # (n, 3), body frame
@@ -82,39 +201,76 @@ class RayCaster:
         self._offsets = np.zeros(self.n_rays) if offsets is None else np.asarray(offsets, dtype=float)
         self.max_range = float(max_range)
         self._cutoff = self.max_range + max(0.0, float(self._offsets.max(initial=0.0)))
-        self._own = np.asarray(own_geom_ids, dtype=int)
-        self._own_groups = model.geom_group[self._own].copy()
-        self._geomgroup = np.zeros(6, dtype=np.uint8)
-        self._geomgroup[list(visible_groups)] = 1
+        self._scene = scene
+        self._origin_site = origin_site
+        self._no_offsets = not np.any(self._offsets)
+        if scene is None:
+            self._own = np.asarray(own_geom_ids, dtype=int)
+            self._own_groups = model.geom_group[self._own].copy()
+            self._geomgroup = np.zeros(_NGROUP, dtype=np.uint8)
+            self._geomgroup[list(visible_groups)] = 1
+        else:
+            self._own = scene.owned(owner)
+            self._own_groups = scene.model.geom_group[self._own].copy()
+            self._geomgroup = scene.mask(owner)
         self._vec = np.zeros((self.n_rays, 3))
+        self._flat_vec = self._vec.reshape(-1)
         self._dist = np.zeros(self.n_rays)
-        self.geom_ids = np.zeros(self.n_rays, dtype=np.int32)  # hit geom per ray of the last cast, -1 none
+        self._hit = np.full(self.n_rays, -1, dtype=np.int32)  # geom per ray in the cast model, -1 none
+        self._geom_ids: np.ndarray | None = None
         self._views_of: tuple[int, int] | None = None
 
     def _views(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         # Views into the model and data arrays, made once: attribute access on MjData costs a wrapper each.
         self._views_of = (id(model), id(data))
         self._xpos = data.xpos[self._body]
-        self._xmat = data.xmat[self._body].reshape(3, 3)
-        self._geom_group = model.geom_group
-        self._flat_vec = self._vec.reshape(-1)
+        self._rot_t = data.xmat[self._body].reshape(3, 3).T
+        self._site_xpos = None if self._origin_site is None else data.site_xpos[self._origin_site]
+        if self._scene is None:
+            self._cast_model, self._cast_data = model, data
+        else:
+            self._cast_model, self._cast_data = self._scene.model, self._scene.data
+        self._geom_group = self._cast_model.geom_group
 
-    def cast(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-        """True ranges (n,) [m]; ``max_range`` where a ray hits nothing within ``max_range``."""
+    @property
+    def geom_ids(self) -> np.ndarray:
+        """Hit geom per ray of the last cast (ids in the compiled model), -1 where nothing is hit in range."""
+        if self._geom_ids is None:
+            miss = (self._hit < 0) | (self._dist - self._offsets >= self.max_range)
+            ids = self._hit if self._scene is None else self._scene.source[np.maximum(self._hit, 0)]
+            self._geom_ids = np.where(miss, -1, ids).astype(np.int32)
+        return self._geom_ids
+
+    def cast(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
+        """True ranges (n,) [m]; ``max_range`` where a ray hits nothing within ``max_range``.
+
+        ``sync_key`` is passed to the scene's ``RayScene.sync`` (None: copy the poses)."""
         if self._views_of != (id(model), id(data)):
             self._views(model, data)
-        rot = self._xmat
-        pnt = self._xpos + rot @ self._origin
-        np.matmul(self._directions, rot.T, out=self._vec)
-        groups = self._geom_group
-        groups[self._own] = HIDDEN_GROUP
+        rot_t = self._rot_t
+        if self._site_xpos is None:
+            pnt = self._origin @ rot_t
+            pnt += self._xpos
+        else:
+            pnt = self._site_xpos
+        np.matmul(self._directions, rot_t, out=self._vec)
+        if self._scene is not None:
+            self._scene.sync(data, sync_key)
+        own = self._own
+        if len(own):
+            self._geom_group[own] = HIDDEN_GROUP
         try:
-            mujoco.mj_multiRay(model, data, pnt, self._flat_vec, self._geomgroup, 1, -1,
-                               self.geom_ids, self._dist, None, self.n_rays, self._cutoff)
+            mujoco.mj_multiRay(self._cast_model, self._cast_data, pnt, self._flat_vec, self._geomgroup, 1, -1,
+                               self._hit, self._dist, None, self.n_rays, self._cutoff)
         finally:
-            groups[self._own] = self._own_groups
-        ranges = self._dist - self._offsets
-        miss = (self.geom_ids < 0) | (ranges >= self.max_range)
-        self.geom_ids[miss] = -1
-        ranges[miss] = self.max_range
+            if len(own):
+                self._geom_group[own] = self._own_groups
+        self._geom_ids = None
+        dist = self._dist
+        if self._no_offsets:  # hits lie at distances >= 0
+            ranges = np.where(dist < 0.0, self.max_range, dist)
+            return np.minimum(ranges, self.max_range, out=ranges)
+        ranges = dist - self._offsets
+        np.copyto(ranges, self.max_range, where=dist < 0.0)
+        np.minimum(ranges, self.max_range, out=ranges)
         return np.maximum(ranges, 0.0, out=ranges)

@@ -68,11 +68,16 @@ class WheelSlipGauge:
 class TeamSlipGauge:
     """`WheelSlipGauge` for all wheels of a team at once.
 
+    Per call: one gather from ``qvel`` (the bases' linear and angular velocities and the wheel rates), one from
+    ``xmat`` (the bases' headings), and one constant matrix product that maps the robots' forward speeds,
+    angular velocities and wheel rates to every wheel's rim and ground speed.
+
     Args:
         gauges: One ``WheelSlipGauge`` per robot.
     """
 
     def __init__(self, gauges):
+        n = len(gauges)
         self._bases = np.array([g._base for g in gauges])
         self._lin = np.array([np.arange(g._lin.start, g._lin.stop) for g in gauges])  # (n_robots, 3)
         self._ang = np.array([np.arange(g._ang.start, g._ang.stop) for g in gauges])
@@ -85,13 +90,61 @@ class TeamSlipGauge:
         bounds = np.concatenate([[0], np.cumsum([len(g._wheels) for g in gauges])])
         #: Each robot's slice of the team's wheel arrays.
         self.slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        w = len(self._wheels)
+        # State vector x = [forward speeds (n), linear velocities (3n), angular velocities (3n), wheel rates (w)];
+        # everything but the forward speeds is gathered from qvel in one index operation.
+        self._qvel_adr = np.concatenate([self._lin.reshape(-1), self._ang.reshape(-1), self._wheels])
+        self._x = np.zeros(n + 6 * n + w)
+        self._x_speed = self._x[:n]
+        self._x_qvel = self._x[n:]
+        self._x_lin = self._x[n:4 * n].reshape(n, 3)
+        self._heading = np.zeros((n, 3))
+        self._heading_flat = self._heading.reshape(-1)
+        self._xmat_adr = (9 * self._bases[:, None] + np.array([0, 3, 6])).reshape(-1)  # base x axes
+        # (2, w, len(x)): rim speed = scale * wheel rate; ground speed = forward speed + ω_y p_z − ω_z p_y.
+        m = np.zeros((2, w, len(self._x)))
+        k = np.arange(w)
+        m[0, k, 7 * n + k] = self._rim_scale
+        m[1, k, self._robot] = 1.0
+        m[1, k, 4 * n + 3 * self._robot + 1] = self._pz
+        m[1, k, 4 * n + 3 * self._robot + 2] = -self._py
+        self._map = m.reshape(2 * w, len(self._x))
+        self._w = w
+        self._wheel_terms = list(zip(self._robot.tolist(), self._pz.tolist(), self._py.tolist()))
+        self._rim_list = self._rim_scale.tolist()
+        self._views_of: int | None = None
+
+    def _views(self, data) -> None:
+        self._views_of = id(data)
+        self._qvel = data.qvel
+        self._xmat = data.xmat.reshape(-1)
+
+    def rim_ground(self, data) -> np.ndarray:
+        """Rim speeds (row 0) and wheel-centre ground speeds along the heading (row 1) of every wheel
+        (2, n_wheels) [m/s]."""
+        if self._views_of != id(data):
+            self._views(data)
+        self._qvel.take(self._qvel_adr, out=self._x_qvel)
+        self._xmat.take(self._xmat_adr, out=self._heading_flat)
+        heading = self._heading
+        heading *= self._x_lin
+        np.add.reduce(heading, axis=1, out=self._x_speed)
+        return (self._map @ self._x).reshape(2, self._w)
 
     def speeds(self, data) -> tuple[np.ndarray, np.ndarray]:
         """Rim speeds and wheel-centre ground speeds along the heading of every wheel (n_wheels,) [m/s]."""
-        qvel = data.qvel
-        heading = data.xmat[self._bases][:, [0, 3, 6]]  # base x axes in world coordinates (n_robots, 3)
-        v_base = np.einsum("ij,ij->i", heading, qvel[self._lin])
-        omega = qvel[self._ang]
-        r = self._robot
-        ground = v_base[r] + omega[r, 1] * self._pz - omega[r, 2] * self._py
-        return self._rim_scale * qvel[self._wheels], ground
+        rim, ground = self.rim_ground(data)
+        return rim, ground
+
+    def speed_lists(self, data) -> tuple[list[float], list[float]]:
+        """`speeds` in Python floats (two gathers, then scalar arithmetic: cheaper for a few wheels)."""
+        if self._views_of != id(data):
+            self._views(data)
+        q = self._qvel.take(self._qvel_adr).tolist()  # lin (3n), ang (3n), wheel rates (w)
+        h = self._xmat.take(self._xmat_adr).tolist()  # base x axes (3n)
+        n = len(self._bases)
+        forward = [h[3 * i] * q[3 * i] + h[3 * i + 1] * q[3 * i + 1] + h[3 * i + 2] * q[3 * i + 2] for i in range(n)]
+        ang = q[3 * n:6 * n]
+        ground = [forward[r] + ang[3 * r + 1] * pz - ang[3 * r + 2] * py for r, pz, py in self._wheel_terms]
+        rim = [s * v for s, v in zip(self._rim_list, q[6 * n:])]
+        return rim, ground

@@ -19,10 +19,15 @@ Episode end            the box centre within ``goal_radius`` of the goal, or the
 Lifecycle: ``initialize_episode`` draws everything with the environment's ``random_state`` through
 ``dm_control.composer.variation`` distributions and writes it into the compiled model (no recompilation).
 ``before_step`` writes the wheel commands; ``after_step`` samples the proprioceptive sensors of all robots
-through their corruptors (``proprioception``; one reading that the observation, the dead reckoning and the
-messages all use), updates each robot's dead reckoning, measures the wheel slip and exchanges the robots'
-messages. The laser and sonar are observables with corruptors, cast at their update interval (the sensing
-rate). Nothing runs per physics substep.
+(``proprioception``; one reading that the observation, the dead reckoning and the messages all use), updates
+each robot's dead reckoning, measures the wheel slip and exchanges the robots' messages. The laser and sonar
+are observables with corruptors, cast at their update interval (the sensing rate) in a ray scene of their
+own (``ranging.RayScene``). Nothing runs per physics substep.
+
+The per-reading sensor noise is drawn from a ``numpy.random.Generator`` seeded from the environment's random
+state at each episode start, so the environment's seed still determines everything. The per-step work is
+written for a small team: scalar arithmetic in Python floats and few, batched numpy calls, since each numpy
+call costs microseconds on arrays of a few numbers (``analysis.benchmarks.mujoco_task`` measures it).
 """
 
 from __future__ import annotations
@@ -36,12 +41,12 @@ from dm_control.composer.variation import distributions
 from dm_env import specs
 
 from sqkf.errors import ConfigError
-from tasks.mujoco import calibration, entities
+from tasks.mujoco import calibration, entities, ranging
 from tasks.mujoco.comms import CommunicationChannel
 from tasks.mujoco.config import MujocoTaskConfig
 from tasks.mujoco.odometry import DeadReckoning, wrap_angle
 from tasks.mujoco.proprioception import Proprioception
-from tasks.mujoco.slip import TeamSlipGauge, WheelSlipGauge, slip_ratio
+from tasks.mujoco.slip import V_MIN, TeamSlipGauge, WheelSlipGauge
 
 __all__ = ["BoxPushing"]
 
@@ -131,6 +136,7 @@ class BoxPushing(composer.Task):
         self.team_slip: TeamSlipGauge | None = None
         self.proprioception: Proprioception | None = None
         self._box_body = self._box_geom = self._goal_body = self._goal_mocap = -1
+        self.ray_scene: ranging.RayScene | None = None
         self._obstacle_bodies = self._obstacle_frame_bodies = np.zeros(0, dtype=int)
         self._wheel_geoms = np.zeros(0, dtype=int)
         self._front_extent: list[float] = []
@@ -138,17 +144,22 @@ class BoxPushing(composer.Task):
         #: obstacles (list of (kind, x, y, radius)), goal (x, y), pushing_locations (one per robot).
         self.episode_parameters: dict = {}
         n_wheels = sum(len(rb.WHEELS) for rb in self.robots)
-        self._slip_sum = np.zeros(n_wheels)  # over all wheels of all robots, in robot order
-        self._slip_abs_sum = np.zeros(n_wheels)
-        self._slip_count = np.zeros(n_wheels)
+        self._slip_sum = [0.0] * n_wheels  # over all wheels of all robots, in robot order
+        self._slip_abs_sum = [0.0] * n_wheels
+        self._slip_count = [0.0] * n_wheels
         for i, robot in enumerate(self.robots):
             robot.on_laser = functools.partial(self._on_laser, i)
             robot.on_sonar = functools.partial(self._on_sonar, i)
         self._goal = np.zeros(2)
+        self._goal_point = (0.0, 0.0)
         self._box_distance = 0.0
         self._at_goal = False
         self._reward = 0.0
         self._nominal: dict[str, np.ndarray] = {}
+        self._estimate_states = [(0.0, 0.0, 0.0)] * n  # the latest pose estimates
+        #: Source of the per-reading sensor noise (encoders, compass, IMU, laser, sonar), seeded from the
+        #: environment's random state at each episode start.
+        self.noise_random_state: np.random.Generator | None = None
 
     # --- composer plumbing ---------------------------------------------------------------------------------
 
@@ -181,6 +192,12 @@ class BoxPushing(composer.Task):
         m = physics.model.ptr
         for robot in self.robots:
             robot.bind_physics(physics)
+        #: The ray-visible geoms in a model of their own, for fast laser and sonar casts (None: cast in the
+        #: compiled model, where some visible geom is not a primitive).
+        self.ray_scene = ranging.RayScene.build(m, [entities.RAY_GROUP], [rb.own_geom_ids for rb in self.robots])
+        if self.ray_scene is not None:
+            for i, robot in enumerate(self.robots):
+                robot.use_ray_scene(self.ray_scene, i)
         self._box_body = int(physics.bind(self.box.body).element_id)
         self._box_geom = int(physics.bind(self.box.geom).element_id)
         self._goal_body = int(m.body(self._arena.goal.full_identifier).id)
@@ -205,6 +222,23 @@ class BoxPushing(composer.Task):
             "forcerange": [m.actuator_forcerange[rb.actuator_ids].copy() for rb in self.robots],
         }
         self._front_extent = [self._front(rb) for rb in self.robots]
+        # All robots' wheel actuators and, per actuator, the index of its command in the joined actions.
+        self._action_ctrl_ids = np.concatenate([rb.actuator_ids for rb in self.robots])
+        self._action_ctrl_map = np.concatenate([rb._ctrl_map + 2 * i for i, rb in enumerate(self.robots)])
+        self._readings = [rb.readings for rb in self.robots]
+        # Layout of a control step's readings in one array (``_sense``): encoders, compass, IMU (gyro and
+        # accelerometer per robot), wheel slip, pose estimates; per robot, the slices of its readings.
+        n, w = len(self.robots), sum(len(rb.WHEELS) for rb in self.robots)
+        compass0, imu0 = w, w + n
+        slip0 = imu0 + 6 * n
+        pose0 = slip0 + w
+        self._pose_block = slice(pose0, pose0 + 3 * n)
+        self._layout = []
+        for i, sl in enumerate(self.team_slip.slices):
+            self._layout.append((
+                sl, slice(compass0 + i, compass0 + i + 1), slice(imu0 + 6 * i, imu0 + 6 * i + 3),
+                slice(imu0 + 6 * i + 3, imu0 + 6 * i + 6), slice(slip0 + sl.start, slip0 + sl.stop),
+                slice(pose0 + 3 * i, pose0 + 3 * i + 3)))
 
     @staticmethod
     def _front(robot: entities.Robot) -> float:
@@ -248,6 +282,7 @@ class BoxPushing(composer.Task):
         self.box.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
         data.mocap_pos[self._goal_mocap] = [goal[0], goal[1], 0.0]
         self._goal = goal
+        self._goal_point = (float(goal[0]), float(goal[1]))
 
         # Robots facing distinct random pushing locations.
         locations = random_state.choice(len(d.pushing_locations), size=len(self.robots), replace=False)
@@ -279,12 +314,20 @@ class BoxPushing(composer.Task):
             rb.readings.laser = np.full(rb.sensing.laser_beams, rb.sensing.laser_max_range)
             rb.readings.sonar = np.full(rb.N_SONAR, rb.sensing.sonar_max_range)
         self.proprioception.reset(random_state)
+        # The per-reading sensor noise comes from a generator seeded here from the environment's random
+        # state (the only randomness source): numpy's Generator draws normals several times faster than
+        # the legacy RandomState, and a scan draws hundreds of them.
+        self.noise_random_state = np.random.Generator(np.random.PCG64(random_state.randint(2**32, size=4)))
+        for rb in self.robots:
+            rb.noise_random_state = self.noise_random_state
         self._messages[:] = self.config.sensing.sonar_max_range
         self._messages[:, 3:3 + self.config.sensing.laser_beams] = self.config.sensing.laser_max_range
         self.channel.reset()
         self._restart_estimates(physics)
         self._sense(physics, random_state, integrate=False)
         self._reward = 0.0
+        if self.ray_scene is not None:
+            self.ray_scene.invalidate()  # a new episode may start at the time the last one started
 
     def _place_obstacles(self, physics, random_state, box_xy, goal, robot_xy) -> list:
         m = physics.model.ptr
@@ -375,10 +418,13 @@ class BoxPushing(composer.Task):
             self.episode_parameters["obstacles"] = placed
         if goal is not None:
             self._goal = np.array(goal, dtype=float)
+            self._goal_point = (float(self._goal[0]), float(self._goal[1]))
             data.mocap_pos[self._goal_mocap] = [goal[0], goal[1], 0.0]
             for rb in self.robots:
                 rb.readings.goal_position = self._goal.copy()
         physics.forward()
+        if self.ray_scene is not None:
+            self.ray_scene.invalidate()
         self._restart_estimates(physics)
 
     def _restart_estimates(self, physics) -> None:
@@ -387,10 +433,10 @@ class BoxPushing(composer.Task):
             enc = data.qpos[rb.wheel_qpos_adr]
             left, right = rb.side_weights @ enc
             self.odometry[i].reset(rb.true_pose(physics), left, right)
-            rb.readings.pose_estimate = self.odometry[i].pose.copy()
-        self._slip_sum[:] = 0.0
-        self._slip_abs_sum[:] = 0.0
-        self._slip_count[:] = 0.0
+            rb.readings.pose_estimate = self.odometry[i].pose
+        self._estimate_states = [tuple(rb.readings.pose_estimate.tolist()) for rb in self.robots]
+        for acc in (self._slip_sum, self._slip_abs_sum, self._slip_count):
+            acc[:] = [0.0] * len(acc)
         self._box_distance = self._distance_to_goal(physics)
         self._at_goal = self._box_distance <= self.config.definition.goal_radius
 
@@ -398,8 +444,13 @@ class BoxPushing(composer.Task):
 
     def before_step(self, physics, action, random_state):
         del random_state
-        for robot, a in zip(self.robots, action):
-            robot.apply_action(physics, a)
+        commands = [np.asarray(a, dtype=float) for a in action]
+        if len(commands) == len(self.robots) and all(c.shape == (2,) for c in commands):
+            # All robots' commands in one write.
+            physics.data.ptr.ctrl[self._action_ctrl_ids] = np.concatenate(commands)[self._action_ctrl_map]
+        else:
+            for robot, a in zip(self.robots, action):
+                robot.apply_action(physics, a)
 
     def after_step(self, physics, random_state):
         self._sense(physics, random_state, integrate=True)
@@ -409,42 +460,50 @@ class BoxPushing(composer.Task):
         self._box_distance = distance
 
     def _sense(self, physics, random_state, integrate: bool) -> None:
+        """One control step's proprioception, slip, dead reckoning and messages of all robots.
+
+        The arithmetic runs on Python floats (a few dozen numbers for the team), and every reading of the
+        step lands in one new array, of which each robot's readings are views.
+        """
         data = physics.data.ptr
-        reading = self.proprioception.sample(data, random_state)
-        rim, ground = self.team_slip.speeds(data)
-        slip = slip_ratio(rim, ground)
-        if integrate:
-            moving = np.maximum(np.abs(rim), np.abs(ground)) > 0.05
-            self._slip_sum += np.where(moving, slip, 0.0)
-            self._slip_abs_sum += np.where(moving, np.abs(slip), 0.0)
-            self._slip_count += moving
-        ground_truth = self.config.localization == "ground_truth"
-        poses = self._messages[:, :3]
-        for i, rb in enumerate(self.robots):
-            rd = rb.readings
-            rd.encoders = reading.encoders[i]
-            rd.compass = reading.compass[i:i + 1]
-            rd.gyro = reading.gyro[i]
-            rd.accelerometer = reading.accelerometer[i]
-            rd.wheel_slip = slip[self.team_slip.slices[i]]
-            if ground_truth:
-                rd.pose_estimate = rb.true_pose(physics)
-            else:
-                odo = self.odometry[i]
+        encoders, headings, imu, sides = self.proprioception.read(data, self.noise_random_state or random_state)
+        rim, ground = self.team_slip.speed_lists(data)
+        slip = []
+        sums, abs_sums, counts = self._slip_sum, self._slip_abs_sum, self._slip_count
+        for k, (r, g) in enumerate(zip(rim, ground)):
+            fastest = max(abs(r), abs(g))
+            ratio = (r - g) / max(fastest, V_MIN)  # slip_ratio
+            slip.append(ratio)
+            if integrate and fastest > 0.05:  # the wheel moved
+                sums[k] += ratio
+                abs_sums[k] += abs(ratio)
+                counts[k] += 1.0
+        if self.config.localization == "ground_truth":
+            states = [tuple(p) for p in self.true_poses(physics).tolist()]
+        else:
+            states = []
+            for odo, (left, right), heading in zip(self.odometry, sides, headings):
                 if integrate:
-                    left, right = reading.sides[i]
-                    odo.update(left, right, reading.compass[i])
-                rd.pose_estimate = odo.pose.copy()
-            poses[i] = rd.pose_estimate
-        self.channel.exchange(self._messages, random_state)
-        inbox, age = self.channel.all_peers()
+                    odo.advance(left, right, heading)
+                states.append(odo.state())
+        self._estimate_states = states
+        poses = [v for state in states for v in state]
+        values = np.array(encoders + headings + imu + slip + poses)
+        self._messages[:, :3] = values[self._pose_block].reshape(-1, 3)
+        inbox, age = self.channel.exchange_all(self._messages, random_state)
         nb = self.config.sensing.laser_beams
-        for i, rb in enumerate(self.robots):
-            rd = rb.readings
-            rd.peer_pose_estimates = inbox[i, :, :3]
+        peer_poses, peer_laser, peer_sonar = inbox[:, :, :3], inbox[:, :, 3:3 + nb], inbox[:, :, 3 + nb:]
+        for i, (rd, (enc, compass, gyro, accel, wheel_slip, pose)) in enumerate(zip(self._readings, self._layout)):
+            rd.encoders = values[enc]
+            rd.compass = values[compass]
+            rd.gyro = values[gyro]
+            rd.accelerometer = values[accel]
+            rd.wheel_slip = values[wheel_slip]
+            rd.pose_estimate = values[pose]
+            rd.peer_pose_estimates = peer_poses[i]
             rd.peer_message_age = age[i]
-            rd.peer_laser = inbox[i, :, 3:3 + nb]
-            rd.peer_sonar = inbox[i, :, 3 + nb:]
+            rd.peer_laser = peer_laser[i]
+            rd.peer_sonar = peer_sonar[i]
 
     def _on_laser(self, index: int, ranges: np.ndarray) -> None:
         """A new laser scan of robot ``index``: it goes into the robot's next message."""
@@ -455,7 +514,9 @@ class BoxPushing(composer.Task):
         self._messages[index, start:start + len(ranges)] = ranges
 
     def _distance_to_goal(self, physics) -> float:
-        return float(np.linalg.norm(physics.data.ptr.xpos[self._box_body, :2] - self._goal))
+        x, y = physics.data.ptr.xpos[self._box_body, :2].tolist()
+        gx, gy = self._goal_point
+        return math.hypot(x - gx, y - gy)
 
     def get_reward(self, physics):
         del physics
@@ -489,8 +550,7 @@ class BoxPushing(composer.Task):
 
     def pose_errors(self, physics) -> np.ndarray:
         """Dead-reckoning errors (n_robots, 3): position error x, y [m] and heading error [rad]."""
-        est = np.array([rb.readings.pose_estimate for rb in self.robots])
-        err = est - self.true_poses(physics)
+        err = np.array(self._estimate_states) - self.true_poses(physics)
         err[:, 2] = wrap_angle(err[:, 2])
         return err
 
@@ -503,7 +563,8 @@ class BoxPushing(composer.Task):
         in which the wheel moved (rim or ground speed above 5 cm/s)."""
         out = []
         splits = self.team_slip.splits
-        for s, a, n in zip(*(np.split(x, splits) for x in (self._slip_sum, self._slip_abs_sum, self._slip_count))):
+        stats = (np.array(x) for x in (self._slip_sum, self._slip_abs_sum, self._slip_count))
+        for s, a, n in zip(*(np.split(x, splits) for x in stats)):
             k = np.maximum(n, 1.0)
             out.append({"mean": s / k, "mean_abs": a / k, "steps": n.copy()})
         return out

@@ -211,3 +211,24 @@ def test_seed_may_be_a_generator():
         env.reset()
         qpos.append(env.physics.data.qpos.copy())
     np.testing.assert_array_equal(qpos[0], qpos[1])
+
+
+def test_observations_are_independent_arrays():
+    """Observations handed out without a copy still belong to the caller alone: writing into them changes
+    neither later observations nor the task's own state."""
+    env = scripted_env("realistic")
+    zero = [np.zeros(2)] * 3
+    env.step(zero)
+    first = env.step(zero).observation  # a scan step (laser every second control step)
+    errors = env.task.pose_errors(env.physics).copy()
+    kept = {key: np.array(first[1][key]) for key in first[1]}
+    for obs in first:
+        for value in obs.values():
+            value[...] = -7.0
+    np.testing.assert_array_equal(env.task.pose_errors(env.physics), errors)
+    second = env.step(zero).observation  # no scan: the laser and sonar keep the last scan
+    np.testing.assert_array_equal(second[1]["laser"], kept["laser"])
+    np.testing.assert_array_equal(second[1]["sonar"], kept["sonar"])
+    np.testing.assert_array_equal(second[1]["goal_position"], kept["goal_position"])
+    for key, value in second[1].items():
+        assert not np.any(value == -7.0), key

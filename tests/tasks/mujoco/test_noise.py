@@ -118,3 +118,41 @@ def test_dead_reckoning_compass_gain_one_follows_compass():
     assert odo.pose[2] == pytest.approx(0.3)
     with pytest.raises(ConfigError, match=r"compass_gain must lie in \[0, 1\]"):
         DeadReckoning(0.1, 0.4, compass_gain=2.0)
+
+
+def test_comms_exchange_all_matches_exchange_then_all_peers():
+    rs = np.random.RandomState(4)
+    for config in (CommsConfig(), CommsConfig(delay=1), CommsConfig(drop_prob=0.4)):
+        a, b = CommunicationChannel(3, 4, config), CommunicationChannel(3, 4, config)
+        rs_a, rs_b = np.random.RandomState(9), np.random.RandomState(9)
+        for _ in range(6):
+            msgs = rs.normal(size=(3, 4))
+            got = a.exchange_all(msgs, rs_a)
+            b.exchange(msgs, rs_b)
+            want = b.all_peers()
+            np.testing.assert_array_equal(got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+            np.testing.assert_array_equal(a.inbox, b.inbox)
+            np.testing.assert_array_equal(a.received_step, b.received_step)
+            assert (a.sent_count, a.dropped_count, a.step_count) == (b.sent_count, b.dropped_count, b.step_count)
+            for r in range(3):
+                np.testing.assert_array_equal(a.peers(r)[0], b.peers(r)[0])
+                np.testing.assert_array_equal(a.peers(r)[1], b.peers(r)[1])
+
+
+def test_fused_proprioception_matches_the_corruptors():
+    """``Proprioception.read`` (Python floats, one noise draw) equals the per-kind corruptor calls."""
+    from tasks.mujoco import make_env
+
+    for preset in ("perfect", "realistic", "noisy"):
+        env = make_env(preset, seed=1)
+        env.reset()
+        rs = np.random.RandomState(2)
+        for _ in range(5):
+            env.step([rs.uniform(-5.0, 5.0, size=2) for _ in range(3)])
+        prop, data = env.task.proprioception, env.physics.data.ptr
+        fast = prop.sample(data, np.random.Generator(np.random.PCG64(3)))
+        ref = prop.sample_reference(data, np.random.Generator(np.random.PCG64(3)))
+        np.testing.assert_allclose(np.concatenate(fast.encoders), np.concatenate(ref.encoders), rtol=0, atol=1e-12)
+        for key in ("compass", "gyro", "accelerometer", "sides"):
+            np.testing.assert_allclose(getattr(fast, key), getattr(ref, key), rtol=0, atol=1e-12, err_msg=key)

@@ -96,11 +96,56 @@ def test_scans_are_cast_only_at_the_sensing_rate():
             caster = getattr(robot, f"_{kind}_caster")
             original = caster.cast
 
-            def counted(model, data, _original=original, _kind=kind):
+            def counted(model, data, *args, _original=original, _kind=kind):
                 calls[_kind] += 1
-                return _original(model, data)
+                return _original(model, data, *args)
 
             caster.cast = counted
     for _ in range(8):  # 0.8 s: laser every 0.2 s, sonar every 0.4 s
         env.step([np.zeros(2)] * 3)
     assert calls == {"laser": 3 * 4, "sonar": 3 * 2}
+
+
+def test_ray_scene_casts_match_the_compiled_model():
+    """The laser and sonar cast in the task's ray scene give the same ranges and hit geoms as the same casts
+    in the compiled model, along a driven trajectory with obstacles and the other robots in view."""
+    from tasks.mujoco import make_env
+
+    env = make_env("realistic", seed=3)
+    env.reset()
+    task, physics = env.task, env.physics
+    assert task.ray_scene is not None
+    m, d = physics.model.ptr, physics.data.ptr
+    pairs = []
+    for i, rb in enumerate(task.robots):
+        in_scene = (rb._laser_caster, rb._sonar_caster)
+        rb.use_ray_scene(None)
+        pairs += list(zip((rb._laser_caster, rb._sonar_caster), in_scene))
+        rb.use_ray_scene(task.ray_scene, i)
+    rs = np.random.RandomState(0)
+    hits = 0
+    for step in range(60):
+        env.step([rs.uniform(-4.0, 6.0, size=2) for _ in task.robots])
+        if step % 3:
+            continue
+        for model_caster, scene_caster in pairs:
+            np.testing.assert_array_equal(scene_caster.cast(m, d), model_caster.cast(m, d))
+            np.testing.assert_array_equal(scene_caster.geom_ids, model_caster.geom_ids)
+            hits += int(np.count_nonzero(model_caster.geom_ids >= 0))
+    assert hits > 100
+    groups = m.geom_group.copy()
+    for model_caster, _ in pairs:
+        model_caster.cast(m, d)
+    np.testing.assert_array_equal(m.geom_group, groups)  # the compiled model's groups are restored
+
+
+def test_ray_scene_falls_back_for_meshes():
+    xml = _XML.replace('<geom name="wall" type="box" pos="1.0 0 0.3" size="0.05 2 0.3" group="3"/>',
+                       '<geom name="wall" type="mesh" mesh="m" pos="1.0 0 0.3" group="3"/>').replace(
+        "<worldbody>", '<asset><mesh name="m" vertex="0 0 0 1 0 0 0 1 0 0 0 1"/></asset><worldbody>')
+    m = mujoco.MjModel.from_xml_string(xml)
+    assert ranging.RayScene.build(m, [3], [[m.geom("own").id]]) is None
+    m = mujoco.MjModel.from_xml_string(_XML)
+    scene = ranging.RayScene.build(m, [3], [[m.geom("own").id]])
+    assert scene is not None
+    assert sorted(scene.source.tolist()) == sorted([m.geom("own").id, m.geom("wall").id, m.geom("far").id])
