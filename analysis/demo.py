@@ -64,16 +64,7 @@ def _mujoco(out: Path, qtables: Path, seconds: float, fps: int = 10) -> dict:
     state = state_encoding.encode_world(box, goal, obstacles)
     policy = GreedyPolicy.from_file(str(qtables), d.spec)
     actions = policy.act(state).actions
-    c, s = math.cos(box[2]), math.sin(box[2])
-    poses = []
-    for i, action in enumerate(actions):
-        loc = d.pushing_locations[action]
-        nx, ny = c * loc.normal[0] - s * loc.normal[1], s * loc.normal[0] + c * loc.normal[1]
-        cx = box[0] + c * loc.contact[0] - s * loc.contact[1]
-        cy = box[1] + s * loc.contact[0] + c * loc.contact[1]
-        back = task._front_extent[i] + task.config.robot_standoff
-        poses.append((cx - nx * back, cy - ny * back, math.atan2(ny, nx)))
-    task.place(physics, robots=poses)
+    task.place(physics, robots=[task.pushing_pose(box, i, a) for i, a in enumerate(actions)])
     physics.forward()
 
     # Wheel speed for 0.4 m/s with each robot's own wheel radius, within its actuator range [rad/s].

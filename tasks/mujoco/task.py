@@ -286,15 +286,11 @@ class BoxPushing(composer.Task):
 
         # Robots facing distinct random pushing locations.
         locations = random_state.choice(len(d.pushing_locations), size=len(self.robots), replace=False)
-        c, s = math.cos(box_yaw), math.sin(box_yaw)
-        rot = np.array([[c, -s], [s, c]])
         robot_xy = []
-        for rb, loc, front in zip(self.robots, locations, self._front_extent):
-            p = d.pushing_locations[int(loc)]
-            normal = rot @ np.array(p.normal)  # inward push direction, world frame
-            xy = box_xy + rot @ np.array(p.contact) - normal * (front + self.config.robot_standoff)
-            yaw = math.atan2(normal[1], normal[0])
-            rb.set_pose(physics, position=[xy[0], xy[1], 0.0], quaternion=_yaw_quat(yaw))
+        for i, (rb, loc) in enumerate(zip(self.robots, locations)):
+            x, y, yaw = self.pushing_pose((box_xy[0], box_xy[1], box_yaw), i, int(loc))
+            xy = np.array([x, y])
+            rb.set_pose(physics, position=[x, y, 0.0], quaternion=_yaw_quat(yaw))
             rb.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
             data.qpos[rb.wheel_qpos_adr] = 0.0
             data.qvel[rb.wheel_qvel_adr] = 0.0
@@ -377,6 +373,19 @@ class BoxPushing(composer.Task):
         if any(np.linalg.norm(xy - r) < radius + 0.45 for r in robot_xy):
             return False
         return all(math.hypot(xy[0] - x, xy[1] - y) >= radius + r + d.wall_clearance for _, x, y, r in placed)
+
+    def pushing_pose(self, box_pose, robot: int, location: int) -> tuple[float, float, float]:
+        """The pose (x [m], y [m], yaw [rad]) at which robot ``robot`` stands to push at pushing location
+        ``location`` of a box at ``box_pose`` (x, y, yaw): facing the face's inward normal, its bumper
+        ``config.robot_standoff`` from the contact point."""
+        bx, by, byaw = (float(v) for v in box_pose)
+        p = self.config.definition.pushing_locations[int(location)]
+        c, s = math.cos(byaw), math.sin(byaw)
+        nx, ny = c * p.normal[0] - s * p.normal[1], s * p.normal[0] + c * p.normal[1]  # world frame
+        back = self._front_extent[robot] + self.config.robot_standoff
+        x = bx + c * p.contact[0] - s * p.contact[1] - nx * back
+        y = by + s * p.contact[0] + c * p.contact[1] - ny * back
+        return x, y, math.atan2(ny, nx)
 
     def place(self, physics, box=None, robots=None, obstacles=None, goal=None) -> None:
         """Set a layout by hand (for scripted experiments and tests), then restart the dead reckoning,
