@@ -102,6 +102,32 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from analysis import figures
+    from analysis.compare import _read_metrics
+    from analysis.train import load_run_config
+    from sqkf.errors import ConfigError
+
+    run = Path(args.run_dir)
+    config = load_run_config(run, action="plot")
+    if not (run / "metrics.csv").is_file() or not (run / "trace.npz").is_file():
+        raise ConfigError(f"{str(run)!r} holds no metrics.csv and trace.npz: is the run complete?")
+    out = Path(args.out) if args.out else run
+    out.mkdir(parents=True, exist_ok=True)
+    title = f"{config.variant}, seed {config.seed}"
+    figures.learning_curve(_read_metrics(run), out / "learning_curve.png", title=title)
+    with np.load(run / "trace.npz", allow_pickle=False) as f:
+        trace = {k: f[k] for k in f.files}
+    names = json.loads((run / "summary.json").read_text()).get("robot_names", ())
+    figures.filter_trace(trace, out / "filter_trace.png", robot_names=names, title=title)
+    print(f"wrote {out / 'learning_curve.png'} and {out / 'filter_trace.png'}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from analysis import bench
 
@@ -148,6 +174,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threshold", type=float, default=0.0,
                    help="threshold-keep rule: choose anew when the last reward fell below this (default: 0)")
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("plot", help="draw a run directory's learning curve and filter trace")
+    p.add_argument("run_dir", help="a completed run directory")
+    p.add_argument("--out", default=None, help="folder for the PNGs (default: the run directory)")
+    p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("bench", help="benchmarks, printed side by side with their baselines")
     p.add_argument("which", nargs="?", default="default",

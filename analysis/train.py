@@ -102,18 +102,18 @@ def _check_new_run_dir(run_dir: Path) -> None:
                           "use --resume to continue it or choose another --run-dir")
 
 
-def load_run_config(run_dir: str | Path) -> TrainConfig:
-    """The config saved in a run directory, for `--resume`."""
+def load_run_config(run_dir: str | Path, action: str = "resume") -> TrainConfig:
+    """The config saved in a run directory (for `--resume`, or whatever `action` names in errors)."""
     run_dir = Path(run_dir)
     path = run_dir / CONFIG
     if not run_dir.is_dir():
-        raise ConfigError(f"cannot resume {str(run_dir)!r}: no such run directory")
+        raise ConfigError(f"cannot {action} {str(run_dir)!r}: no such run directory")
     if not path.is_file():
-        raise ConfigError(f"cannot resume {str(run_dir)!r}: it holds no {CONFIG}, so it is not a run directory")
+        raise ConfigError(f"cannot {action} {str(run_dir)!r}: it holds no {CONFIG}, so it is not a run directory")
     try:
         return TrainConfig(**json.loads(path.read_text()))
     except (json.JSONDecodeError, TypeError) as exc:
-        raise ConfigError(f"cannot resume {str(run_dir)!r}: {CONFIG} is invalid ({exc})") from None
+        raise ConfigError(f"cannot {action} {str(run_dir)!r}: {CONFIG} is invalid ({exc})") from None
 
 
 def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True,

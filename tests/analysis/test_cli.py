@@ -100,3 +100,13 @@ def test_help_shows_the_config_field_docs(tmp_path):
     assert proc.returncode == 0
     assert "Learning rate epsilon of paper eq. (2)" in proc.stdout
     assert "--key-mode" in proc.stdout
+
+
+def test_plot_redraws_a_run_and_rejects_a_non_run(tmp_path):
+    run = tmp_path / "run"
+    assert sqkf("train", "--rounds", "30", "--run-dir", str(run), "--no-progress", cwd=tmp_path).returncode == 0
+    proc = sqkf("plot", str(run), "--out", str(tmp_path / "figs"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "figs" / "learning_curve.png").stat().st_size > 10_000
+    assert (tmp_path / "figs" / "filter_trace.png").stat().st_size > 10_000
+    _assert_one_line_error(sqkf("plot", str(tmp_path / "nope"), cwd=tmp_path), "cannot plot", "no such run directory")
