@@ -191,3 +191,23 @@ def test_state_dict_does_not_disturb_the_fold_schedule() -> None:
     c.load_state_dict(b.state_dict())
     np.testing.assert_array_equal(c.P, b.P)
     np.testing.assert_array_equal(c.x, b.x)
+
+
+@pytest.mark.experiment
+def test_fast_matches_filterpy_at_full_size() -> None:
+    """The acceptance check literally: 2,000 random observations at |S| = 2048 (state key, online noise
+    estimation on) against the filterpy-backed reference, x and P to 1e-9. About 10-25 minutes (filterpy's
+    O(n³) Joseph-form update at n = 2049); run with ``make test-experiments``. The state_action key at
+    |S| = 2048 has K = 12,288 keys, beyond what filterpy can run (a 1.2 GB covariance, ~3.7 TFLOP per step);
+    it is checked against filterpy at K = 64 and against the dense filter at K = 768 above."""
+    states, acts, g = _observations(2048, 1, 2000, seed=4)
+    fast = KalmanRewardEstimator(2048, estimate_noise=True, window=201)
+    ref = ReferenceKalmanRewardEstimator(2048, estimate_noise=True, window=201)
+    worst = 0.0
+    for s, gt in zip(states, g):
+        rf, rr = fast.update(s, gt), ref.update(s, gt)
+        worst = max(worst, abs(rf - rr) / max(abs(rr), 1e-12))
+    dx, dp = rel(fast.x, ref.x), rel(fast.P, ref.P)
+    print(f"\n|S| = 2048, 2000 steps: max rel diff of x(key) {worst:.2e}; x {dx:.2e}; P {dp:.2e}")
+    assert dx < RTOL and dp < RTOL
+    assert fast.sigma_w2 == pytest.approx(ref.sigma_w2, rel=1e-9)
