@@ -211,3 +211,20 @@ def test_fast_matches_filterpy_at_full_size() -> None:
     print(f"\n|S| = 2048, 2000 steps: max rel diff of x(key) {worst:.2e}; x {dx:.2e}; P {dp:.2e}")
     assert dx < RTOL and dp < RTOL
     assert fast.sigma_w2 == pytest.approx(ref.sigma_w2, rel=1e-9)
+
+
+@pytest.mark.experiment
+def test_fast_matches_dense_state_action_at_full_size() -> None:
+    """The state_action key at |S| = 2048 (m = 6, K = 12,288 keys) over 2,000 observations with online noise
+    estimation, against the independent dense filter over the full 12,289² covariance (1.2 GB), which itself
+    matches filterpy at small sizes (above). A few minutes; run with ``make test-experiments``."""
+    states, acts, g = _observations(2048, 6, 2000, seed=5)
+    fast = KalmanRewardEstimator(2048 * 6, estimate_noise=True, window=201)
+    dense = DenseKalman(2048 * 6)
+    worst = 0.0
+    for s, a, gt in zip(states, acts, g):
+        rf, rd = fast.update(s * 6 + a, gt), dense.update(s * 6 + a, gt)
+        worst = max(worst, abs(rf - rd) / max(abs(rd), 1e-12))
+    dx, dp = rel(fast.x, dense.x), rel(fast.P, dense.P)
+    print(f"\nstate_action, |S| = 2048, m = 6, 2000 steps: max rel diff of x(key) {worst:.2e}; x {dx:.2e}; P {dp:.2e}")
+    assert dx < RTOL and dp < RTOL and worst < 1e-9
