@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from analysis.atomic import atomic_open
+from sqkf.atomic import atomic_open
 from sqkf.errors import ConfigError
 
 _HEADER = "__header__"
@@ -62,6 +62,8 @@ def save_checkpoint(path: str | Path, tree: dict[str, Any]) -> None:
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """Read what `save_checkpoint` wrote; a corrupt file raises `ConfigError`."""
+    if Path(path).is_file() and not zipfile.is_zipfile(path):
+        raise ConfigError(f"checkpoint {str(path)!r} is corrupt: it is not an .npz archive")
     try:
         with np.load(path, allow_pickle=False) as archive:
             scalars = json.loads(archive[_HEADER].tobytes().decode())
@@ -69,7 +71,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
             for name in archive.files:
                 if name != _HEADER:
                     _insert(tree, name, archive[name])
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
         raise ConfigError(f"checkpoint {str(path)!r} is corrupt or unreadable: {exc}") from None
     for name, value in scalars.items():
         _insert(tree, name, value)

@@ -1,4 +1,4 @@
-"""The `sqkf` command: train, compare, bench and demo.
+"""The `sqkf` command: train, compare, evaluate, plot, bench and demo.
 
 Every input error is printed as one line, ``sqkf <command>: error: <what was wrong; what is accepted>``,
 and the command exits with status 2 without leaving half-written files.
@@ -122,7 +122,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     figures.learning_curve(_read_metrics(run), out / "learning_curve.png", title=title)
     with np.load(run / "trace.npz", allow_pickle=False) as f:
         trace = {k: f[k] for k in f.files}
-    names = json.loads((run / "summary.json").read_text()).get("robot_names", ())
+    summary = run / "summary.json"
+    names = json.loads(summary.read_text()).get("robot_names", ()) if summary.is_file() else ()
     figures.filter_trace(trace, out / "filter_trace.png", robot_names=names, title=title)
     print(f"wrote {out / 'learning_curve.png'} and {out / 'filter_trace.png'}")
     return 0
@@ -151,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_flags(p)
     p.add_argument("--out", default="runs", help="parent folder of new run directories (default: runs)")
     p.add_argument("--run-dir", default=None, help="exact run directory (default: "
-                   "OUT/{world}__{learner}__{seed}__{time})")
+                   "OUT/{world}__{variant}__{seed}__{time}, variant e.g. sqkf[state])")
     p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a killed run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_train)

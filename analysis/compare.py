@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from analysis.atomic import atomic_write_text
 from analysis.config import TrainConfig
-from analysis.train import METRICS, train
+from analysis.train import METRICS, load_run_config, train
+from sqkf.atomic import atomic_write_text
+from sqkf.errors import ConfigError
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "sqkf[state]": {"learner": "sqkf", "key_mode": "state"},
@@ -74,6 +75,9 @@ def compare(base: TrainConfig, seeds: int, out_dir: str | Path, *, jobs: int | N
         for seed in range(seeds):
             config = dataclasses.replace(base, seed=seed, **VARIANTS[name])
             tasks.append((name, seed, config, out_dir / "runs" / f"{base.world}__{name}__{seed}"))
+    for _, _, cfg, rd in tasks:
+        if (rd / "config.json").is_file() and load_run_config(rd) != cfg:
+            raise ConfigError(f"{str(rd)!r} was made with another config; compare into another --out")
     jobs = jobs or os.cpu_count() or 1
     parallel = Parallel(n_jobs=jobs, return_as="generator")
     results_iter = parallel(delayed(_run_one)(cfg, rd) for _, _, cfg, rd in tasks)

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sqkf.atomic import atomic_write_text
 from sqkf.errors import ConfigError
 
 
@@ -119,8 +120,8 @@ def _mujoco(out: Path, qtables: Path, seconds: float, fps: int = 10) -> dict:
 def main(out: str | Path | None = None, rounds: int = 1000, seconds: float = 8.0) -> int:
     if rounds < 1:
         raise ConfigError(f"--rounds must be >= 1, got {rounds}")
-    if not 0 < seconds <= 120:
-        raise ConfigError(f"--seconds must lie in (0, 120], got {seconds}")
+    if not 0.5 <= seconds <= 120:
+        raise ConfigError(f"--seconds must lie in [0.5, 120], got {seconds}")
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
     out = Path(out) if out else Path("runs") / f"demo__{stamp}"
     if out.exists() and any(out.iterdir()):
@@ -138,7 +139,7 @@ def main(out: str | Path | None = None, rounds: int = 1000, seconds: float = 8.0
           f"{mujoco['box_moved_m']:.2f} m; dead-reckoning error "
           + ", ".join(f"{e * 1000:.0f} mm" for e in mujoco["dead_reckoning_error_m"]))
     summary = {"planar": planar, "mujoco": mujoco, "wall_s": time.perf_counter() - t0}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     print(f"\nwrote {out}/ in {summary['wall_s']:.0f} s:")
     for name in ("train/learning_curve.png", "train/filter_trace.png", "planar_rollout.png", "mujoco.mp4",
                  "mujoco.mcap", "mujoco_odometry.png", "summary.json"):

@@ -65,7 +65,14 @@ def evaluate(qtables: str | Path, rounds: int = 200, seed: int = 10_000, thresho
         raise ConfigError(f"no Q-table file at {str(path)!r}; pass a run directory or a qtables.npz file")
     if rounds < 1:
         raise ConfigError(f"rounds must be >= 1, got {rounds}")
-    world = build_world(config or TrainConfig())
+    if seed < 0:
+        raise ConfigError(f"seed must be >= 0, got {seed}")
+    if config is None:  # the world the tables were trained in, as recorded in the file's header
+        from sqkf import load_q_tables
+
+        saved = load_q_tables(path).header.get("metadata", {}).get("config")
+        config = TrainConfig(**saved) if isinstance(saved, dict) else TrainConfig()
+    world = build_world(config)
     greedy = GreedyPolicy.from_file(str(path), world.spec)
     out = {}
     for name, policy in (("greedy", greedy), ("threshold_keep", ThresholdKeepPolicy(greedy, threshold))):

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.atomic import atomic_open  # noqa: E402
+from sqkf.atomic import atomic_open  # noqa: E402
 
 
 def rolling_mean(x: np.ndarray, window: int) -> np.ndarray:

@@ -1,8 +1,8 @@
 """MCAP recordings that Foxglove shows: poses as ``foxglove.FrameTransform``, rewards and decisions as JSON.
 
 Messages are JSON-encoded against JSON Schemas named after Foxglove's well-known schemas, which Foxglove's
-3D and plot panels understand. Chunks are small and flushed, so a recorder killed mid-run leaves complete
-chunks that a streaming reader can still read.
+3D and plot panels understand. Chunks are small (64 KiB), so a recorder killed mid-run loses little: the
+complete chunks before it stay readable by a streaming reader.
 """
 
 from __future__ import annotations

@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
-from analysis.atomic import atomic_open, atomic_write_text
 from analysis.checkpoint import flat, load_checkpoint, save_checkpoint
 from analysis.config import TrainConfig
 from analysis.factory import build_learner, build_world
+from sqkf.atomic import atomic_open, atomic_write_text
 from sqkf.errors import ConfigError
 
 METRICS = ("steps", "success", "return", "conflicts", "filter_error")
@@ -146,8 +146,6 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
             ckpt = load_checkpoint(ckpt_path)
             rng.bit_generator.state = json.loads(ckpt["rng"])
             learner.load_state_dict(flat(ckpt["learner"]))
-            if "world" in ckpt and hasattr(world, "load_state_dict"):
-                world.load_state_dict(ckpt["world"])
             start_round = int(ckpt["round"])
             decision_steps = int(ckpt["decision_steps"])
             wall_before = float(ckpt["wall_time"])
@@ -163,8 +161,6 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
         tree = {"round": completed, "decision_steps": decision_steps, "rng": json.dumps(rng.bit_generator.state),
                 "wall_time": wall_before + time.perf_counter() - t0, "learner": learner.state_dict(),
                 "metrics": {k: v[:completed] for k, v in metrics.items()}, "trace": trace.state()}
-        if hasattr(world, "state_dict"):
-            tree["world"] = world.state_dict()
         save_checkpoint(run_dir / CHECKPOINT, tree)
 
     bar = None
@@ -185,7 +181,9 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
         while True:
             decision = learner.act(state)
             result = world.step(decision.actions)
-            learned = learner.learn(state, decision.actions, result.reward, result.state, result.terminated)
+            # Learn from what was executed: action noise may replace a chosen location (a failed approach).
+            executed = result.info.get("actions", decision.actions)
+            learned = learner.learn(state, executed, result.reward, result.state, result.terminated)
             rewards.append(result.reward)
             local.append(learned.local_rewards)
             diff.append(result.info["difference_rewards"])

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.atomic import atomic_open
+from sqkf.atomic import atomic_open
 
 
 def write_mp4(frames: Iterable[np.ndarray], path: str | Path, fps: int = 30) -> int:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from sqkf.atomic import atomic_open
 from sqkf.errors import QTableFileError
 from sqkf.learner import Learner
 from sqkf.spec import TaskSpec
@@ -67,19 +67,8 @@ def save_q_tables(path: str | os.PathLike[str], learner: Learner,
     arrays = {f"q_table_{i}": np.ascontiguousarray(t, dtype=np.float64)
               for i, t in enumerate(learner.q_tables())}
     arrays[_HEADER_KEY] = np.frombuffer(header.encode("utf-8"), dtype=np.uint8)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    with atomic_open(path, "wb") as f:
+        np.savez(f, **arrays)
     return path
 
 
@@ -97,6 +86,8 @@ def load_q_tables(path: str | os.PathLike[str], expected: TaskSpec | None = None
         QTableFileError: The file is missing, corrupt, of another format version, or does not match.
     """
     path = Path(path)
+    if path.is_file() and not zipfile.is_zipfile(path):
+        raise QTableFileError(f"Q-table file {path} is corrupt: it is not an .npz archive")
     try:
         with np.load(path, allow_pickle=False) as z:
             if _HEADER_KEY not in z.files:

@@ -110,3 +110,30 @@ def test_plot_redraws_a_run_and_rejects_a_non_run(tmp_path):
     assert (tmp_path / "figs" / "learning_curve.png").stat().st_size > 10_000
     assert (tmp_path / "figs" / "filter_trace.png").stat().st_size > 10_000
     _assert_one_line_error(sqkf("plot", str(tmp_path / "nope"), cwd=tmp_path), "cannot plot", "no such run directory")
+
+
+def test_resume_with_an_empty_checkpoint_is_one_line(tmp_path):
+    run = tmp_path / "run"
+    assert sqkf("train", "--rounds", "20", "--run-dir", str(run), "--no-progress", cwd=tmp_path).returncode == 0
+    (run / "checkpoint.npz").write_bytes(b"")
+    before = tree(tmp_path)
+    _assert_one_line_error(sqkf("train", "--resume", str(run), cwd=tmp_path), "checkpoint", "corrupt")
+    assert tree(tmp_path) == before
+
+
+def test_compare_refuses_runs_made_with_another_config(tmp_path):
+    out = tmp_path / "cmp"
+    args = ["compare", "--seeds", "1", "--variants", "team_q", "--out", str(out), "--no-progress"]
+    assert sqkf(*args, "--rounds", "3", cwd=tmp_path).returncode == 0
+    before = tree(tmp_path)
+    _assert_one_line_error(sqkf(*args, "--rounds", "4", cwd=tmp_path), "was made with another config")
+    assert tree(tmp_path) == before
+
+
+def test_evaluate_and_demo_argument_ranges(tmp_path):
+    run = tmp_path / "run"
+    assert sqkf("train", "--rounds", "5", "--run-dir", str(run), "--no-progress", cwd=tmp_path).returncode == 0
+    _assert_one_line_error(sqkf("evaluate", str(run), "--seed", "-1", cwd=tmp_path), "seed must be >= 0")
+    _assert_one_line_error(sqkf("demo", "--out", str(tmp_path / "d"), "--seconds", "0.1", cwd=tmp_path),
+                           "--seconds must lie in [0.5, 120]")
+    assert not (tmp_path / "d").exists()

@@ -16,7 +16,7 @@ def test_all_names_resolve() -> None:
 
 def test_imports_stay_inside_numpy_scipy() -> None:
     allowed = {"numpy", "scipy", "sqkf", "__future__"}
-    stdlib = {"abc", "bisect", "collections", "ctypes", "dataclasses", "itertools", "json", "math", "os",
+    stdlib = {"abc", "bisect", "collections", "contextlib", "ctypes", "dataclasses", "itertools", "json", "math", "os",
               "pathlib", "tempfile", "typing", "zipfile"}
     for path in Path(sqkf.__file__).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):

@@ -87,10 +87,10 @@ def test_corrupt_file(tmp_path: Path) -> None:
     path = save_q_tables(tmp_path / "q.npz", trained())
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(QTableFileError, match=r"q.npz is corrupt or unreadable"):
+    with pytest.raises(QTableFileError, match=r"q.npz is corrupt"):
         load_q_tables(path)
     path.write_bytes(b"not a zip file at all")
-    with pytest.raises(QTableFileError, match=r"is corrupt or unreadable"):
+    with pytest.raises(QTableFileError, match=r"is corrupt: it is not an .npz archive"):
         load_q_tables(path)
     with pytest.raises(QTableFileError, match=r"missing.npz does not exist"):
         load_q_tables(tmp_path / "missing.npz")
