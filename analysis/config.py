@@ -13,11 +13,10 @@ import functools
 import inspect
 import json
 import textwrap
+import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from sqkf.errors import ConfigError
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -72,8 +72,7 @@ def _mujoco(out: Path, qtables: Path, seconds: float, fps: int = 10) -> dict:
     speeds = [np.full(2, min(0.4 / float(np.mean(rb.wheel_radii)), rb.max_wheel_speed)) for rb in task.robots]
     import mujoco
 
-    # A free camera that follows the box: the arena's `tracking` camera follows the whole scene's centre of
-    # mass, which the obstacles parked outside the arena pull away.
+    # A free camera that moves with the box (the arena's `tracking` camera turns toward it from a fixed place).
     renderer = mujoco.Renderer(physics.model.ptr, height=360, width=480)
     camera = mujoco.MjvCamera()
     camera.distance, camera.elevation, camera.azimuth = 6.0, -40.0, 90.0 + math.degrees(box[2])
@@ -122,7 +121,7 @@ def main(out: str | Path | None = None, rounds: int = 1000, seconds: float = 8.0
         raise ConfigError(f"--rounds must be >= 1, got {rounds}")
     if not 0.5 <= seconds <= 120:
         raise ConfigError(f"--seconds must lie in [0.5, 120], got {seconds}")
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
     out = Path(out) if out else Path("runs") / f"demo__{stamp}"
     if out.exists() and any(out.iterdir()):
         raise ConfigError(f"demo directory {str(out)!r} already exists and is not empty; choose another --out")

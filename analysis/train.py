@@ -22,7 +22,7 @@ import json
 import math
 import time
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +44,7 @@ CONFIG = "config.json"
 
 def default_run_dir(config: TrainConfig, root: str | Path = "runs") -> Path:
     """``{world}__{learner}__{seed}__{time}`` under `root`."""
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
     return Path(root) / f"{config.world}__{config.variant}__{config.seed}__{stamp}"
 
 

@@ -75,6 +75,12 @@ class BoxPushing(composer.Task):
         self._arena = entities.Arena(xml_path=paths.get("arena"))
         self.box = entities.Box(xml_path=paths.get("box"))
         self._arena.add_free_entity(self.box)
+        # The arena's tracking camera follows the whole scene's centre of mass, which the parked obstacles pull
+        # away; in the task it follows the box instead.
+        tracking = self._arena.mjcf_model.find("camera", "tracking")
+        if tracking is not None:
+            tracking.mode = "targetbody"
+            tracking.target = self.box.mjcf_model.find("body", "box")
         n = len(d.robot_kinds)
         self.robots: list[entities.Robot] = []
         for kind, name in zip(d.robot_kinds, d.robot_names):
