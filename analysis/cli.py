@@ -107,9 +107,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from analysis import figures
-    from analysis.compare import _read_metrics
-    from analysis.train import load_run_config
+    from analysis.compare import read_metrics
+    from analysis.train import load_run_config, run_figures
     from sqkf.errors import ConfigError
 
     run = Path(args.run_dir)
@@ -118,13 +117,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise ConfigError(f"{str(run)!r} holds no metrics.csv and trace.npz: is the run complete?")
     out = Path(args.out) if args.out else run
     out.mkdir(parents=True, exist_ok=True)
-    title = f"{config.variant}, seed {config.seed}"
-    figures.learning_curve(_read_metrics(run), out / "learning_curve.png", title=title)
     with np.load(run / "trace.npz", allow_pickle=False) as f:
         trace = {k: f[k] for k in f.files}
     summary = run / "summary.json"
     names = json.loads(summary.read_text()).get("robot_names", ()) if summary.is_file() else ()
-    figures.filter_trace(trace, out / "filter_trace.png", robot_names=names, title=title)
+    run_figures(out, config, read_metrics(run), trace, names)
     print(f"wrote {out / 'learning_curve.png'} and {out / 'filter_trace.png'}")
     return 0
 

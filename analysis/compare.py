@@ -33,7 +33,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
 """The compared variants: SQKF with both filter keys, and the paper's baselines and ablations."""
 
 
-def _read_metrics(run_dir: Path) -> dict[str, np.ndarray]:
+def read_metrics(run_dir: Path) -> dict[str, np.ndarray]:
     with open(run_dir / "metrics.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     return {m: np.array([float(r[m]) for r in rows]) for m in METRICS}
@@ -47,7 +47,7 @@ def _run_one(config: TrainConfig, run_dir: Path) -> dict[str, Any]:
         resume = (run_dir / "config.json").is_file()
         train(config, run_dir, resume=resume, progress=False, write_figures=False)
         summary = json.loads(summary_path.read_text())
-    return {"summary": summary, "metrics": _read_metrics(run_dir)}
+    return {"summary": summary, "metrics": read_metrics(run_dir)}
 
 
 def _mean_ci(values: np.ndarray) -> tuple[float, float]:

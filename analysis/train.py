@@ -238,12 +238,18 @@ def _write_outputs(run_dir: Path, config: TrainConfig, world: Any, learner: Any,
     }
     atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     if write_figures:
-        from analysis import figures
+        run_figures(run_dir, config, metrics, trace.ordered() if trace.count else None, world.spec.robot_names)
 
-        figures.learning_curve(metrics, run_dir / "learning_curve.png", title=f"{config.variant}, seed {config.seed}")
-        if trace.count:
-            figures.filter_trace(trace.ordered(), run_dir / "filter_trace.png", robot_names=world.spec.robot_names,
-                                 title=f"{config.variant}, seed {config.seed}")
+
+def run_figures(out: Path, config: TrainConfig, metrics: dict[str, np.ndarray], trace: dict[str, np.ndarray] | None,
+                robot_names: tuple[str, ...] | list[str] = ()) -> None:
+    """A run's ``learning_curve.png`` and, when there is a trace, ``filter_trace.png``, into `out`."""
+    from analysis import figures
+
+    title = f"{config.variant}, seed {config.seed}"
+    figures.learning_curve(metrics, out / "learning_curve.png", title=title)
+    if trace is not None:
+        figures.filter_trace(trace, out / "filter_trace.png", robot_names=robot_names, title=title)
 
 
 def steps_per_second(result: TrainResult) -> float:
