@@ -155,6 +155,28 @@ def actuators(wheels: list[str], ctrl_max: float, torque_max: float, kv: float, 
     return lines
 
 
+def sensor_mounts(pre: str, s, top: float, laser_housing_dx: float = 0.0) -> list[str]:
+    """The sensors both Pioneers carry on their top plate: laser housing and origin, camera, IMU, sonar."""
+    cam_x, cam_y, cam_z = s.camera_pos
+    return [
+        # SICK LMS-200 housing (156 x 155 mm footprint) under the laser origin.
+        f'      <geom class="{pre}_visual" type="box" size="0.078 0.0775 '
+        f'{f((s.laser_pos[2] - top) / 2 + 0.02)}" '
+        f'pos="{f(s.laser_pos[0] + laser_housing_dx, s.laser_pos[1], (s.laser_pos[2] + top) / 2 + 0.01)}" '
+        f'material="{pre}_laser"/>',
+        f'      <geom class="{pre}_visual" type="box" size="0.03 0.045 0.03" '
+        f'pos="{f(cam_x - 0.02, cam_y, cam_z)}" '
+        f'material="{pre}_camera"/>',
+        f'      <site name="imu" pos="{f(*s.imu_pos)}" size="0.01"/>',
+        f'      <site name="laser" pos="{f(*s.laser_pos)}" size="0.01"/>',
+        "      <!-- fovy: the VC-C4's 47.5 deg horizontal field of view at its widest zoom, at 4:3. -->",
+        f'      <camera name="onboard" pos="{f(cam_x + 0.011, cam_y, cam_z)}" '
+        f'xyaxes="{camera_xyaxes(s.camera_tilt)}" '
+        f'fovy="{f(s.camera_fovy)}"/>',
+        *robot_sonar_sites(s.sonar, s.sonar_z, f"{pre}_sonar"),
+    ]
+
+
 def pioneer3dx_xml() -> str:
     s = S.PIONEER3DX
     pre = "p3dx"
@@ -177,7 +199,6 @@ def pioneer3dx_xml() -> str:
     lines = header("pioneer3dx")
     lines += robot_materials(pre)
     lines += robot_defaults(pre, s.wheel_friction, caster_extra)
-    cam_x, cam_y, cam_z = s.camera_pos
     lines += [
         "  <worldbody>",
         f'    <body name="base" childclass="{pre}">',
@@ -208,21 +229,7 @@ def pioneer3dx_xml() -> str:
         f'      <geom class="{pre}_visual" type="box" '
         f'size="{f(s.bumper_thickness / 2, s.bumper_width / 2, s.bumper_height / 2)}" '
         f'pos="{f(rear + s.bumper_thickness / 2, 0, s.bumper_z)}" material="{pre}_black"/>',
-        # SICK LMS-200 housing (156 x 155 mm footprint) under the laser origin.
-        f'      <geom class="{pre}_visual" type="box" size="0.078 0.0775 '
-        f'{f((s.laser_pos[2] - top) / 2 + 0.02)}" '
-        f'pos="{f(s.laser_pos[0], s.laser_pos[1], (s.laser_pos[2] + top) / 2 + 0.01)}" '
-        f'material="{pre}_laser"/>',
-        f'      <geom class="{pre}_visual" type="box" size="0.03 0.045 0.03" '
-        f'pos="{f(cam_x - 0.02, cam_y, cam_z)}" '
-        f'material="{pre}_camera"/>',
-        f'      <site name="imu" pos="{f(*s.imu_pos)}" size="0.01"/>',
-        f'      <site name="laser" pos="{f(*s.laser_pos)}" size="0.01"/>',
-        "      <!-- fovy: the VC-C4's 47.5 deg horizontal field of view at its widest zoom, at 4:3. -->",
-        f'      <camera name="onboard" pos="{f(cam_x + 0.011, cam_y, cam_z)}" '
-        f'xyaxes="{camera_xyaxes(s.camera_tilt)}" '
-        f'fovy="{f(s.camera_fovy)}"/>',
-        *robot_sonar_sites(s.sonar, s.sonar_z, f"{pre}_sonar"),
+        *sensor_mounts(pre, s, top),
         *wheel_body(pre, "left_wheel", (0, s.wheel_y, r), r, s.wheel_width, s.wheel_mass, s.wheel_damping, "      "),
         *wheel_body(pre, "right_wheel", (0, -s.wheel_y, r), r, s.wheel_width, s.wheel_mass, s.wheel_damping, "      "),
         f'      <body name="caster_swivel" pos="{f(s.caster_x, 0, swivel_z)}">',
@@ -285,7 +292,6 @@ def pioneer3at_xml() -> str:
         "front_right_wheel": (s.wheel_x, -s.wheel_y, r),
         "rear_right_wheel": (-s.wheel_x, -s.wheel_y, r),
     }
-    cam_x, cam_y, cam_z = s.camera_pos
     lines = header("pioneer3at")
     lines += robot_materials(pre)
     lines += robot_defaults(pre, s.wheel_friction, [])
@@ -309,20 +315,7 @@ def pioneer3at_xml() -> str:
         f'material="{pre}_black"/>',
         f'      <geom class="{pre}_visual" type="box" size="{f(*bumper)}" pos="{f(-bx, 0, s.bumper_z)}" '
         f'material="{pre}_black"/>',
-        f'      <geom class="{pre}_visual" type="box" size="0.078 0.0775 '
-        f'{f((s.laser_pos[2] - top) / 2 + 0.02)}" '
-        f'pos="{f(s.laser_pos[0] - 0.04, s.laser_pos[1], (s.laser_pos[2] + top) / 2 + 0.01)}" '
-        f'material="{pre}_laser"/>',
-        f'      <geom class="{pre}_visual" type="box" size="0.03 0.045 0.03" '
-        f'pos="{f(cam_x - 0.02, cam_y, cam_z)}" '
-        f'material="{pre}_camera"/>',
-        f'      <site name="imu" pos="{f(*s.imu_pos)}" size="0.01"/>',
-        f'      <site name="laser" pos="{f(*s.laser_pos)}" size="0.01"/>',
-        "      <!-- fovy: the VC-C4's 47.5 deg horizontal field of view at its widest zoom, at 4:3. -->",
-        f'      <camera name="onboard" pos="{f(cam_x + 0.011, cam_y, cam_z)}" '
-        f'xyaxes="{camera_xyaxes(s.camera_tilt)}" '
-        f'fovy="{f(s.camera_fovy)}"/>',
-        *robot_sonar_sites(s.sonar, s.sonar_z, f"{pre}_sonar"),
+        *sensor_mounts(pre, s, top, laser_housing_dx=-0.04),
     ]
     for w in AT_WHEELS:
         lines += wheel_body(pre, w, wheel_pos[w], r, s.wheel_width, s.wheel_mass, s.wheel_damping, "      ")
