@@ -102,14 +102,13 @@ class CommunicationChannel:
         if self.config.delay or self.config.drop_prob > 0.0:
             self.exchange(messages, random_state)
             return self.all_peers()
-        rows = self._all_others
-        peers = messages[rows]  # (n, n - 1, message_size): receiver i's messages from its peers
-        self.inbox[self._all_receivers, rows] = peers
-        self.received_step[self._link_receivers, self._link_senders] = self.step_count
+        peers = messages.take(self._all_others, axis=0)  # (n, n - 1, message_size): receiver i's from its peers
+        np.copyto(self.inbox, messages, where=self._links[:, :, None])  # inbox[i, j] = messages[j], j != i
+        np.copyto(self.received_step, self.step_count, where=self._links)
         self._sent_step[0] = self.step_count
         self.sent_count += len(self._link_receivers)
         self.step_count += 1
-        return peers, np.zeros(rows.shape)
+        return peers, np.zeros(self._all_others.shape)
 
     def all_peers(self) -> tuple[np.ndarray, np.ndarray]:
         """`peers` for every receiver at once: messages (n, n - 1, message_size) and ages (n, n - 1)."""

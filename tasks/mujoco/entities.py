@@ -71,10 +71,6 @@ def load_model(name: str, xml_path: str | Path | None = None) -> mjcf.RootElemen
         raise ConfigError(f"cannot load model {name!r} from {str(path)!r}: {first}") from None
 
 
-def _ignore(ranges) -> None:
-    del ranges
-
-
 def _quat_to_mat(quat) -> np.ndarray:
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
@@ -184,8 +180,8 @@ class RobotReadings:
         self.compass = np.zeros(1)  # [rad]
         self.gyro = np.zeros(3)  # [rad/s]
         self.accelerometer = np.zeros(3)  # [m/s^2]
-        self.laser = np.zeros(n_beams)  # [m], written by the laser observable
-        self.sonar = np.zeros(n_sonar)  # [m], written by the sonar observable
+        self.laser = np.zeros(n_beams)  # [m], at the laser's scan rate
+        self.sonar = np.zeros(n_sonar)  # [m], at the sonar's rate
         self.pose_estimate = np.zeros(3)  # x [m], y [m], θ [rad]
         self.wheel_slip = np.zeros(n_wheels)  # [-]
         self.goal_position = np.zeros(2)  # [m]
@@ -248,17 +244,7 @@ class Robot(composer.Entity):
                               f"{', '.join(required)}")
         self.noise = noise
         self.sensing = sensing
-        self.laser_corruptor = noise_lib.RangeCorruptor(
-            sensing.laser_max_range, noise.laser_noise_std, noise.laser_dropout)
-        self.sonar_corruptor = noise_lib.RangeCorruptor(
-            sensing.sonar_max_range, noise.sonar_noise_std, noise.sonar_dropout, noise.sonar_resolution)
         self.readings = RobotReadings(len(self.WHEELS), self.N_SONAR, sensing.laser_beams, n_peers, message_sonar)
-        #: Where the laser and sonar corruptors draw their noise; None: the random state dm_control passes
-        #: them. The task sets a generator seeded from the environment's random state at each episode.
-        self.noise_random_state: np.random.Generator | None = None
-        #: Called with each new corrupted laser / sonar reading (the task shares them in messages).
-        self.on_laser = _ignore
-        self.on_sonar = _ignore
         self._model = self._data = None
         self._laser_caster: ranging.RayCaster | None = None
         self._sonar_caster: ranging.RayCaster | None = None
@@ -414,12 +400,15 @@ class Robot(composer.Entity):
         ranges = self._sonar_caster.cast(self._model, self._data, sync_key)
         return np.minimum.reduce(ranges.reshape(self.N_SONAR, self.sensing.sonar_rays), axis=1)
 
-    def _observe_laser(self, physics) -> np.ndarray:
-        # At the end of a control step: the scene's poses are copied once for all casts at this time.
-        return self.cast_laser(physics, self._data.time)
+    @property
+    def laser_caster(self) -> ranging.RayCaster:
+        """The laser's ray caster (rays right to left, in the frame of the laser site's body)."""
+        return self._laser_caster
 
-    def _observe_sonar(self, physics) -> np.ndarray:
-        return self.cast_sonar(physics, self._data.time)
+    @property
+    def sonar_caster(self) -> ranging.RayCaster:
+        """The sonar ring's ray caster: ``sensing.sonar_rays`` rays per transducer, transducer by transducer."""
+        return self._sonar_caster
 
     def true_pose(self, physics) -> np.ndarray:
         """Ground-truth (x [m], y [m], yaw [rad]) of the robot frame."""
@@ -492,8 +481,9 @@ def _reader(attr: str):
 
 
 class RobotObservables(composer.Observables):
-    """Per-robot observables. Proprioceptive readings, the pose estimate, slip and messages are written
-    by the task once per control step; laser and sonar are cast by their own observables at the sensing rate.
+    """Per-robot observables, read from ``Robot.readings``: the task writes the proprioceptive readings, the
+    pose estimate, slip and messages once per control step, and casts and corrupts the laser and sonar of the
+    whole team at their rates (``task.BoxPushing``), which are also these observables' update intervals.
 
     ========================  ===================  ======================================================
     name                      shape                meaning
@@ -566,31 +556,11 @@ class RobotObservables(composer.Observables):
 
     @composer.observable
     def laser(self):
-        robot = self._entity
-        corrupt = robot.laser_corruptor
-
-        def corruptor(value, random_state):
-            ranges = corrupt(value, robot.noise_random_state or random_state)
-            robot.readings.laser = ranges
-            robot.on_laser(ranges)
-            return ranges
-
-        corruptor.fresh_values = True
-        return _fresh(observable.Generic(robot._observe_laser, corruptor=corruptor))
+        return self._generic("laser")
 
     @composer.observable
     def sonar(self):
-        robot = self._entity
-        corrupt = robot.sonar_corruptor
-
-        def corruptor(value, random_state):
-            ranges = corrupt(value, robot.noise_random_state or random_state)
-            robot.readings.sonar = ranges
-            robot.on_sonar(ranges)
-            return ranges
-
-        corruptor.fresh_values = True
-        return _fresh(observable.Generic(robot._observe_sonar, corruptor=corruptor))
+        return self._generic("sonar")
 
     @composer.observable
     def onboard_camera(self):

@@ -35,6 +35,7 @@ __all__ = [
     "CompassCorruptor",
     "VectorCorruptor",
     "RangeCorruptor",
+    "PredrawnNoise",
 ]
 
 
@@ -236,6 +237,9 @@ class RangeCorruptor:
 
     A beam without a return, and a dropped beam, reads ``max_range`` (the convention of the SICK LMS and
     of ARIA's sonar readings), so that observations never hold NaN or infinity.
+
+    The task corrupts whole scans from noise drawn ahead in blocks (``draw``, then ``corrupt_returns``), which
+    costs a few array operations per scan; ``__call__`` is the same corruption with the noise drawn on the spot.
     """
 
     def __init__(self, max_range: float, noise_std: float, dropout: float, resolution: float = 0.0):
@@ -244,24 +248,65 @@ class RangeCorruptor:
         self._dropout = dropout
         self._resolution = resolution
 
-    def __call__(self, value: np.ndarray, random_state: np.random.RandomState) -> np.ndarray:
-        """True ranges [m] (n,) with ``max_range`` for no return -> measured ranges [m] (n,)."""
-        if self._noise_std == 0.0 and self._dropout == 0.0 and self._resolution == 0.0:
-            return np.array(value, dtype=float)
-        value = np.asarray(value, dtype=float)
-        miss = value >= self.max_range
+    def draw(self, random_state, shape) -> np.ndarray:
+        """Noise for readings of ``shape``: the Gaussian range error [m], and ``inf`` where the reading drops
+        out. The draws, in this order: the errors (if ``noise_std`` > 0), then one uniform number per reading
+        for the dropouts (if ``dropout`` > 0)."""
         if self._noise_std > 0.0:
-            out = random_state.normal(0.0, self._noise_std, size=value.shape)
-            out += value
+            noise = random_state.normal(0.0, self._noise_std, size=shape)
         else:
-            out = np.array(value, dtype=float)
+            noise = np.zeros(shape)
+        if self._dropout > 0.0:
+            np.copyto(noise, np.inf, where=random_state.random(shape) < self._dropout)  # uniform in [0, 1)
+        return noise
+
+    def corrupt_returns(self, returns: np.ndarray, noise: np.ndarray) -> np.ndarray:
+        """Measured ranges [m] (a new array) from true returns [m] (``inf`` where there is no return within
+        ``max_range``) and noise from ``draw`` of the same shape."""
+        out = np.add(returns, noise)
         if self._resolution > 0.0:
             out /= self._resolution
             np.rint(out, out=out)  # half to even, as np.round
             out *= self._resolution
-        if self._dropout > 0.0:
-            miss |= random_state.random(value.shape) < self._dropout  # uniform in [0, 1)
-        np.minimum(out, self.max_range, out=out)
-        np.maximum(out, 0.0, out=out)
-        np.copyto(out, self.max_range, where=miss)
-        return out
+        np.minimum(out, self.max_range, out=out)  # no return, or dropped: max range
+        return np.maximum(out, 0.0, out=out)
+
+    def __call__(self, value: np.ndarray, random_state: np.random.RandomState) -> np.ndarray:
+        """True ranges [m] (n,) with ``max_range`` for no return -> measured ranges [m] (n,)."""
+        value = np.asarray(value, dtype=float)
+        if self._noise_std == 0.0 and self._dropout == 0.0 and self._resolution == 0.0:
+            return np.array(value, dtype=float)
+        returns = np.where(value >= self.max_range, np.inf, value)
+        return self.corrupt_returns(returns, self.draw(random_state, value.shape))
+
+
+class PredrawnNoise:
+    """A ``RangeCorruptor``'s noise for a stream of readings of one shape, drawn ``block`` readings at a time.
+
+    Drawing a block costs one or two generator calls where drawing every reading on its own would cost them
+    at every reading; the readings' noise is the same sequence of draws, taken in a different order.
+
+    Args:
+        corruptor: The corruptor whose ``draw`` makes the noise.
+        random_state: The generator the noise comes from (nothing else should draw from it).
+        shape: Shape of one reading.
+        block: Readings per draw.
+    """
+
+    def __init__(self, corruptor: RangeCorruptor, random_state, shape, block: int = 16):
+        self._corruptor = corruptor
+        self._random_state = random_state
+        self._shape = tuple(shape)
+        self._block = int(block)
+        self._noise = np.zeros((0, *self._shape))
+        self._next = 0
+
+    def next(self) -> np.ndarray:
+        """The noise of the next reading (a read-only view; ``RangeCorruptor.corrupt_returns`` adds it)."""
+        if self._next == len(self._noise):
+            self._noise = self._corruptor.draw(self._random_state, (self._block, *self._shape))
+            self._noise.flags.writeable = False
+            self._next = 0
+        noise = self._noise[self._next]
+        self._next += 1
+        return noise

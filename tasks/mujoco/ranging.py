@@ -28,7 +28,8 @@ import numpy as np
 
 from sqkf.errors import ConfigError
 
-__all__ = ["fan_directions", "RayCaster", "RayScene", "LASER_FOV", "HIDDEN_GROUP"]
+__all__ = ["fan_directions", "hit_returns", "hit_ranges", "RayCaster", "TeamRayCaster", "RayScene", "LASER_FOV",
+           "HIDDEN_GROUP"]
 
 #: Field of view of the SICK LMS-2xx scan on the Pioneers [rad].
 LASER_FOV = math.pi
@@ -241,10 +242,21 @@ class RayCaster:
             self._geom_ids = np.where(miss, -1, ids).astype(np.int32)
         return self._geom_ids
 
-    def cast(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
-        """True ranges (n,) [m]; ``max_range`` where a ray hits nothing within ``max_range``.
+    def use_buffers(self, vec: np.ndarray, dist: np.ndarray, hit: np.ndarray) -> None:
+        """Cast into the given arrays (views into a ``TeamRayCaster``'s buffers): ray vectors (n, 3), hit
+        distances (n,) and hit geoms (n,) int32."""
+        if vec.shape != (self.n_rays, 3) or dist.shape != (self.n_rays,) or hit.shape != (self.n_rays,):
+            raise ValueError(f"buffers for {self.n_rays} rays expected")
+        if not (vec.flags.c_contiguous and dist.flags.c_contiguous and hit.flags.c_contiguous):
+            raise ValueError("ray buffers must be C-contiguous")
+        self._vec, self._dist, self._hit = vec, dist, hit
+        self._flat_vec = vec.reshape(-1)
 
-        ``sync_key`` is passed to the scene's ``RayScene.sync`` (None: copy the poses)."""
+    def cast_raw(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None, sync: bool = True) -> None:
+        """Cast the rays, leaving the raw hit distances (-1: no hit) and hit geoms in the buffers.
+
+        ``sync_key`` is passed to the scene's ``RayScene.sync`` (None: copy the poses); ``sync=False`` skips
+        the sync (the caller synced the scene for this state)."""
         if self._views_of != (id(model), id(data)):
             self._views(model, data)
         rot_t = self._rot_t
@@ -254,7 +266,7 @@ class RayCaster:
         else:
             pnt = self._site_xpos
         np.matmul(self._directions, rot_t, out=self._vec)
-        if self._scene is not None:
+        if sync and self._scene is not None:
             self._scene.sync(data, sync_key)
         own = self._own
         if len(own):
@@ -266,11 +278,81 @@ class RayCaster:
             if len(own):
                 self._geom_group[own] = self._own_groups
         self._geom_ids = None
-        dist = self._dist
-        if self._no_offsets:  # hits lie at distances >= 0
-            ranges = np.where(dist < 0.0, self.max_range, dist)
-            return np.minimum(ranges, self.max_range, out=ranges)
-        ranges = dist - self._offsets
-        np.copyto(ranges, self.max_range, where=dist < 0.0)
-        np.minimum(ranges, self.max_range, out=ranges)
-        return np.maximum(ranges, 0.0, out=ranges)
+
+    def cast(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
+        """True ranges (n,) [m]; ``max_range`` where a ray hits nothing within ``max_range``.
+
+        ``sync_key`` is passed to the scene's ``RayScene.sync`` (None: copy the poses)."""
+        self.cast_raw(model, data, sync_key)
+        return hit_ranges(self._dist, None if self._no_offsets else self._offsets, self.max_range)
+
+
+def hit_returns(dist: np.ndarray, offsets: np.ndarray | None, max_range: float) -> np.ndarray:
+    """Returns (n,) [m], a new array, from ``mj_multiRay``'s hit distances (n,) (-1: no hit): the distance less
+    the ray's ``offsets`` (None: none), at least 0, and ``inf`` where nothing is hit within ``max_range``."""
+    if offsets is None:  # hits lie at distances >= 0
+        out = np.where(dist < 0.0, np.inf, dist)
+        np.copyto(out, np.inf, where=out >= max_range)
+        return out
+    out = np.subtract(dist, offsets)
+    miss = dist < 0.0
+    miss |= out >= max_range
+    np.copyto(out, np.inf, where=miss)
+    return np.maximum(out, 0.0, out=out)
+
+
+def hit_ranges(dist: np.ndarray, offsets: np.ndarray | None, max_range: float) -> np.ndarray:
+    """Ranges (n,) [m], a new array: ``hit_returns`` with ``max_range`` where nothing is hit within it."""
+    out = hit_returns(dist, offsets, max_range)
+    return np.minimum(out, max_range, out=out)
+
+
+class TeamRayCaster:
+    """Casts the rays of several ``RayCaster`` (one sensor kind on every robot of a team) into one set of
+    buffers, so that the ranges of all of them come out of one round of array operations.
+
+    The casters share one scene (or none) and one maximum range. Each still casts from its own origin with
+    its own ``mj_multiRay`` call (one origin per call); the team syncs the scene once per cast. The member
+    casters write into views of the team's buffers from then on, and their own ``cast`` still works.
+
+    Args:
+        casters: The sensors, in team order.
+    """
+
+    def __init__(self, casters: Sequence[RayCaster]):
+        casters = list(casters)
+        if not casters:
+            raise ConfigError("a TeamRayCaster needs at least one RayCaster")
+        scenes = {id(c._scene) for c in casters}
+        ranges = {c.max_range for c in casters}
+        if len(scenes) != 1 or len(ranges) != 1:
+            raise ConfigError("the casters of a TeamRayCaster must share one scene and one max_range")
+        self.casters = casters
+        self.max_range = casters[0].max_range
+        self._scene = casters[0]._scene
+        counts = [c.n_rays for c in casters]
+        bounds = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+        #: Each caster's slice of the team's rays.
+        self.slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        self.n_rays = int(bounds[-1])
+        self._vec = np.zeros((self.n_rays, 3))
+        self._dist = np.zeros(self.n_rays)
+        self._hit = np.full(self.n_rays, -1, dtype=np.int32)
+        for c, sl in zip(casters, self.slices):
+            c.use_buffers(self._vec[sl], self._dist[sl], self._hit[sl])
+        offsets = np.concatenate([c._offsets for c in casters])
+        self._offsets = offsets if np.any(offsets) else None
+
+    def cast_returns(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
+        """True returns of all casters' rays, concatenated in team order (n_rays,) [m]: ``inf`` where nothing
+        is hit within ``max_range`` (see ``hit_returns``); ``sync_key`` as in ``RayCaster.cast``."""
+        if self._scene is not None:
+            self._scene.sync(data, sync_key)
+        for caster in self.casters:
+            caster.cast_raw(model, data, sync=False)
+        return hit_returns(self._dist, self._offsets, self.max_range)
+
+    def cast(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
+        """True ranges of all casters' rays, concatenated in team order (n_rays,) [m] (see ``RayCaster.cast``)."""
+        out = self.cast_returns(model, data, sync_key)
+        return np.minimum(out, self.max_range, out=out)

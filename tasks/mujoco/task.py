@@ -32,7 +32,6 @@ call costs microseconds on arrays of a few numbers (``analysis.benchmarks.mujoco
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -44,6 +43,7 @@ from sqkf.errors import ConfigError
 from tasks.mujoco import calibration, entities, ranging
 from tasks.mujoco.comms import CommunicationChannel
 from tasks.mujoco.config import MujocoTaskConfig
+from tasks.mujoco.noise import PredrawnNoise, RangeCorruptor
 from tasks.mujoco.odometry import DeadReckoning, wrap_angle
 from tasks.mujoco.proprioception import Proprioception
 from tasks.mujoco.slip import V_MIN, TeamSlipGauge, WheelSlipGauge
@@ -153,9 +153,20 @@ class BoxPushing(composer.Task):
         self._slip_sum = [0.0] * n_wheels  # over all wheels of all robots, in robot order
         self._slip_abs_sum = [0.0] * n_wheels
         self._slip_count = [0.0] * n_wheels
-        for i, robot in enumerate(self.robots):
-            robot.on_laser = functools.partial(self._on_laser, i)
-            robot.on_sonar = functools.partial(self._on_sonar, i)
+        noise, sensing = cfg.noise, cfg.sensing
+        #: The range noise of every robot's laser and sonar (one setting for the team, applied to all
+        #: robots' scans at once).
+        self.laser_corruptor = RangeCorruptor(sensing.laser_max_range, noise.laser_noise_std, noise.laser_dropout)
+        self.sonar_corruptor = RangeCorruptor(sensing.sonar_max_range, noise.sonar_noise_std, noise.sonar_dropout,
+                                              noise.sonar_resolution)
+        self._laser_every = int(round(cfg.sensing_period / cfg.control_timestep))  # control steps per scan
+        self._sonar_every = int(round(cfg.sonar_period / cfg.control_timestep))
+        self._control_step = 0  # control steps this episode
+        # Set once the model is compiled and at each episode (robots with their laser / sonar enabled).
+        self._laser_team: ranging.TeamRayCaster | None = None
+        self._sonar_team: ranging.TeamRayCaster | None = None
+        self._scanning: tuple = ()
+        self._model = None
         self._goal = np.zeros(2)
         self._goal_point = (0.0, 0.0)
         self._box_distance = 0.0
@@ -163,9 +174,10 @@ class BoxPushing(composer.Task):
         self._reward = 0.0
         self._nominal: dict[str, np.ndarray] = {}
         self._estimate_states = [(0.0, 0.0, 0.0)] * n  # the latest pose estimates
-        #: Source of the per-reading sensor noise (encoders, compass, IMU, laser, sonar), seeded from the
-        #: environment's random state at each episode start.
-        self.noise_random_state: np.random.Generator | None = None
+        #: Sources of the per-reading sensor noise, one stream each for the proprioceptive sensors (encoders,
+        #: compass, IMU), the lasers and the sonars, seeded from the environment's random state at each
+        #: episode start: turning a sensor off leaves the other sensors' noise as it was.
+        self.noise_streams: dict[str, np.random.Generator] = {}
 
     # --- composer plumbing ---------------------------------------------------------------------------------
 
@@ -204,6 +216,8 @@ class BoxPushing(composer.Task):
         if self.ray_scene is not None:
             for i, robot in enumerate(self.robots):
                 robot.use_ray_scene(self.ray_scene, i)
+        self._model = m  # the raw model, for the casts (valid until the next recompilation)
+        self._scanning = ()  # the team casters are rebuilt at the next episode start
         self._box_body = int(physics.bind(self.box.body).element_id)
         self._box_geom = int(physics.bind(self.box.geom).element_id)
         self._goal_body = int(m.body(self._arena.goal.full_identifier).id)
@@ -313,18 +327,21 @@ class BoxPushing(composer.Task):
         physics.forward()
         for rb in self.robots:
             rb.readings.goal_position = goal.copy()
-            rb.readings.laser = np.full(rb.sensing.laser_beams, rb.sensing.laser_max_range)
-            rb.readings.sonar = np.full(rb.N_SONAR, rb.sensing.sonar_max_range)
         self.proprioception.reset(random_state)
-        # The per-reading sensor noise comes from a generator seeded here from the environment's random
-        # state (the only randomness source): numpy's Generator draws normals several times faster than
-        # the legacy RandomState, and a scan draws hundreds of them.
-        self.noise_random_state = np.random.Generator(np.random.PCG64(random_state.randint(2**32, size=4)))
-        for rb in self.robots:
-            rb.noise_random_state = self.noise_random_state
-        self._messages[:] = self.config.sensing.sonar_max_range
-        self._messages[:, 3:3 + self.config.sensing.laser_beams] = self.config.sensing.laser_max_range
+        # The per-reading sensor noise comes from generators seeded here from the environment's random state
+        # (the only randomness source): numpy's Generator draws normals several times faster than the legacy
+        # RandomState, and a scan draws hundreds of them.
+        seeds = np.random.SeedSequence(random_state.randint(2**32, size=4).tolist()).spawn(3)
+        self.noise_streams = {name: np.random.Generator(np.random.PCG64(seed))
+                              for name, seed in zip(("proprioception", "laser", "sonar"), seeds)}
         self.channel.reset()
+        self._control_step = 0
+        self._configure_scans()
+        # The scans' noise, drawn ahead a block of scans at a time.
+        self._laser_noise = PredrawnNoise(self.laser_corruptor, self.noise_streams["laser"], self._laser_shape)
+        self._sonar_noise = PredrawnNoise(self.sonar_corruptor, self.noise_streams["sonar"],
+                                          (len(self._sonar_message_index),))
+        self._scan(data, laser=True, sonar=True)
         self._restart_estimates(physics)
         self._sense(physics, random_state, integrate=False)
         self._reward = 0.0
@@ -468,6 +485,11 @@ class BoxPushing(composer.Task):
                 robot.apply_action(physics, a)
 
     def after_step(self, physics, random_state):
+        self._control_step += 1
+        k = self._control_step
+        laser, sonar = k % self._laser_every == 0, k % self._sonar_every == 0
+        if laser or sonar:
+            self._scan(physics.data.ptr, laser, sonar)
         self._sense(physics, random_state, integrate=True)
         distance = self._distance_to_goal(physics)
         self._at_goal = distance <= self.config.definition.goal_radius
@@ -481,7 +503,7 @@ class BoxPushing(composer.Task):
         step lands in one new array, of which each robot's readings are views.
         """
         data = physics.data.ptr
-        encoders, headings, imu, sides = self.proprioception.read(data, self.noise_random_state or random_state)
+        encoders, headings, imu, sides = self.proprioception.read(data, self.noise_streams['proprioception'])
         rim, ground = self.team_slip.speed_lists(data)
         slip = []
         sums, abs_sums, counts = self._slip_sum, self._slip_abs_sum, self._slip_count
@@ -520,13 +542,55 @@ class BoxPushing(composer.Task):
             rd.peer_laser = peer_laser[i]
             rd.peer_sonar = peer_sonar[i]
 
-    def _on_laser(self, index: int, ranges: np.ndarray) -> None:
-        """A new laser scan of robot ``index``: it goes into the robot's next message."""
-        self._messages[index, 3:3 + self.config.sensing.laser_beams] = ranges
+    # --- laser and sonar -----------------------------------------------------------------------------------
 
-    def _on_sonar(self, index: int, ranges: np.ndarray) -> None:
-        start = 3 + self.config.sensing.laser_beams
-        self._messages[index, start:start + len(ranges)] = ranges
+    def _configure_scans(self) -> None:
+        """Build the team's ray casters over the robots whose laser / sonar observable is enabled (at each
+        episode start; nothing is rebuilt while the set and the casters stay the same)."""
+        laser = [rb.laser_caster for rb in self.robots if rb.observables.laser.enabled]
+        sonar = [rb.sonar_caster for rb in self.robots if rb.observables.sonar.enabled]
+        key = (tuple(map(id, laser)), tuple(map(id, sonar)))
+        if key == self._scanning:
+            return
+        self._scanning = key
+        nb, size = self.config.sensing.laser_beams, self.channel.message_size
+        self._laser_team = ranging.TeamRayCaster(laser) if laser else None
+        self._laser_readings = [rb.readings for rb in self.robots if rb.observables.laser.enabled]
+        self._laser_rows = np.array([i for i, rb in enumerate(self.robots) if rb.observables.laser.enabled])
+        self._laser_shape = (len(laser), nb)
+        self._sonar_team = ranging.TeamRayCaster(sonar) if sonar else None
+        scanning = [(i, rb) for i, rb in enumerate(self.robots) if rb.observables.sonar.enabled]
+        self._sonar_readings = [rb.readings for _, rb in scanning]
+        bounds = np.cumsum([0] + [rb.N_SONAR for _, rb in scanning])
+        self._sonar_slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        # Where each sonar reading goes in the flattened messages: after the pose (3) and the laser (nb).
+        self._sonar_message_index = np.concatenate(
+            [i * size + 3 + nb + np.arange(rb.N_SONAR) for i, rb in scanning] or [np.zeros(0, dtype=int)])
+        # Until a robot scans (or if it never does), its readings and messages hold the max ranges.
+        self._messages[:] = self.config.sensing.sonar_max_range
+        self._messages[:, 3:3 + nb] = self.config.sensing.laser_max_range
+        for rb in self.robots:
+            rb.readings.laser = np.full(nb, rb.sensing.laser_max_range)
+            rb.readings.sonar = np.full(rb.N_SONAR, rb.sensing.sonar_max_range)
+
+    def _scan(self, data, laser: bool, sonar: bool) -> None:
+        """Cast and corrupt the lasers and/or sonars of all scanning robots at once: their readings and the
+        robots' messages get the new ranges (shared in the same control step)."""
+        key = data.time  # the ray scene copies the poses once for every cast at this time
+        if laser and self._laser_team is not None:
+            returns = self._laser_team.cast_returns(self._model, data, key)
+            ranges = self.laser_corruptor.corrupt_returns(returns.reshape(self._laser_shape), self._laser_noise.next())
+            self._messages[self._laser_rows, 3:3 + self._laser_shape[1]] = ranges
+            for readings, row in zip(self._laser_readings, ranges):
+                readings.laser = row
+        if sonar and self._sonar_team is not None:
+            returns = self._sonar_team.cast_returns(self._model, data, key)
+            # Each transducer reads the nearest return within its cone.
+            nearest = np.minimum.reduce(returns.reshape(-1, self.config.sensing.sonar_rays), axis=1)
+            ranges = self.sonar_corruptor.corrupt_returns(nearest, self._sonar_noise.next())
+            self._messages.reshape(-1)[self._sonar_message_index] = ranges
+            for readings, sl in zip(self._sonar_readings, self._sonar_slices):
+                readings.sonar = ranges[sl]
 
     def _distance_to_goal(self, physics) -> float:
         x, y = physics.data.ptr.xpos[self._box_body, :2].tolist()

@@ -93,14 +93,14 @@ def test_scans_are_cast_only_at_the_sensing_rate():
     calls = {"laser": 0, "sonar": 0}
     for robot in env.task.robots:
         for kind in calls:
-            caster = getattr(robot, f"_{kind}_caster")
-            original = caster.cast
+            caster = getattr(robot, f"{kind}_caster")
+            original = caster.cast_raw
 
-            def counted(model, data, *args, _original=original, _kind=kind):
+            def counted(model, data, *args, _original=original, _kind=kind, **kwargs):
                 calls[_kind] += 1
-                return _original(model, data, *args)
+                return _original(model, data, *args, **kwargs)
 
-            caster.cast = counted
+            caster.cast_raw = counted
     for _ in range(8):  # 0.8 s: laser every 0.2 s, sonar every 0.4 s
         env.step([np.zeros(2)] * 3)
     assert calls == {"laser": 3 * 4, "sonar": 3 * 2}
