@@ -44,6 +44,8 @@ _PRIMITIVES = {int(t) for t in (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGE
                                 mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_BOX)}
 #: Half-size of the bounding box given to the scene's world body [m]: every geom lies inside it.
 _SCENE_EXTENT = 1e6
+#: Static boxes longer than this are cut into pieces no longer than it in a ``RayScene`` [m] (see there).
+PIECE_LENGTH = 2.5
 
 
 def fan_directions(n: int, fov: float, center: float = 0.0) -> np.ndarray:
@@ -69,20 +71,42 @@ class RayScene:
         owners: Per sensor-carrying robot, the ids of its geoms (hidden from its own casts).
     """
 
-    def __init__(self, model: mujoco.MjModel, visible_groups: Sequence[int], owners: Sequence[Sequence[int]]):
+    def __init__(self, model: mujoco.MjModel, visible_groups: Sequence[int], owners: Sequence[Sequence[int]],
+                 piece_length: float | None = PIECE_LENGTH):
         self.visible_groups = tuple(int(g) for g in visible_groups)
-        source = np.flatnonzero(np.isin(model.geom_group, self.visible_groups))
-        if not np.all(np.isin(model.geom_type[source], list(_PRIMITIVES))):
+        visible = np.flatnonzero(np.isin(model.geom_group, self.visible_groups))
+        if not np.all(np.isin(model.geom_type[visible], list(_PRIMITIVES))):
             raise ConfigError("a RayScene copies primitive geoms only (no meshes, height fields or SDFs)")
-        #: Geom id in the compiled model of each scene geom.
-        self.source = source.astype(np.int32)
+        if piece_length is not None and not (math.isfinite(piece_length) and piece_length > 0.0):
+            raise ConfigError(f"piece_length must be a finite number > 0 [m] or None, got {piece_length!r}")
+        # Scene geoms: the moving ones first, then the static ones (welded to the world), each static box
+        # longer than piece_length cut into pieces along its long sides.
+        static = model.body_weldid[model.geom_bodyid[visible]] == 0
+        moving_source = visible[~static]
+        entries = []  # (source geom, offset of the piece centre in the geom frame, half-sizes)
+        for g in visible[static]:
+            size = model.geom_size[g].copy()
+            if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX or piece_length is None:
+                entries.append((int(g), np.zeros(3), size))
+                continue
+            counts = [max(1, math.ceil(2.0 * h / piece_length)) for h in size]
+            half = size / counts
+            for index in np.ndindex(*counts):
+                offset = -size + half * (2 * np.array(index) + 1)
+                entries.append((int(g), offset, half))
+        source = np.concatenate([moving_source, [e[0] for e in entries]]).astype(np.int32)
+        #: Geom id in the compiled model of each scene geom (a piece of a static box names its box).
+        self.source = source
+        self.n_moving = len(moving_source)
+        self._moving_source = moving_source.astype(np.int32)
+        self._static_source = source[self.n_moving:]
+        self._piece_offsets = np.array([e[1] for e in entries]).reshape(-1, 3)
         # Scene geom groups: 0 for geoms no robot owns, 1.. for each robot's own geoms (while groups last).
         self.own_groups = len(owners) <= _NGROUP - 1
         groups = np.zeros(len(source), dtype=int)
-        index = {int(g): k for k, g in enumerate(source)}
         self._owned: list[np.ndarray] = []
         for k, own in enumerate(owners):
-            members = np.array(sorted(index[int(g)] for g in own if int(g) in index), dtype=int)
+            members = np.flatnonzero(np.isin(source, np.asarray(own, dtype=int)))
             self._owned.append(members)
             if self.own_groups:
                 groups[members] = k + 1
@@ -91,26 +115,34 @@ class RayScene:
                         for t, g in zip(model.geom_type[source], groups))
         self.model = mujoco.MjModel.from_xml_string(f"<mujoco><worldbody>{geoms}</worldbody></mujoco>")
         m = self.model
-        # Exact copies of what the intersections use; the poses come from the simulation at every cast.
-        m.geom_size[:] = model.geom_size[source]
-        m.geom_aabb[:] = model.geom_aabb[source]
-        m.geom_rbound[:] = model.geom_rbound[source]
+        # Exact copies of what the intersections use; the poses come from the simulation.
+        n = self.n_moving
+        m.geom_size[:n] = model.geom_size[moving_source]
+        m.geom_aabb[:n] = model.geom_aabb[moving_source]
+        m.geom_rbound[:n] = model.geom_rbound[moving_source]
+        for k, (g, _, half) in enumerate(entries, start=n):
+            whole = np.array_equal(half, model.geom_size[g])
+            m.geom_size[k] = model.geom_size[g] if whole else half
+            m.geom_aabb[k] = model.geom_aabb[g] if whole else np.concatenate([np.zeros(3), half])
+            m.geom_rbound[k] = model.geom_rbound[g] if whole else float(np.linalg.norm(half))
         # The world body's bounding volume must hold the geoms wherever they move.
         m.bvh_aabb[:] = [0.0, 0.0, 0.0, _SCENE_EXTENT, _SCENE_EXTENT, _SCENE_EXTENT]
         self.data = mujoco.MjData(m)
         self._xpos = self.data.geom_xpos
         self._xmat = self.data.geom_xmat
+        self._moving_xpos, self._moving_xmat = self._xpos[:n], self._xmat[:n]
         self._views_of: tuple[int, int] | None = None
         self._synced_key = None
+        self._static_synced = False
 
     @classmethod
-    def build(cls, model: mujoco.MjModel, visible_groups: Sequence[int],
-              owners: Sequence[Sequence[int]]) -> RayScene | None:
+    def build(cls, model: mujoco.MjModel, visible_groups: Sequence[int], owners: Sequence[Sequence[int]],
+              piece_length: float | None = PIECE_LENGTH) -> RayScene | None:
         """A scene for ``model``, or None where some visible geom is not a primitive."""
         visible = np.isin(model.geom_group, [int(g) for g in visible_groups])
         if not np.all(np.isin(model.geom_type[visible], list(_PRIMITIVES))):
             return None
-        return cls(model, visible_groups, owners)
+        return cls(model, visible_groups, owners, piece_length)
 
     def mask(self, owner: int | None) -> np.ndarray:
         """The geom-group mask of a cast by robot ``owner`` (None: a sensor no robot carries)."""
@@ -132,7 +164,9 @@ class RayScene:
         """Copy the current world poses of the scene's geoms from the simulation.
 
         With a ``key`` (the caller's name for the simulation state, such as its time), nothing is copied when
-        the last sync had the same key; ``invalidate`` forgets it.
+        the last sync had the same key, and the static geoms only at the first sync after ``invalidate`` (they
+        move only when the model is changed in place, after which the caller invalidates). Without a key
+        every pose is copied.
         """
         if key is not None and key == self._synced_key and self._views_of == (id(data),):
             return
@@ -140,13 +174,25 @@ class RayScene:
             self._views_of = (id(data),)
             self._data_xpos = data.geom_xpos
             self._data_xmat = data.geom_xmat
-        self._data_xpos.take(self.source, axis=0, out=self._xpos)
-        self._data_xmat.take(self.source, axis=0, out=self._xmat)
+            self._static_synced = False
+        self._data_xpos.take(self._moving_source, axis=0, out=self._moving_xpos)
+        self._data_xmat.take(self._moving_source, axis=0, out=self._moving_xmat)
+        if key is None or not self._static_synced:
+            self._sync_static()
         self._synced_key = key
 
+    def _sync_static(self) -> None:
+        n = self.n_moving
+        rot = self._data_xmat[self._static_source].reshape(-1, 3, 3)
+        # A piece's centre: its box's centre plus the piece's offset, turned into the world frame.
+        self._xpos[n:] = self._data_xpos[self._static_source] + np.einsum("kij,kj->ki", rot, self._piece_offsets)
+        self._xmat[n:] = rot.reshape(-1, 9)
+        self._static_synced = True
+
     def invalidate(self) -> None:
-        """Make the next sync copy the poses whatever its key (after the state changed in place)."""
+        """Make the next sync copy every pose whatever its key (after the state changed in place)."""
         self._synced_key = None
+        self._static_synced = False
 
 
 class RayCaster:

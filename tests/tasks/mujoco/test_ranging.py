@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from sqkf.errors import ConfigError
 from tasks.mujoco import ranging
 
 from .helpers import PARKED, scripted_env, settle
@@ -148,4 +149,33 @@ def test_ray_scene_falls_back_for_meshes():
     m = mujoco.MjModel.from_xml_string(_XML)
     scene = ranging.RayScene.build(m, [3], [[m.geom("own").id]])
     assert scene is not None
-    assert sorted(scene.source.tolist()) == sorted([m.geom("own").id, m.geom("wall").id, m.geom("far").id])
+    assert set(scene.source.tolist()) == {m.geom("own").id, m.geom("wall").id, m.geom("far").id}
+
+
+def test_ray_scene_cuts_long_static_boxes_into_pieces_without_changing_a_cast():
+    """The 4 m walls of the small model are cut into pieces; a fan of rays from several origins and
+    headings, some hitting a wall near a cut, gives the same ranges and hit geoms as the uncut scene."""
+    m = mujoco.MjModel.from_xml_string(_XML)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    body, own = m.body("robot").id, [m.geom("own").id]
+    scenes = {length: ranging.RayScene.build(m, [3], [own], piece_length=length) for length in (None, 0.5)}
+    assert scenes[None].model.ngeom == 3
+    # The 0.4 m robot box stays whole; each 4 m x 0.6 m wall face is cut into 8 x 2 pieces.
+    assert scenes[0.5].model.ngeom == 1 + 16 + 16
+    ranges = {}
+    for length, scene in scenes.items():
+        out = []
+        for x, y, yaw in [(0.0, 0.0, 0.0), (0.3, -1.0, 0.4), (-0.5, 0.7, -2.0), (0.2, 0.0, math.pi / 2)]:
+            caster = ranging.RayCaster(m, body, np.array([x, y, 0.0]), ranging.fan_directions(721, 2 * math.pi,
+                                       yaw), None, 5.0, own, [3], scene=scene, owner=0)
+            out.append((caster.cast(m, d), caster.geom_ids.copy()))
+        ranges[length] = out
+    hits = 0
+    for (cut, cut_ids), (whole, whole_ids) in zip(ranges[0.5], ranges[None]):
+        np.testing.assert_array_equal(cut, whole)
+        np.testing.assert_array_equal(cut_ids, whole_ids)
+        hits += int(np.count_nonzero(whole_ids == m.geom("wall").id))
+    assert hits > 100
+    with pytest.raises(ConfigError, match="piece_length must be"):
+        ranging.RayScene(m, [3], [own], piece_length=0.0)
