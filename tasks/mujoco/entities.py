@@ -508,7 +508,10 @@ class RobotObservables(composer.Observables):
     def _generic(self, attr: str) -> observable.Generic:
         read = _reader(attr)
         read.readings = self._entity.readings
-        return _fresh(observable.Generic(read), attr in _FRESH_READINGS)
+        obs = _fresh(observable.Generic(read), attr in _FRESH_READINGS)
+        #: What the observable reads (the environment's updater may read it directly, see there).
+        obs.reading = (self._entity.readings, attr)
+        return obs
 
     @composer.observable
     def wheel_encoders(self):

@@ -36,6 +36,9 @@ class _ScheduledUpdater(updater_lib.Updater):
     An observable marked ``fresh_values`` (the task's own: each evaluation returns a new float64 array that
     nothing writes to later), without a corruptor or with one marked the same, is kept without the copy that
     dm_control makes of every value; one kept across control steps is still copied whenever it is read.
+    An observable that names the attribute it reads (``reading = (object, attribute name)``, the robots'
+    readings) and is evaluated at every control step is read when the observation is assembled, right after
+    the control step ends, which is when it would have been evaluated.
 
     Values live in one list with a slot per enabled observable; which slots are due at a control step
     depends only on the control step count modulo the periods' least common multiple, so the due lists are
@@ -51,6 +54,7 @@ class _ScheduledUpdater(updater_lib.Updater):
         self._values: list = []  # latest value per slot (periodic observables)
         self._scheduled: list[tuple[int, object]] = []  # (slot, enabled) on dm_control's schedule
         periodic: list[tuple[int, object, object, int]] = []  # (slot, callable, dtype, period) in order
+        direct: dict[int, tuple] = {}  # per readings object: (readings, [(slot, attr, dtype)])
         slots = {}
         for slot, enabled in enumerate(self._enabled_list):
             slots[id(enabled)] = slot
@@ -59,7 +63,6 @@ class _ScheduledUpdater(updater_lib.Updater):
                     and enabled.delay == updater_lib.DEFAULT_DELAY and enabled.buffer_size == 1
                     and enabled.observable.aggregator is None and n > 1 and self._strip_singleton_buffer_dim)
             if fast:
-                self._values.append(enabled.buffer.read(self._step_counter))
                 obs = enabled.observable
                 fn = enabled.observation_callable
                 corruptor = getattr(obs, "corruptor", None)
@@ -70,11 +73,25 @@ class _ScheduledUpdater(updater_lib.Updater):
                     dtype = None  # a new array at every evaluation: no copy
                 else:
                     dtype = enabled.buffer.dtype
-                periodic.append((slot, fn, dtype, max(1, int(interval) // n)))
+                period = max(1, int(interval) // n)
+                reading = getattr(obs, "reading", None)
+                if reading is not None and period == 1 and corruptor is None:
+                    # Evaluated at the end of every control step, right before the observation is read: the
+                    # observation reads the attribute itself.
+                    readings, attr = reading
+                    direct.setdefault(id(readings), (readings, []))[1].append((slot, attr, dtype))
+                    self._values.append(None)
+                    continue
+                self._values.append(enabled.buffer.read(self._step_counter))
+                periodic.append((slot, fn, dtype, period))
             else:
                 self._values.append(None)
                 self._scheduled.append((slot, enabled))
         self._periodic = periodic
+        # Per readings object: its slots, one getter of all its attributes, and the slots to copy when read.
+        self._direct = [(readings, [slot for slot, _, _ in entries], operator.attrgetter(*(a for _, a, _ in entries)),
+                         [(slot, dtype) for slot, _, dtype in entries if dtype is not None])
+                        for readings, entries in direct.values()]
         # Values re-evaluated at every control step are fresh arrays each time and need no copy when read.
         self._copy_on_read = [slot for slot, _, _, period in periodic if period > 1]
         cycle = math.lcm(*(period for *_, period in periodic)) if periodic else 1
@@ -152,6 +169,14 @@ class _ScheduledUpdater(updater_lib.Updater):
         if self._enabled_structure is None:
             raise RuntimeError("`reset` must be called before `observation`.")
         values = list(self._values)
+        for readings, slots, get, copies in self._direct:
+            read = get(readings)
+            if len(slots) == 1:
+                read = (read,)
+            for slot, value in zip(slots, read):
+                values[slot] = value
+            for slot, dtype in copies:
+                values[slot] = np.array(values[slot], dtype=dtype)
         for slot in self._copy_on_read:  # kept across control steps: a fresh array per evaluation
             values[slot] = values[slot].copy()
         for slot, enabled in self._scheduled:
