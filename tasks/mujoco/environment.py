@@ -8,6 +8,7 @@ import math
 import operator
 
 import dm_env
+import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control.composer import environment as composer_environment
@@ -203,8 +204,10 @@ class BoxPushingEnvironment(composer.Environment):
     When no substep hook is set (the task has none) and no observable is due before the last substep,
     ``physics.step(n)`` runs the n substeps in one call. With dm_control's legacy stepping that is the same
     sequence of ``mj_step2``/``mj_step1`` calls as n separate substeps, so trajectories are bit-identical;
-    the physics-warning check then runs once per control step instead of once per substep.
+    the physics-warning check then runs once per control step instead of once per substep (``_step_physics``).
     """
+
+    _warnings_of = None
 
     def _make_observation_updater(self):
         pad = self._delayed_observation_padding == composer_environment.ObservationPadding.INITIAL_VALUE
@@ -221,6 +224,30 @@ class BoxPushingEnvironment(composer.Environment):
             and not hooks._after_substep.entity_hooks and not hooks._after_substep.extra_hooks
         )
 
+    def _step_physics(self, n: int) -> None:
+        """``physics.step(n)``: the same ``mj_step2``, ``mj_step``, ``mj_step1`` calls, with the check for new
+        MuJoCo warnings made by comparing the warning counters' bytes; when they changed, dm_control's own
+        check runs on the change (and raises ``PhysicsError`` or logs, as configured)."""
+        physics = self._physics
+        m, d = physics.model.ptr, physics.data.ptr
+        if not physics.legacy_step or m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+            physics.step(n)
+            return
+        if self._warnings_of is not d:
+            self._warnings_of = d
+            self._warnings = physics.data.warning.number  # a view of the counters
+        warnings = self._warnings
+        before = warnings.tobytes()
+        mujoco.mj_step2(m, d)
+        if n > 1:
+            mujoco.mj_step(m, d, n - 1)
+        mujoco.mj_step1(m, d)
+        if warnings.tobytes() != before:
+            after = warnings.copy()
+            warnings[:] = np.frombuffer(before, dtype=warnings.dtype)
+            with physics.check_invalid_state():
+                warnings[:] = after
+
     def step(self, action):
         if self._reset_next_step:
             self._reset_next_step = False
@@ -233,7 +260,7 @@ class BoxPushingEnvironment(composer.Environment):
                  and updater.next_due >= updater.step_counter + n)
         try:
             if batch:
-                self._physics.step(n)
+                self._step_physics(n)
                 updater.advance(n - 1)
             else:
                 for i in range(n):

@@ -15,6 +15,7 @@ the noise drawn in the same order, up to the last bit of ``atan2``.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 
 import numpy as np
@@ -46,6 +47,16 @@ class ProprioceptiveReading:
 
 
 _TAU = 2.0 * math.pi
+#: Readings whose noise ``Proprioception.read`` draws at once.
+NOISE_BLOCK = 64
+
+
+def _tuple_getter(indices: list[int]):
+    """``operator.itemgetter`` that returns a tuple also for one index."""
+    if len(indices) > 1:
+        return operator.itemgetter(*indices)
+    (k,) = indices
+    return lambda values: (values[k],)
 
 
 class Proprioception:
@@ -83,15 +94,31 @@ class Proprioception:
         # Per-component constants of the fused path (``read``).
         self._resolution = np.broadcast_to(self.encoder.resolution, self._wheel_adr.shape).tolist()
         self._imu_std = self.imu._noise_std.tolist()
-        self._sides_of = [(rb.left_wheels.tolist(), rb.right_wheels.tolist()) for rb in robots]
-        self._wheel_start = [sl.start for sl in self._slices]
+        # Per robot: getters of its left and right wheels' angles (always tuples) and 1 / their counts.
+        self._side_terms = []
+        for sl, rb in zip(self._slices, robots):
+            left = [sl.start + int(k) for k in rb.left_wheels]
+            right = [sl.start + int(k) for k in rb.right_wheels]
+            self._side_terms.append((_tuple_getter(left), 1.0 / len(left), _tuple_getter(right), 1.0 / len(right)))
         self._n_wheels = len(self._wheel_adr)
+        self._n_noisy = (self._n_wheels if self.encoder._jitter > 0.0 else 0,
+                         n if self.compass._noise_std > 0.0 else 0)
+        self._zeros = [0.0] * n
+        self._compass_bias = self._zeros
+        self._imu_bias = [0.0] * (6 * n)
         self._views_of: int | None = None
+        self._block: list = []
+        self._block_next = 0
+        self._block_source = None
 
     def reset(self, random_state: np.random.RandomState) -> None:
         """Draw the per-episode biases."""
         self.compass.reset(random_state)
         self.imu.reset(random_state)
+        n = self.n_robots
+        self._compass_bias = np.broadcast_to(self.compass.bias, n).tolist()
+        self._imu_bias = np.broadcast_to(self.imu.bias, 6 * n).tolist()
+        self._block_source = None  # a new episode draws a new block
 
     def true_headings(self, data) -> np.ndarray:
         """Headings of the IMU x axes in the floor plane (the 'compass' framexaxis sensors) [rad] (n_robots,)."""
@@ -107,47 +134,52 @@ class Proprioception:
         """The corrupted readings as Python floats: encoders (n_wheels_total,), compass (n_robots,), IMU
         (6 n_robots: each robot's gyro, then accelerometer) and per robot its (left, right) mean wheel angle.
 
-        The noise is drawn in one call, in the corruptors' order (encoders, compass, IMU), and only for the
-        kinds that have noise, as the corruptors do.
+        Each reading takes its standard normals in the corruptors' order (encoders, compass, IMU; only for the
+        kinds that have noise) from ``random_state``, drawn ahead ``NOISE_BLOCK`` readings at a time: the same
+        numbers as one draw per reading, as long as nothing else draws from ``random_state`` in between.
         """
         if self._views_of != id(data):
             self._views(data)
         angles = self._qpos.take(self._wheel_adr).tolist()
         sensors = self._sensordata.take(self._sensor_adr).tolist()
-        n, w = self.n_robots, self._n_wheels
-        enc, compass, imu = self.encoder, self.compass, self.imu
-        jitter, compass_std = enc._jitter, compass._noise_std
-        n_enc = w if jitter > 0.0 else 0
-        n_compass = n if compass_std > 0.0 else 0
-        n_imu = 6 * n if imu._noisy else 0
-        total = n_enc + n_compass + n_imu
-        z = random_state.normal(0.0, 1.0, size=total).tolist() if total else []
+        n = self.n_robots
+        z = self._normals(random_state)
+        n_enc, n_compass = self._n_noisy
         # Encoders: ticks = angle / resolution + jitter, rounded half to even (as np.rint), back to radians.
         res = self._resolution
-        if not enc._quantize and jitter == 0.0:
-            encoders = angles
-        elif jitter > 0.0:
-            ticks = [a / r + jitter * e for a, r, e in zip(angles, res, z[:w])]
-            encoders = [round(t) * r if enc._quantize else t * r for t, r in zip(ticks, res)]
-        else:
+        jitter, quantize = self.encoder._jitter, self.encoder._quantize
+        if n_enc and quantize:
+            encoders = [round(a / r + jitter * e) * r for a, r, e in zip(angles, res, z)]
+        elif n_enc:
+            encoders = [(a / r + jitter * e) * r for a, r, e in zip(angles, res, z)]
+        elif quantize:
             encoders = [round(a / r) * r for a, r in zip(angles, res)]
-        # Compass: heading + bias + noise, wrapped to [-pi, pi).
-        bias = compass.bias.tolist() if isinstance(compass.bias, np.ndarray) else [compass.bias] * n
-        noise = [compass_std * e for e in z[n_enc:n_enc + n]] if n_compass else [0.0] * n
-        headings = [(math.atan2(y, x) + b + e + math.pi) % _TAU - math.pi
-                    for x, y, b, e in zip(sensors[:n], sensors[n:2 * n], bias, noise)]
-        # IMU: value + bias + noise.
-        values = sensors[2 * n:]
-        imu_bias = imu.bias.tolist() if isinstance(imu.bias, np.ndarray) else [imu.bias] * (6 * n)
-        if n_imu:
-            imu_out = [v + b + e * s for v, b, e, s in zip(values, imu_bias, z[n_enc + n_compass:], self._imu_std)]
         else:
-            imu_out = [v + b for v, b in zip(values, imu_bias)]
-        sides = []
-        for start, (left, right) in zip(self._wheel_start, self._sides_of):
-            sides.append((sum(encoders[start + k] for k in left) / len(left),
-                          sum(encoders[start + k] for k in right) / len(right)))
+            encoders = angles
+        # Compass: heading + bias + noise, wrapped to [-pi, pi).
+        compass_std = self.compass._noise_std
+        noise = [compass_std * e for e in z[n_enc:n_enc + n]] if n_compass else self._zeros
+        headings = [(math.atan2(y, x) + b + e + math.pi) % _TAU - math.pi
+                    for x, y, b, e in zip(sensors[:n], sensors[n:2 * n], self._compass_bias, noise)]
+        # IMU: value + bias + noise.
+        if self.imu._noisy:
+            imu_out = [v + b + e * s for v, b, e, s in
+                       zip(sensors[2 * n:], self._imu_bias, z[n_enc + n_compass:], self._imu_std)]
+        else:
+            imu_out = [v + b for v, b in zip(sensors[2 * n:], self._imu_bias)]
+        sides = [(sum(left(encoders)) * kl, sum(right(encoders)) * kr) for left, kl, right, kr in self._side_terms]
         return encoders, headings, imu_out, sides
+
+    def _normals(self, random_state) -> list:
+        """This reading's standard normals (a list), from a block drawn ahead from ``random_state``."""
+        if random_state is not self._block_source or self._block_next == len(self._block):
+            size = sum(self._n_noisy) + (6 * self.n_robots if self.imu._noisy else 0)
+            self._block = random_state.normal(0.0, 1.0, size=(NOISE_BLOCK, size)).tolist() if size else [[]]
+            self._block_source = random_state
+            self._block_next = 0
+        z = self._block[self._block_next]
+        self._block_next += 1
+        return z
 
     def sample(self, data, random_state: np.random.RandomState) -> ProprioceptiveReading:
         """``read``, as arrays."""

@@ -245,6 +245,7 @@ class BoxPushing(composer.Task):
         # All robots' wheel actuators and, per actuator, the index of its command in the joined actions.
         self._action_ctrl_ids = np.concatenate([rb.actuator_ids for rb in self.robots])
         self._action_ctrl_map = np.concatenate([rb._ctrl_map + 2 * i for i, rb in enumerate(self.robots)])
+        self._all_actuators = np.array_equal(self._action_ctrl_ids, np.arange(m.nu))  # ctrl in robot order
         self._readings = [rb.readings for rb in self.robots]
         # Layout of a control step's readings in one array (``_sense``): encoders, compass, IMU (gyro and
         # accelerometer per robot), wheel slip, pose estimates; per robot, the slices of its readings.
@@ -476,10 +477,13 @@ class BoxPushing(composer.Task):
 
     def before_step(self, physics, action, random_state):
         del random_state
-        commands = [np.asarray(a, dtype=float) for a in action]
-        if len(commands) == len(self.robots) and all(c.shape == (2,) for c in commands):
+        if len(action) == len(self.robots) and all(np.shape(a) == (2,) for a in action):
             # All robots' commands in one write.
-            physics.data.ptr.ctrl[self._action_ctrl_ids] = np.concatenate(commands)[self._action_ctrl_map]
+            flat = np.concatenate(action, dtype=float)
+            if self._all_actuators:
+                np.take(flat, self._action_ctrl_map, out=physics.data.ptr.ctrl)
+            else:
+                physics.data.ptr.ctrl[self._action_ctrl_ids] = flat[self._action_ctrl_map]
         else:
             for robot, a in zip(self.robots, action):
                 robot.apply_action(physics, a)

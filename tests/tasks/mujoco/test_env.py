@@ -232,3 +232,14 @@ def test_observations_are_independent_arrays():
     np.testing.assert_array_equal(second[1]["goal_position"], kept["goal_position"])
     for key, value in second[1].items():
         assert not np.any(value == -7.0), key
+
+
+def test_a_physics_warning_in_a_control_step_raises_physics_error():
+    """The environment steps the physics itself (``_step_physics``); a MuJoCo warning still ends in dm_control's
+    PhysicsError, naming the warning."""
+    from dm_control.rl import control
+
+    env = scripted_env("perfect")
+    env.physics.data.qvel[0] = np.nan
+    with pytest.raises(control.PhysicsError, match="mjWARN_BADQPOS"):
+        env.step([np.zeros(2)] * 3)
