@@ -13,7 +13,8 @@ mean of each side's pair), wheel radius r and (effective) track width b:
     x += Δs cos(θ_mid),  y += Δs sin(θ_mid),  θ_mid = θ_prev + wrap(θ − θ_prev) / 2
 
 k ∈ [0, 1] is the compass gain of a complementary filter: k = 1 trusts the compass alone, k = 0 the
-encoders alone.
+encoders alone. The step is compiled (``dead_reckoning_step``, numba), so that the task's per-step code can
+advance every robot's estimate in one compiled call; ``DeadReckoning`` wraps it for one robot.
 """
 
 from __future__ import annotations
@@ -21,10 +22,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from sqkf.errors import ConfigError
 
-__all__ = ["DeadReckoning", "wrap_angle"]
+__all__ = ["DeadReckoning", "dead_reckoning_step", "wrap_angle", "STATE_SIZE"]
+
+_TAU = 2.0 * math.pi
+#: Length of a dead-reckoning state: x [m], y [m], θ [rad], last left and right wheel angle [rad], distance [m].
+STATE_SIZE = 6
 
 
 def wrap_angle(angle):
@@ -32,9 +38,31 @@ def wrap_angle(angle):
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
+@njit(cache=True)
 def _wrap(angle: float) -> float:
     """Scalar wrap to [-π, π)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return (angle + math.pi) % _TAU - math.pi
+
+
+@njit(cache=True)
+def dead_reckoning_step(state, left_angle, right_angle, compass, use_compass, wheel_radius, track_width, gain):
+    """Integrate one step into ``state`` (``STATE_SIZE``,) in place (compiled; see the module docstring):
+    new wheel angles [rad] and, if ``use_compass``, a compass heading [rad] with complementary gain ``gain``."""
+    d_left = left_angle - state[3]
+    d_right = right_angle - state[4]
+    state[3] = left_angle
+    state[4] = right_angle
+    ds = 0.5 * wheel_radius * (d_right + d_left)
+    theta_prev = state[2]
+    theta = theta_prev + wheel_radius * (d_right - d_left) / track_width
+    if use_compass and gain > 0.0:
+        theta += gain * _wrap(compass - theta)
+    theta = _wrap(theta)
+    theta_mid = theta_prev + 0.5 * _wrap(theta - theta_prev)
+    state[0] += ds * math.cos(theta_mid)
+    state[1] += ds * math.sin(theta_mid)
+    state[2] = theta
+    state[5] += abs(ds)
 
 
 class DeadReckoning:
@@ -45,9 +73,11 @@ class DeadReckoning:
         track_width: Track width used for the encoder yaw increment [m] (for a skid steer, its calibrated
             effective track width).
         compass_gain: k in [0, 1], see the module docstring.
+        state: Optional float64 array (``STATE_SIZE``,) to keep the state in (the task keeps the team's
+            states in one array that its compiled per-step code advances).
     """
 
-    def __init__(self, wheel_radius: float, track_width: float, compass_gain: float = 0.2):
+    def __init__(self, wheel_radius: float, track_width: float, compass_gain: float = 0.2, state=None):
         if not wheel_radius > 0:
             raise ConfigError(f"odometry wheel_radius must be > 0 [m], got {wheel_radius!r}")
         if not track_width > 0:
@@ -57,26 +87,29 @@ class DeadReckoning:
         self.wheel_radius = float(wheel_radius)
         self.track_width = float(track_width)
         self.compass_gain = float(compass_gain)
-        # The state in Python floats: scalar arithmetic on three numbers is cheaper than numpy's.
-        self._x = self._y = self._theta = 0.0
-        self.distance = 0.0  # total path length driven according to the encoders [m]
-        self._left = self._right = 0.0
+        self._state = np.zeros(STATE_SIZE) if state is None else state
+        if self._state.shape != (STATE_SIZE,) or self._state.dtype != np.float64:
+            raise ValueError(f"a dead-reckoning state is a float64 array of shape ({STATE_SIZE},)")
+        self._state[:] = 0.0
 
     @property
     def pose(self) -> np.ndarray:
         """The estimate (x [m], y [m], θ [rad]), a new array at each access."""
-        return np.array([self._x, self._y, self._theta])
+        return self._state[:3].copy()
 
     @pose.setter
     def pose(self, pose) -> None:
-        self._x, self._y, self._theta = (float(v) for v in pose)
+        self._state[:3] = [float(v) for v in pose]
+
+    @property
+    def distance(self) -> float:
+        """Total path length driven according to the encoders since the last reset [m]."""
+        return float(self._state[5])
 
     def reset(self, pose: np.ndarray, left_angle: float, right_angle: float) -> None:
         """Start from a known pose (x, y, θ) and the current encoder angles [rad]."""
         x, y, theta = (float(v) for v in pose)
-        self._x, self._y, self._theta = x, y, _wrap(theta)
-        self.distance = 0.0
-        self._left, self._right = float(left_angle), float(right_angle)
+        self._state[:] = [x, y, (theta + math.pi) % _TAU - math.pi, float(left_angle), float(right_angle), 0.0]
 
     def update(self, left_angle: float, right_angle: float, compass: float | None) -> np.ndarray:
         """Integrate new encoder angles [rad] and a compass heading [rad] (None: no compass); return the pose."""
@@ -85,23 +118,10 @@ class DeadReckoning:
 
     def advance(self, left_angle: float, right_angle: float, compass: float | None) -> None:
         """`update` for Python floats, without building the pose array."""
-        d_left = left_angle - self._left
-        d_right = right_angle - self._right
-        self._left = left_angle
-        self._right = right_angle
-        r = self.wheel_radius
-        ds = 0.5 * r * (d_right + d_left)
-        theta_prev = self._theta
-        theta = theta_prev + r * (d_right - d_left) / self.track_width
-        if compass is not None and self.compass_gain > 0.0:
-            theta += self.compass_gain * _wrap(compass - theta)
-        theta = _wrap(theta)
-        theta_mid = theta_prev + 0.5 * _wrap(theta - theta_prev)
-        self._x += ds * math.cos(theta_mid)
-        self._y += ds * math.sin(theta_mid)
-        self._theta = theta
-        self.distance += abs(ds)
+        dead_reckoning_step(self._state, left_angle, right_angle, 0.0 if compass is None else compass,
+                            compass is not None, self.wheel_radius, self.track_width, self.compass_gain)
 
     def state(self) -> tuple[float, float, float]:
         """The estimate (x, y, θ) as Python floats."""
-        return self._x, self._y, self._theta
+        x, y, theta = self._state[:3].tolist()
+        return x, y, theta

@@ -1,28 +1,24 @@
 """The robots' proprioceptive sensors, read and corrupted together once per control step.
 
 Wheel encoders (quantized to ticks, with read jitter), compass (per-episode bias and noise) and IMU (gyro
-with a per-episode bias and noise, accelerometer with noise) of all robots are gathered from the physics
-with one index operation per array (``qpos``, ``sensordata``), and their noise is drawn in one call. The
-corruptors are ``tasks.mujoco.noise``'s, with per-component settings; ``sample_reference`` applies them
-one call per kind.
-
-``read`` does the arithmetic in Python floats: for a team of three robots (29 numbers) that is several
-times cheaper than numpy calls, whose fixed cost dominates on arrays this small (all the more right after
-the physics step, when numpy's code is out of the caches). It gives the same values as the corruptors with
-the noise drawn in the same order, up to the last bit of ``atan2``.
+with a per-episode bias and noise, accelerometer with noise) of all robots are read from the physics and
+corrupted in one compiled call (``corrupt_into``, numba): for a team of three robots (34 numbers) that is
+far cheaper than numpy calls, whose fixed cost dominates on arrays this small. The corruptors are
+``tasks.mujoco.noise``'s, with per-component settings; ``sample_reference`` applies them one call per kind,
+and gives the same values with the noise drawn in the same order, up to the last bit of ``atan2``.
 """
 
 from __future__ import annotations
 
 import math
-import operator
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
 from tasks.mujoco import noise as noise_lib
 
-__all__ = ["Proprioception", "ProprioceptiveReading"]
+__all__ = ["Proprioception", "ProprioceptiveReading", "corrupt_into", "NOISE_BLOCK"]
 
 
 class ProprioceptiveReading:
@@ -51,12 +47,36 @@ _TAU = 2.0 * math.pi
 NOISE_BLOCK = 64
 
 
-def _tuple_getter(indices: list[int]):
-    """``operator.itemgetter`` that returns a tuple also for one index."""
-    if len(indices) > 1:
-        return operator.itemgetter(*indices)
-    (k,) = indices
-    return lambda values: (values[k],)
+@njit(cache=True)
+def corrupt_into(qpos, sensordata, z, wheel_adr, sensor_adr, resolution, jitter, quantize, n_enc, compass_std,
+                 n_compass, compass_bias, imu_bias, imu_std, imu_noisy, out):
+    """The team's corrupted proprioceptive readings into ``out`` (compiled): encoders, compass, IMU, as
+    ``Proprioception.read_into`` describes, with standard normals ``z``. The same arithmetic as the corruptors
+    (``sample_reference``), number by number."""
+    w = wheel_adr.shape[0]
+    n = compass_bias.shape[0]
+    # Encoders: ticks = angle / resolution + jitter, rounded half to even (as np.rint), back to radians.
+    for k in range(w):
+        angle = qpos[wheel_adr[k]]
+        if n_enc == 0 and not quantize:
+            out[k] = angle
+            continue
+        ticks = angle / resolution[k]
+        if n_enc > 0:
+            ticks += jitter * z[k]
+        out[k] = (np.rint(ticks) if quantize else ticks) * resolution[k]
+    # Compass: heading + bias + noise, wrapped to [-pi, pi).
+    for i in range(n):
+        heading = math.atan2(sensordata[sensor_adr[n + i]], sensordata[sensor_adr[i]]) + compass_bias[i]
+        if n_compass > 0:
+            heading += compass_std * z[n_enc + i]
+        out[w + i] = (heading + math.pi) % _TAU - math.pi
+    # IMU: value + bias + noise.
+    for j in range(6 * n):
+        value = sensordata[sensor_adr[2 * n + j]] + imu_bias[j]
+        if imu_noisy:
+            value += z[n_enc + n_compass + j] * imu_std[j]
+        out[w + n + j] = value
 
 
 class Proprioception:
@@ -91,90 +111,61 @@ class Proprioception:
             start += len(rb.WHEELS)
         self._side = side
         self.n_robots = n
-        # Per-component constants of the fused path (``read``).
-        self._resolution = np.broadcast_to(self.encoder.resolution, self._wheel_adr.shape).tolist()
-        self._imu_std = self.imu._noise_std.tolist()
-        # Per robot: getters of its left and right wheels' angles (always tuples) and 1 / their counts.
-        self._side_terms = []
-        for sl, rb in zip(self._slices, robots):
-            left = [sl.start + int(k) for k in rb.left_wheels]
-            right = [sl.start + int(k) for k in rb.right_wheels]
-            self._side_terms.append((_tuple_getter(left), 1.0 / len(left), _tuple_getter(right), 1.0 / len(right)))
+        # Per-component constants of the compiled path (``corrupt_into``).
+        self._resolution = np.array(np.broadcast_to(self.encoder.resolution, self._wheel_adr.shape), dtype=float)
+        self._imu_std = np.array(self.imu._noise_std, dtype=float)
         self._n_wheels = len(self._wheel_adr)
         self._n_noisy = (self._n_wheels if self.encoder._jitter > 0.0 else 0,
                          n if self.compass._noise_std > 0.0 else 0)
-        self._zeros = [0.0] * n
-        self._compass_bias = self._zeros
-        self._imu_bias = [0.0] * (6 * n)
-        self._views_of: int | None = None
-        self._block: list = []
+        self._block = np.zeros((0, 0))
         self._block_next = 0
         self._block_source = None
+        self._set_constants()
 
     def reset(self, random_state: np.random.RandomState) -> None:
         """Draw the per-episode biases."""
         self.compass.reset(random_state)
         self.imu.reset(random_state)
-        n = self.n_robots
-        self._compass_bias = np.broadcast_to(self.compass.bias, n).tolist()
-        self._imu_bias = np.broadcast_to(self.imu.bias, 6 * n).tolist()
+        self._set_constants()
         self._block_source = None  # a new episode draws a new block
+
+    def _set_constants(self) -> None:
+        n = self.n_robots
+        self._constants = (
+            self._wheel_adr, self._sensor_adr, self._resolution, float(self.encoder._jitter),
+            bool(self.encoder._quantize), self._n_noisy[0], float(self.compass._noise_std), self._n_noisy[1],
+            np.array(np.broadcast_to(self.compass.bias, n), dtype=float),
+            np.array(np.broadcast_to(self.imu.bias, 6 * n), dtype=float), self._imu_std, bool(self.imu._noisy))
 
     def true_headings(self, data) -> np.ndarray:
         """Headings of the IMU x axes in the floor plane (the 'compass' framexaxis sensors) [rad] (n_robots,)."""
         sd = data.sensordata
         return np.arctan2(sd[self._compass_adr + 1], sd[self._compass_adr])
 
-    def _views(self, data) -> None:
-        self._views_of = id(data)
-        self._qpos = data.qpos
-        self._sensordata = data.sensordata
+    @property
+    def size(self) -> int:
+        """Numbers in one reading of the team: encoders, compass headings, then IMU (gyro and accelerometer)."""
+        return self._n_wheels + 7 * self.n_robots
 
-    def read(self, data, random_state) -> tuple[list, list, list, list]:
-        """The corrupted readings as Python floats: encoders (n_wheels_total,), compass (n_robots,), IMU
-        (6 n_robots: each robot's gyro, then accelerometer) and per robot its (left, right) mean wheel angle.
+    def kernel_constants(self) -> tuple:
+        """The arguments of ``corrupt_into`` after the noise row, for this episode (biases drawn by ``reset``)."""
+        return self._constants
+
+    def read_into(self, data, random_state, out: np.ndarray) -> None:
+        """Write the corrupted readings into ``out[:size]``: encoders (n_wheels_total,) [rad], compass (n_robots,)
+        [rad], IMU (6 n_robots: each robot's gyro, then accelerometer).
 
         Each reading takes its standard normals in the corruptors' order (encoders, compass, IMU; only for the
         kinds that have noise) from ``random_state``, drawn ahead ``NOISE_BLOCK`` readings at a time: the same
         numbers as one draw per reading, as long as nothing else draws from ``random_state`` in between.
         """
-        if self._views_of != id(data):
-            self._views(data)
-        angles = self._qpos.take(self._wheel_adr).tolist()
-        sensors = self._sensordata.take(self._sensor_adr).tolist()
-        n = self.n_robots
-        z = self._normals(random_state)
-        n_enc, n_compass = self._n_noisy
-        # Encoders: ticks = angle / resolution + jitter, rounded half to even (as np.rint), back to radians.
-        res = self._resolution
-        jitter, quantize = self.encoder._jitter, self.encoder._quantize
-        if n_enc and quantize:
-            encoders = [round(a / r + jitter * e) * r for a, r, e in zip(angles, res, z)]
-        elif n_enc:
-            encoders = [(a / r + jitter * e) * r for a, r, e in zip(angles, res, z)]
-        elif quantize:
-            encoders = [round(a / r) * r for a, r in zip(angles, res)]
-        else:
-            encoders = angles
-        # Compass: heading + bias + noise, wrapped to [-pi, pi).
-        compass_std = self.compass._noise_std
-        noise = [compass_std * e for e in z[n_enc:n_enc + n]] if n_compass else self._zeros
-        headings = [(math.atan2(y, x) + b + e + math.pi) % _TAU - math.pi
-                    for x, y, b, e in zip(sensors[:n], sensors[n:2 * n], self._compass_bias, noise)]
-        # IMU: value + bias + noise.
-        if self.imu._noisy:
-            imu_out = [v + b + e * s for v, b, e, s in
-                       zip(sensors[2 * n:], self._imu_bias, z[n_enc + n_compass:], self._imu_std)]
-        else:
-            imu_out = [v + b for v, b in zip(sensors[2 * n:], self._imu_bias)]
-        sides = [(sum(left(encoders)) * kl, sum(right(encoders)) * kr) for left, kl, right, kr in self._side_terms]
-        return encoders, headings, imu_out, sides
+        corrupt_into(data.qpos, data.sensordata, self.normals(random_state), *self._constants, out)
 
-    def _normals(self, random_state) -> list:
-        """This reading's standard normals (a list), from a block drawn ahead from ``random_state``."""
+    def normals(self, random_state) -> np.ndarray:
+        """This reading's standard normals, from a block drawn ahead from ``random_state``."""
         if random_state is not self._block_source or self._block_next == len(self._block):
-            size = sum(self._n_noisy) + (6 * self.n_robots if self.imu._noisy else 0)
-            self._block = random_state.normal(0.0, 1.0, size=(NOISE_BLOCK, size)).tolist() if size else [[]]
+            size = self._n_noisy[0] + self._n_noisy[1] + (6 * self.n_robots if self.imu._noisy else 0)
+            self._block = random_state.normal(0.0, 1.0, size=(NOISE_BLOCK, size)) if size else np.zeros((1, 0))
             self._block_source = random_state
             self._block_next = 0
         z = self._block[self._block_next]
@@ -182,12 +173,14 @@ class Proprioception:
         return z
 
     def sample(self, data, random_state: np.random.RandomState) -> ProprioceptiveReading:
-        """``read``, as arrays."""
-        encoders, headings, imu, sides = self.read(data, random_state)
-        enc = np.array(encoders)
-        imu = np.array(imu).reshape(self.n_robots, 6)
-        return ProprioceptiveReading([enc[sl] for sl in self._slices], np.array(headings), imu[:, :3], imu[:, 3:],
-                                     np.array(sides))
+        """``read_into``, as a reading."""
+        out = np.empty(self.size)
+        self.read_into(data, random_state, out)
+        n, w = self.n_robots, self._n_wheels
+        enc = out[:w]
+        imu = out[w + n:].reshape(n, 6)
+        return ProprioceptiveReading([enc[sl] for sl in self._slices], out[w:w + n], imu[:, :3], imu[:, 3:],
+                                     self._side @ enc)
 
     def sample_reference(self, data, random_state: np.random.RandomState) -> ProprioceptiveReading:
         """The same reading with one corruptor call per kind (numpy arithmetic), for tests."""

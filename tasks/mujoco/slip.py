@@ -14,8 +14,9 @@ it turns (skidding). ``v_min`` keeps s bounded near standstill.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-__all__ = ["slip_ratio", "WheelSlipGauge"]
+__all__ = ["slip_ratio", "slip_into", "WheelSlipGauge", "TeamSlipGauge", "V_MIN", "MOVING_SPEED"]
 
 #: Speeds below this count as standstill in the slip ratio's denominator [m/s].
 V_MIN = 0.02
@@ -110,9 +111,10 @@ class TeamSlipGauge:
         m[1, k, 4 * n + 3 * self._robot + 2] = -self._py
         self._map = m.reshape(2 * w, len(self._x))
         self._w = w
-        self._wheel_terms = list(zip(self._robot.tolist(), self._pz.tolist(), self._py.tolist()))
-        self._rim_list = self._rim_scale.tolist()
         self._views_of: int | None = None
+        self._constants = (self._qvel_adr.astype(np.int64), self._xmat_adr.astype(np.int64),
+                           self._robot.astype(np.int64), self._rim_scale, np.ascontiguousarray(self._pz),
+                           np.ascontiguousarray(self._py))
 
     def _views(self, data) -> None:
         self._views_of = id(data)
@@ -136,15 +138,38 @@ class TeamSlipGauge:
         rim, ground = self.rim_ground(data)
         return rim, ground
 
-    def speed_lists(self, data) -> tuple[list[float], list[float]]:
-        """`speeds` in Python floats (two gathers, then scalar arithmetic: cheaper for a few wheels)."""
-        if self._views_of != id(data):
-            self._views(data)
-        q = self._qvel.take(self._qvel_adr).tolist()  # lin (3n), ang (3n), wheel rates (w)
-        h = self._xmat.take(self._xmat_adr).tolist()  # base x axes (3n)
-        n = len(self._bases)
-        forward = [h[3 * i] * q[3 * i] + h[3 * i + 1] * q[3 * i + 1] + h[3 * i + 2] * q[3 * i + 2] for i in range(n)]
-        ang = q[3 * n:6 * n]
-        ground = [forward[r] + ang[3 * r + 1] * pz - ang[3 * r + 2] * py for r, pz, py in self._wheel_terms]
-        rim = [s * v for s, v in zip(self._rim_list, q[6 * n:])]
-        return rim, ground
+    def kernel_constants(self) -> tuple:
+        """The arguments of ``slip_into`` after ``qvel`` and ``xmat``."""
+        return self._constants
+
+    def ratios_into(self, data, out: np.ndarray, sums: np.ndarray, abs_sums: np.ndarray, counts: np.ndarray,
+                    integrate: bool) -> None:
+        """The slip ratio of every wheel into ``out`` (n_wheels,); with ``integrate``, add it to the running
+        sums of the ratio and its magnitude and to the count of each wheel that moved (see ``slip_into``)."""
+        slip_into(data.qvel, data.xmat.reshape(-1), *self._constants, out, sums, abs_sums, counts, integrate)
+
+
+#: Rim or ground speed above which a wheel counts as moving in the slip statistics [m/s].
+MOVING_SPEED = 0.05
+
+
+@njit(cache=True)
+def slip_into(qvel, xmat, qvel_adr, xmat_adr, wheel_robot, rim_scale, pz, py, out, sums, abs_sums, counts, integrate):
+    """Slip ratios of the team's wheels into ``out`` (compiled; ``slip_ratio`` of the rim and ground speeds
+    of ``TeamSlipGauge.rim_ground``), and, with ``integrate``, the running statistics of the moving wheels."""
+    n = (qvel_adr.shape[0] - out.shape[0]) // 6  # robots: qvel_adr holds 6 per robot, then the wheels
+    for k in range(out.shape[0]):
+        r = wheel_robot[k]
+        forward = 0.0  # forward speed of the robot's base origin: heading . linear velocity
+        for c in range(3):
+            forward += xmat[xmat_adr[3 * r + c]] * qvel[qvel_adr[3 * r + c]]
+        # x component (base frame) of omega x p for the wheel offset p: omega_y p_z - omega_z p_y.
+        ground = forward + qvel[qvel_adr[3 * n + 3 * r + 1]] * pz[k] - qvel[qvel_adr[3 * n + 3 * r + 2]] * py[k]
+        rim = rim_scale[k] * qvel[qvel_adr[6 * n + k]]
+        fastest = max(abs(rim), abs(ground))
+        ratio = (rim - ground) / max(fastest, V_MIN)
+        out[k] = ratio
+        if integrate and fastest > MOVING_SPEED:
+            sums[k] += ratio
+            abs_sums[k] += abs(ratio)
+            counts[k] += 1.0

@@ -24,10 +24,13 @@ each robot's dead reckoning, measures the wheel slip and exchanges the robots' m
 are observables with corruptors, cast at their update interval (the sensing rate) in a ray scene of their
 own (``ranging.RayScene``). Nothing runs per physics substep.
 
-The per-reading sensor noise is drawn from a ``numpy.random.Generator`` seeded from the environment's random
-state at each episode start, so the environment's seed still determines everything. The per-step work is
-written for a small team: scalar arithmetic in Python floats and few, batched numpy calls, since each numpy
-call costs microseconds on arrays of a few numbers (``analysis.benchmarks.mujoco_task`` measures it).
+The per-reading sensor noise is drawn from ``numpy.random.Generator`` streams (proprioception, lasers, sonars)
+seeded from the environment's random state at each episode start, so the environment's seed still determines
+everything. The per-step work is written for a small team, where the fixed cost of each numpy call (a few
+microseconds on arrays of a few numbers, more right after the physics step, when the caches hold MuJoCo's
+data) outweighs the arithmetic: the proprioception, slip and dead reckoning of the team run in one compiled
+call (``sense_team``, numba), the scans of all robots are cast and corrupted together, and the remaining
+numpy calls are few and batched (``analysis.benchmarks.mujoco_task`` measures the cost).
 """
 
 from __future__ import annotations
@@ -38,15 +41,16 @@ import numpy as np
 from dm_control import composer
 from dm_control.composer.variation import distributions
 from dm_env import specs
+from numba import njit
 
 from sqkf.errors import ConfigError
 from tasks.mujoco import calibration, entities, ranging
 from tasks.mujoco.comms import CommunicationChannel
 from tasks.mujoco.config import MujocoTaskConfig
 from tasks.mujoco.noise import PredrawnNoise, RangeCorruptor
-from tasks.mujoco.odometry import DeadReckoning, wrap_angle
-from tasks.mujoco.proprioception import Proprioception
-from tasks.mujoco.slip import V_MIN, TeamSlipGauge, WheelSlipGauge
+from tasks.mujoco.odometry import STATE_SIZE, DeadReckoning, dead_reckoning_step, wrap_angle
+from tasks.mujoco.proprioception import Proprioception, corrupt_into
+from tasks.mujoco.slip import TeamSlipGauge, WheelSlipGauge, slip_into
 
 __all__ = ["BoxPushing"]
 
@@ -136,7 +140,11 @@ class BoxPushing(composer.Task):
                 self.odometry_constants.append((cal.wheel_radius, cal.track_width))
             else:
                 self.odometry_constants.append((rb.wheel_radius, rb.track_width))
-        self.odometry = [DeadReckoning(r, b, cfg.compass_gain) for r, b in self.odometry_constants]
+        #: The team's dead-reckoning states (``odometry.STATE_SIZE`` per robot), advanced by ``sense_team``.
+        self._odometry_states = np.zeros((n, STATE_SIZE))
+        self._odometry_geometry = np.array(self.odometry_constants, dtype=float)  # (wheel radius, track width)
+        self.odometry = [DeadReckoning(r, b, cfg.compass_gain, state=self._odometry_states[i])
+                         for i, (r, b) in enumerate(self.odometry_constants)]
         self.gauges: list[WheelSlipGauge] = []
         # Set in after_compile, once the model is compiled.
         self.team_slip: TeamSlipGauge | None = None
@@ -150,9 +158,9 @@ class BoxPushing(composer.Task):
         #: obstacles (list of (kind, x, y, radius)), goal (x, y), pushing_locations (one per robot).
         self.episode_parameters: dict = {}
         n_wheels = sum(len(rb.WHEELS) for rb in self.robots)
-        self._slip_sum = [0.0] * n_wheels  # over all wheels of all robots, in robot order
-        self._slip_abs_sum = [0.0] * n_wheels
-        self._slip_count = [0.0] * n_wheels
+        #: Per wheel of the team (in robot order): the sums of the slip ratio and of its magnitude over the
+        #: control steps in which the wheel moved, and the count of those steps.
+        self._slip_stats = np.zeros((3, n_wheels))
         noise, sensing = cfg.noise, cfg.sensing
         #: The range noise of every robot's laser and sonar (one setting for the team, applied to all
         #: robots' scans at once).
@@ -173,7 +181,7 @@ class BoxPushing(composer.Task):
         self._at_goal = False
         self._reward = 0.0
         self._nominal: dict[str, np.ndarray] = {}
-        self._estimate_states = [(0.0, 0.0, 0.0)] * n  # the latest pose estimates
+        self._estimates = np.zeros((n, 3))  # the latest pose estimates
         #: Sources of the per-reading sensor noise, one stream each for the proprioceptive sensors (encoders,
         #: compass, IMU), the lasers and the sonars, seeded from the environment's random state at each
         #: episode start: turning a sensor off leaves the other sensors' noise as it was.
@@ -254,6 +262,16 @@ class BoxPushing(composer.Task):
         slip0 = imu0 + 6 * n
         pose0 = slip0 + w
         self._pose_block = slice(pose0, pose0 + 3 * n)
+        self._n_values = pose0 + 3 * n
+        # Per wheel of the team: its robot, its side (0 left, 1 right) and its weight in that side's mean angle.
+        sides = []
+        for i, rb in enumerate(self.robots):
+            weights = rb.side_weights
+            for k in range(len(rb.WHEELS)):
+                side = 0 if weights[0, k] > 0 else 1
+                sides.append((i, side, weights[side, k]))
+        robot, side, weight = zip(*sides)
+        self._wheel_sides = (np.array(robot, dtype=np.int64), np.array(side, dtype=np.int64), np.array(weight))
         self._layout = []
         for i, sl in enumerate(self.team_slip.slices):
             self._layout.append((
@@ -467,9 +485,8 @@ class BoxPushing(composer.Task):
             left, right = rb.side_weights @ enc
             self.odometry[i].reset(rb.true_pose(physics), left, right)
             rb.readings.pose_estimate = self.odometry[i].pose
-        self._estimate_states = [tuple(rb.readings.pose_estimate.tolist()) for rb in self.robots]
-        for acc in (self._slip_sum, self._slip_abs_sum, self._slip_count):
-            acc[:] = [0.0] * len(acc)
+        self._estimates = np.array([rb.readings.pose_estimate for rb in self.robots])
+        self._slip_stats[:] = 0.0
         self._box_distance = self._distance_to_goal(physics)
         self._at_goal = self._box_distance <= self.config.definition.goal_radius
 
@@ -503,34 +520,23 @@ class BoxPushing(composer.Task):
     def _sense(self, physics, random_state, integrate: bool) -> None:
         """One control step's proprioception, slip, dead reckoning and messages of all robots.
 
-        The arithmetic runs on Python floats (a few dozen numbers for the team), and every reading of the
-        step lands in one new array, of which each robot's readings are views.
+        The arithmetic runs in one compiled call (``sense_team``) that writes every reading of the step into
+        one new array, of which each robot's readings are views.
         """
         data = physics.data.ptr
-        encoders, headings, imu, sides = self.proprioception.read(data, self.noise_streams['proprioception'])
-        rim, ground = self.team_slip.speed_lists(data)
-        slip = []
-        sums, abs_sums, counts = self._slip_sum, self._slip_abs_sum, self._slip_count
-        for k, (r, g) in enumerate(zip(rim, ground)):
-            fastest = max(abs(r), abs(g))
-            ratio = (r - g) / max(fastest, V_MIN)  # slip_ratio
-            slip.append(ratio)
-            if integrate and fastest > 0.05:  # the wheel moved
-                sums[k] += ratio
-                abs_sums[k] += abs(ratio)
-                counts[k] += 1.0
-        if self.config.localization == "ground_truth":
-            states = [tuple(p) for p in self.true_poses(physics).tolist()]
-        else:
-            states = []
-            for odo, (left, right), heading in zip(self.odometry, sides, headings):
-                if integrate:
-                    odo.advance(left, right, heading)
-                states.append(odo.state())
-        self._estimate_states = states
-        poses = [v for state in states for v in state]
-        values = np.array(encoders + headings + imu + slip + poses)
-        self._messages[:, :3] = values[self._pose_block].reshape(-1, 3)
+        values = np.empty(self._n_values)
+        dead_reckon = self.config.localization != "ground_truth"
+        sense_team(data.qpos, data.qvel, data.xmat.reshape(-1), data.sensordata,
+                   self.proprioception.normals(self.noise_streams["proprioception"]),
+                   self.proprioception.kernel_constants(), self.team_slip.kernel_constants(), self._slip_stats,
+                   self._wheel_sides, self._odometry_states, self._odometry_geometry, self.config.compass_gain,
+                   dead_reckon, integrate, values)
+        poses = values[self._pose_block]
+        if not dead_reckon:
+            poses[:] = self.true_poses(physics).reshape(-1)
+        # A copy: the observations are views of ``values``, which belong to the caller.
+        self._estimates = poses.reshape(-1, 3).copy()
+        self._messages[:, :3] = self._estimates
         inbox, age = self.channel.exchange_all(self._messages, random_state)
         nb = self.config.sensing.laser_beams
         peer_poses, peer_laser, peer_sonar = inbox[:, :, :3], inbox[:, :, 3:3 + nb], inbox[:, :, 3 + nb:]
@@ -633,7 +639,7 @@ class BoxPushing(composer.Task):
 
     def pose_errors(self, physics) -> np.ndarray:
         """Dead-reckoning errors (n_robots, 3): position error x, y [m] and heading error [rad]."""
-        err = np.array(self._estimate_states) - self.true_poses(physics)
+        err = self._estimates - self.true_poses(physics)
         err[:, 2] = wrap_angle(err[:, 2])
         return err
 
@@ -646,7 +652,7 @@ class BoxPushing(composer.Task):
         in which the wheel moved (rim or ground speed above 5 cm/s)."""
         out = []
         splits = self.team_slip.splits
-        stats = (np.array(x) for x in (self._slip_sum, self._slip_abs_sum, self._slip_count))
+        stats = (x.copy() for x in self._slip_stats)
         for s, a, n in zip(*(np.split(x, splits) for x in stats)):
             k = np.maximum(n, 1.0)
             out.append({"mean": s / k, "mean_abs": a / k, "steps": n.copy()})
@@ -655,3 +661,35 @@ class BoxPushing(composer.Task):
     def odometry_distance(self) -> np.ndarray:
         """Path length each robot has driven according to its own encoders this episode (n_robots,) [m]."""
         return np.array([o.distance for o in self.odometry])
+
+
+@njit(cache=True)
+def sense_team(qpos, qvel, xmat, sensordata, normals, proprioception, slip, slip_stats, wheel_sides, odometry,
+               geometry, compass_gain, dead_reckon, integrate, out):
+    """One control step's readings of the team into ``out`` (compiled): the corrupted encoders, compasses and
+    IMUs (``proprioception.corrupt_into``), the wheels' slip ratios (``slip.slip_into``) and the robots' pose
+    estimates, each robot's dead reckoning advanced (``odometry.dead_reckoning_step``) from its mean left and
+    right encoder angle and its compass, unless ``dead_reckon`` is False or ``integrate`` is False (at a reset).
+
+    ``out`` holds encoders (w), compass (n), IMU (6 n), wheel slip (w), pose estimates (3 n)."""
+    n = odometry.shape[0]
+    robot, side, weight = wheel_sides
+    w = robot.shape[0]
+    corrupt_into(qpos, sensordata, normals, *proprioception, out)
+    slip0 = w + 7 * n
+    slip_into(qvel, xmat, *slip, out[slip0:slip0 + w], slip_stats[0], slip_stats[1], slip_stats[2], integrate)
+    pose0 = slip0 + w
+    for i in range(n):
+        if dead_reckon and integrate:
+            left = 0.0
+            right = 0.0
+            for k in range(w):
+                if robot[k] == i:
+                    if side[k] == 0:
+                        left += weight[k] * out[k]
+                    else:
+                        right += weight[k] * out[k]
+            dead_reckoning_step(odometry[i], left, right, out[w + i], True, geometry[i, 0], geometry[i, 1],
+                                compass_gain)
+        for c in range(3):
+            out[pose0 + 3 * i + c] = odometry[i, c]

@@ -156,3 +156,37 @@ def test_fused_proprioception_matches_the_corruptors():
         np.testing.assert_allclose(np.concatenate(fast.encoders), np.concatenate(ref.encoders), rtol=0, atol=1e-12)
         for key in ("compass", "gyro", "accelerometer", "sides"):
             np.testing.assert_allclose(getattr(fast, key), getattr(ref, key), rtol=0, atol=1e-12, err_msg=key)
+
+
+def test_compiled_team_sensing_matches_the_reference_formulas():
+    """The task's compiled per-step sensing (``sense_team``): each wheel's slip equals ``WheelSlipGauge``'s numpy
+    slip ratio, and each pose estimate equals the dead-reckoning equations (module ``odometry``) written out
+    here, fed with the observed (corrupted) encoders and compass."""
+    from tasks.mujoco import make_env
+
+    env = make_env("realistic", seed=5)
+    env.reset()
+    task, physics = env.task, env.physics
+    data = physics.data.ptr
+    states = []
+    for i, rb in enumerate(task.robots):
+        left, right = rb.side_weights @ data.qpos[rb.wheel_qpos_adr]  # the true angles at the reset
+        states.append([*task.true_poses(physics)[i], left, right])
+    k = task.config.compass_gain
+
+    def wrap(a):
+        return (a + math.pi) % (2 * math.pi) - math.pi
+
+    rs = np.random.RandomState(6)
+    for _ in range(40):
+        obs = env.step([rs.uniform(-6.0, 6.0, size=2) for _ in task.robots]).observation
+        for i, (rb, (r, b)) in enumerate(zip(task.robots, task.odometry_constants)):
+            np.testing.assert_allclose(obs[i]["wheel_slip"], task.slip_ratios(physics)[i], rtol=0, atol=1e-12)
+            x, y, theta, last_left, last_right = states[i]
+            left, right = rb.side_weights @ obs[i]["wheel_encoders"]
+            ds = r * ((right - last_right) + (left - last_left)) / 2
+            theta_new = theta + r * ((right - last_right) - (left - last_left)) / b
+            theta_new = wrap(theta_new + k * wrap(obs[i]["compass"][0] - theta_new))
+            mid = theta + wrap(theta_new - theta) / 2
+            states[i] = [x + ds * math.cos(mid), y + ds * math.sin(mid), theta_new, left, right]
+            np.testing.assert_allclose(obs[i]["pose_estimate"], states[i][:3], rtol=0, atol=1e-9)
