@@ -3,24 +3,28 @@
 Run with ``python -m analysis.benchmarks.mujoco_task``. The task runs with three robots, wheel slip, the
 ``realistic`` sensor noise (laser and sonar cast at the sensing rate), dead reckoning, messages and random
 wheel commands, and no camera. The same physics trajectory is then replayed from the same start state with
-bare ``mujoco.mj_step`` calls and the same controls. Both are timed several times, interleaved, and the
-fastest of each is kept, which cancels most of the noise of a shared machine. Everything runs on one core.
+bare ``mujoco.mj_step`` calls and the same controls. Both are timed ``--repeats`` times, interleaved: the
+fastest of each gives the step costs and their ratio (the minimum is what the code costs; slower runs are
+other work on the machine), and the median of the paired ratios (task run / the bare run right after it)
+shows how much a shared machine moves them. Everything runs on one core.
 
-Where the time goes (3 robots, default settings; ratios to bare ``mj_step``, measured interleaved on a
-shared 2-core machine, where single runs of this benchmark still scatter by +-0.1):
+Where the time goes, per control step of 25 physics steps (about 880 us of bare physics), measured on the
+2-core development machine by timing the parts inside the running task:
 
-- before the per-step optimisation: median 1.59x over four runs (1.52-1.62x, one outlier 1.95x);
-  1.25-1.34x without laser and sonar;
-- now: median 1.37x (1.34-1.46x); 1.12-1.21x without laser and sonar. The goal of 1.25x is missed by
-  about 0.1x; the real-time factor stays above 50x (about 70x).
-- What is in the way, measured by stubbing parts out: the ray casts themselves (``mj_multiRay``, 543
-  laser rays every second control step and 160 sonar rays every fourth, cast in ``ranging.RayScene``)
-  cost 0.13-0.15x on their own, more than half the 0.25x budget (about 0.1-0.3 us per ray, a third to a
-  half of it the fixed cost of a ray that hits nothing); their Python side (pose, corruption with
-  dropouts and noise, messages) 0.05-0.13x; everything else per control step (proprioception, slip,
-  dead reckoning, messages, observation assembly, the physics-step wrapper) 0.12-0.2x. The Python parts
-  are a few dozen small numpy calls per control step, each a few microseconds right after the physics
-  step, when numpy's code and data are out of the caches.
+- the ray casts (``mj_multiRay``; 543 laser rays every second control step, 160 sonar rays every fourth,
+  cast in ``ranging.RayScene``): about 55 us, 0.06x, the largest single part. Cutting the arena's 8 m walls
+  into 2 m pieces in the ray scene took a team laser scan from about 108 to 80 us (every ray had tested every
+  wall); what is left is the fixed cost of a ray (two ``atan2`` and a loop over the scene's geoms, about
+  70 ns) and the intersections with the box and the robots near it;
+- the Python around the scans (scene sync, the team's hit returns and corruption, messages): about 30 us;
+- the rest of the control step (the compiled proprioception, slip and dead reckoning, the message exchange,
+  the readings and observation dicts, the commands, the physics call): about 60 us;
+- the physics itself runs about 25 us slower inside the task than in the bare loop: the Python in between
+  evicts MuJoCo's code and data from the caches, and the first substeps of each control step pay for it.
+
+History (best-of ratios on the same machine): 1.59x before any optimisation, 1.36x after the first pass
+(fewer numpy calls, a reduced ray scene), 1.31x with the team's scans cast and corrupted together, 1.26x
+with the walls cut into pieces, 1.22x with the per-step sensing compiled (numba).
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ def settings(env) -> str:
             f"laser {cfg.sensing.laser_beams} beams, sonar {cfg.sensing.sonar_rays} rays per cone")
 
 
-def run(control_steps: int = 200, repeats: int = 3, seed: int = 0, preset: str = "realistic",
+def run(control_steps: int = 200, repeats: int = 10, seed: int = 0, preset: str = "realistic",
         ranging: bool = True, **overrides) -> dict:
     """Time the task and bare ``mj_step`` on the same trajectory; ``ranging=False`` disables laser and sonar;
     ``overrides`` are ``MujocoTaskConfig`` fields."""
@@ -93,6 +97,7 @@ def run(control_steps: int = 200, repeats: int = 3, seed: int = 0, preset: str =
         "task_us_per_step": task_step * 1e6,
         "bare_us_per_step": bare_step * 1e6,
         "ratio": task_step / bare_step,
+        "paired_ratios": [t / b for t, b in zip(task_times, bare_times)],
         "task_rtf": m.opt.timestep / task_step,
         "bare_rtf": m.opt.timestep / bare_step,
         "same_trajectory": bool(np.allclose(final_task, d.qpos, atol=1e-6)),
@@ -103,7 +108,7 @@ def run(control_steps: int = 200, repeats: int = 3, seed: int = 0, preset: str =
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--control-steps", type=int, default=200, help="control steps per timing")
-    parser.add_argument("--repeats", type=int, default=3, help="interleaved timings; the fastest counts")
+    parser.add_argument("--repeats", type=int, default=10, help="interleaved timings; the fastest counts")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--preset", default="realistic")
     parser.add_argument("--laser-beams", type=int, default=181, help="beams per 180 deg laser scan")
@@ -112,13 +117,17 @@ def main(argv=None) -> None:
     overrides = {"sensing": SensingConfig(laser_beams=args.laser_beams), "sensing_period": args.sensing_period}
     r = run(args.control_steps, args.repeats, args.seed, args.preset, **overrides)
     q = run(args.control_steps, args.repeats, args.seed, args.preset, ranging=False, **overrides)
-    print(f"MuJoCo task benchmark ({r['physics_steps']} physics steps, best of {args.repeats}, one core)")
+    print(f"MuJoCo task benchmark ({r['physics_steps']} physics steps per run, best of {args.repeats} "
+          f"interleaved runs, one core)")
     print(f"  settings: {r['settings']}")
     print(f"  {'':36s}{'us/step':>10s}{'vs bare':>9s}{'real-time factor':>19s}")
     print(f"  {'bare mj_step':36s}{r['bare_us_per_step']:10.1f}{1.0:8.2f}x{r['bare_rtf']:18.0f}x")
     print(f"  {'full task (3 robots, noise)':36s}{r['task_us_per_step']:10.1f}{r['ratio']:8.2f}x{r['task_rtf']:18.0f}x")
     print(f"  {'  same without laser and sonar':36s}{q['task_us_per_step']:10.1f}{q['ratio']:8.2f}x"
           f"{q['task_rtf']:18.0f}x   (its own bare run: {q['bare_us_per_step']:.1f} us/step)")
+    paired = np.sort(r["paired_ratios"])
+    print(f"  paired runs (task / the bare run after it): median {np.median(paired):.2f}x, "
+          f"range {paired[0]:.2f}-{paired[-1]:.2f}x over {len(paired)} pairs")
     print(f"  task / bare = {r['ratio']:.2f}x (goal <= 1.25x); task real-time factor {r['task_rtf']:.0f}x "
           f"(goal >= 50x); replay follows the task's trajectory: {r['same_trajectory']}")
 
