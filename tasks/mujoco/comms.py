@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from sqkf.errors import ConfigError
 
@@ -98,17 +99,15 @@ class CommunicationChannel:
 
     def exchange_all(self, messages: np.ndarray, random_state: np.random.RandomState) -> tuple[np.ndarray, np.ndarray]:
         """`exchange`, then `all_peers`. On an ideal channel (no delay, no loss) every receiver gets every
-        message of this step, which takes four array operations instead of about ten."""
+        message of this step, delivered in one compiled call (``_deliver_to_all``)."""
         if self.config.delay or self.config.drop_prob > 0.0:
             self.exchange(messages, random_state)
             return self.all_peers()
-        peers = messages.take(self._all_others, axis=0)  # (n, n - 1, message_size): receiver i's from its peers
-        np.copyto(self.inbox, messages, where=self._links[:, :, None])  # inbox[i, j] = messages[j], j != i
-        np.copyto(self.received_step, self.step_count, where=self._links)
+        peers, age = _deliver_to_all(messages, self._all_others, self.inbox, self.received_step, self.step_count)
         self._sent_step[0] = self.step_count
         self.sent_count += len(self._link_receivers)
         self.step_count += 1
-        return peers, np.zeros(self._all_others.shape)
+        return peers, age
 
     def all_peers(self) -> tuple[np.ndarray, np.ndarray]:
         """`peers` for every receiver at once: messages (n, n - 1, message_size) and ages (n, n - 1)."""
@@ -128,3 +127,21 @@ class CommunicationChannel:
         received = self.received_step[receiver, others]
         age = np.where(received >= 0, self.step_count - 1 - received, -1).astype(float)
         return self.inbox[receiver, others], age
+
+
+@njit(cache=True)
+def _deliver_to_all(messages, others, inbox, received_step, step):
+    """Ideal delivery of this step's messages (n, size) to every other robot (compiled): the inbox and the
+    receive steps updated, and per receiver its peers' messages (n, n - 1, size) and their ages, all 0."""
+    n, m = others.shape
+    size = messages.shape[1]
+    peers = np.empty((n, m, size))
+    for i in range(n):
+        for j in range(m):
+            sender = others[i, j]
+            for c in range(size):
+                value = messages[sender, c]
+                peers[i, j, c] = value
+                inbox[i, sender, c] = value
+            received_step[i, sender] = step
+    return peers, np.zeros((n, m))

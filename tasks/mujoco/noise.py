@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from sqkf.errors import ConfigError
 
@@ -36,6 +37,7 @@ __all__ = [
     "VectorCorruptor",
     "RangeCorruptor",
     "PredrawnNoise",
+    "range_readings_into",
 ]
 
 
@@ -271,6 +273,15 @@ class RangeCorruptor:
         np.minimum(out, self.max_range, out=out)  # no return, or dropped: max range
         return np.maximum(out, 0.0, out=out)
 
+    def readings_into(self, dist: np.ndarray, offsets: np.ndarray | None, rays_per_reading: int, noise: np.ndarray,
+                      out: np.ndarray) -> None:
+        """Measured ranges into ``out`` (n_readings,) straight from ``mj_multiRay``'s hit distances (n_readings
+        * rays_per_reading,) (-1: no hit), less the rays' ``offsets`` (None: none): each reading is the nearest
+        return among its rays (``ranging.hit_returns``), corrupted with ``noise`` (n_readings,) from ``draw``
+        (``corrupt_returns``). One compiled call (``range_readings_into``), the same numbers."""
+        range_readings_into(dist, np.zeros(0) if offsets is None else offsets, offsets is not None, self.max_range,
+                            int(rays_per_reading), noise, float(self._resolution), out)
+
     def __call__(self, value: np.ndarray, random_state: np.random.RandomState) -> np.ndarray:
         """True ranges [m] (n,) with ``max_range`` for no return -> measured ranges [m] (n,)."""
         value = np.asarray(value, dtype=float)
@@ -278,6 +289,28 @@ class RangeCorruptor:
             return np.array(value, dtype=float)
         returns = np.where(value >= self.max_range, np.inf, value)
         return self.corrupt_returns(returns, self.draw(random_state, value.shape))
+
+
+@njit(cache=True)
+def range_readings_into(dist, offsets, has_offsets, max_range, rays_per_reading, noise, resolution, out):
+    """``RangeCorruptor.readings_into``, compiled: the operations of ``ranging.hit_returns``, a minimum over
+    each reading's rays, and ``RangeCorruptor.corrupt_returns``, in that order, number by number."""
+    for j in range(out.shape[0]):
+        nearest = np.inf
+        for k in range(j * rays_per_reading, (j + 1) * rays_per_reading):
+            d = dist[k]
+            if d < 0.0:
+                continue
+            r = d - offsets[k] if has_offsets else d
+            if r >= max_range:
+                continue
+            r = max(r, 0.0)
+            if r < nearest:
+                nearest = r
+        value = nearest + noise[j]
+        if resolution > 0.0:
+            value = np.rint(value / resolution) * resolution
+        out[j] = max(min(value, max_range), 0.0)
 
 
 class PredrawnNoise:

@@ -389,14 +389,24 @@ class TeamRayCaster:
         offsets = np.concatenate([c._offsets for c in casters])
         self._offsets = offsets if np.any(offsets) else None
 
-    def cast_returns(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
-        """True returns of all casters' rays, concatenated in team order (n_rays,) [m]: ``inf`` where nothing
-        is hit within ``max_range`` (see ``hit_returns``); ``sync_key`` as in ``RayCaster.cast``."""
+    def cast_raw(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
+        """Cast every caster's rays; the raw hit distances of all rays (n_rays,), -1 where nothing is hit (the
+        team's buffer, rewritten by the next cast); ``sync_key`` as in ``RayCaster.cast``."""
         if self._scene is not None:
             self._scene.sync(data, sync_key)
         for caster in self.casters:
             caster.cast_raw(model, data, sync=False)
-        return hit_returns(self._dist, self._offsets, self.max_range)
+        return self._dist
+
+    @property
+    def offsets(self) -> np.ndarray | None:
+        """Per ray, the distance from the cast origin to its sensor [m] (None: all zero)."""
+        return self._offsets
+
+    def cast_returns(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
+        """True returns of all casters' rays, concatenated in team order (n_rays,) [m]: ``inf`` where nothing
+        is hit within ``max_range`` (see ``hit_returns``); ``sync_key`` as in ``RayCaster.cast``."""
+        return hit_returns(self.cast_raw(model, data, sync_key), self._offsets, self.max_range)
 
     def cast(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
         """True ranges of all casters' rays, concatenated in team order (n_rays,) [m] (see ``RayCaster.cast``)."""

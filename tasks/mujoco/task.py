@@ -494,16 +494,17 @@ class BoxPushing(composer.Task):
 
     def before_step(self, physics, action, random_state):
         del random_state
-        if len(action) == len(self.robots) and all(np.shape(a) == (2,) for a in action):
+        if len(action) == len(self.robots) and all(len(a) == 2 for a in action):
             # All robots' commands in one write.
             flat = np.concatenate(action, dtype=float)
-            if self._all_actuators:
-                np.take(flat, self._action_ctrl_map, out=physics.data.ptr.ctrl)
-            else:
-                physics.data.ptr.ctrl[self._action_ctrl_ids] = flat[self._action_ctrl_map]
-        else:
-            for robot, a in zip(self.robots, action):
-                robot.apply_action(physics, a)
+            if flat.shape == (2 * len(self.robots),):  # each robot's command has shape (2,)
+                if self._all_actuators:
+                    np.take(flat, self._action_ctrl_map, out=physics.data.ptr.ctrl)
+                else:
+                    physics.data.ptr.ctrl[self._action_ctrl_ids] = flat[self._action_ctrl_map]
+                return
+        for robot, a in zip(self.robots, action):
+            robot.apply_action(physics, a)
 
     def after_step(self, physics, random_state):
         self._control_step += 1
@@ -568,6 +569,7 @@ class BoxPushing(composer.Task):
         self._laser_readings = [rb.readings for rb in self.robots if rb.observables.laser.enabled]
         self._laser_rows = np.array([i for i, rb in enumerate(self.robots) if rb.observables.laser.enabled])
         self._laser_shape = (len(laser), nb)
+        self._all_laser_rows = len(laser) == len(self.robots)
         self._sonar_team = ranging.TeamRayCaster(sonar) if sonar else None
         scanning = [(i, rb) for i, rb in enumerate(self.robots) if rb.observables.sonar.enabled]
         self._sonar_readings = [rb.readings for _, rb in scanning]
@@ -588,16 +590,22 @@ class BoxPushing(composer.Task):
         robots' messages get the new ranges (shared in the same control step)."""
         key = data.time  # the ray scene copies the poses once for every cast at this time
         if laser and self._laser_team is not None:
-            returns = self._laser_team.cast_returns(self._model, data, key)
-            ranges = self.laser_corruptor.corrupt_returns(returns.reshape(self._laser_shape), self._laser_noise.next())
-            self._messages[self._laser_rows, 3:3 + self._laser_shape[1]] = ranges
+            team = self._laser_team
+            ranges = np.empty(self._laser_shape)
+            self.laser_corruptor.readings_into(team.cast_raw(self._model, data, key), team.offsets, 1,
+                                               self._laser_noise.next().reshape(-1), ranges.reshape(-1))
+            if self._all_laser_rows:
+                self._messages[:, 3:3 + ranges.shape[1]] = ranges
+            else:
+                self._messages[self._laser_rows, 3:3 + ranges.shape[1]] = ranges
             for readings, row in zip(self._laser_readings, ranges):
                 readings.laser = row
         if sonar and self._sonar_team is not None:
-            returns = self._sonar_team.cast_returns(self._model, data, key)
+            team = self._sonar_team
             # Each transducer reads the nearest return within its cone.
-            nearest = np.minimum.reduce(returns.reshape(-1, self.config.sensing.sonar_rays), axis=1)
-            ranges = self.sonar_corruptor.corrupt_returns(nearest, self._sonar_noise.next())
+            ranges = np.empty(len(self._sonar_message_index))
+            self.sonar_corruptor.readings_into(team.cast_raw(self._model, data, key), team.offsets,
+                                               self.config.sensing.sonar_rays, self._sonar_noise.next(), ranges)
             self._messages.reshape(-1)[self._sonar_message_index] = ranges
             for readings, sl in zip(self._sonar_readings, self._sonar_slices):
                 readings.sonar = ranges[sl]

@@ -190,3 +190,26 @@ def test_compiled_team_sensing_matches_the_reference_formulas():
             mid = theta + wrap(theta_new - theta) / 2
             states[i] = [x + ds * math.cos(mid), y + ds * math.sin(mid), theta_new, left, right]
             np.testing.assert_allclose(obs[i]["pose_estimate"], states[i][:3], rtol=0, atol=1e-9)
+
+
+def test_compiled_range_readings_match_the_numpy_path():
+    """``RangeCorruptor.readings_into`` (compiled) equals ``ranging.hit_returns``, the minimum over each
+    reading's rays and ``corrupt_returns``, on misses, hits beyond range, negative offset hits, dropouts and
+    quantization."""
+    from tasks.mujoco import ranging
+
+    rs = np.random.Generator(np.random.PCG64(8))
+    dist = rs.uniform(-0.5, 2.0, size=600)
+    dist[dist < 0.0] = -1.0  # mj_multiRay's no hit
+    for offsets, rays, corruptor in (
+            (None, 1, noise.RangeCorruptor(1.5, noise_std=0.015, dropout=0.1)),
+            (rs.uniform(0.0, 0.2, size=600), 5, noise.RangeCorruptor(1.5, 0.03, 0.2, resolution=0.02)),
+            (rs.uniform(0.0, 0.2, size=600), 3, noise.RangeCorruptor(1.5, 0.0, 0.0))):
+        readings = len(dist) // rays
+        draws = corruptor.draw(rs, (readings,))
+        returns = ranging.hit_returns(dist, offsets, 1.5)
+        want = corruptor.corrupt_returns(np.minimum.reduce(returns.reshape(readings, rays), axis=1), draws)
+        got = np.empty(readings)
+        corruptor.readings_into(dist, offsets, rays, draws, got)
+        np.testing.assert_array_equal(got, want)
+        assert np.any(want == 1.5) and np.all((want >= 0.0) & (want <= 1.5))
