@@ -392,7 +392,7 @@ class Robot(composer.Entity):
     def cast_laser(self, physics, sync_key=None) -> np.ndarray:
         """True laser ranges (n_beams,) [m], right (-90°) to left (+90°); max range where nothing is hit.
 
-        ``sync_key``: see ``ranging.RayScene.sync`` (the observables pass the simulation time)."""
+        ``sync_key``: see ``ranging.RayScene.sync`` (the task passes the simulation time)."""
         return self._laser_caster.cast(self._model, self._data, sync_key)
 
     def cast_sonar(self, physics, sync_key=None) -> np.ndarray:

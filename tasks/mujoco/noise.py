@@ -240,8 +240,9 @@ class RangeCorruptor:
     A beam without a return, and a dropped beam, reads ``max_range`` (the convention of the SICK LMS and
     of ARIA's sonar readings), so that observations never hold NaN or infinity.
 
-    The task corrupts whole scans from noise drawn ahead in blocks (``draw``, then ``corrupt_returns``), which
-    costs a few array operations per scan; ``__call__`` is the same corruption with the noise drawn on the spot.
+    The task corrupts whole scans straight from the ray casts with noise drawn ahead in blocks (``draw``, then
+    ``readings_into``, one compiled call per scan); ``corrupt_returns`` is the same corruption in numpy, and
+    ``__call__`` applies it with the noise drawn on the spot.
     """
 
     def __init__(self, max_range: float, noise_std: float, dropout: float, resolution: float = 0.0):
@@ -279,7 +280,7 @@ class RangeCorruptor:
         * rays_per_reading,) (-1: no hit), less the rays' ``offsets`` (None: none): each reading is the nearest
         return among its rays (``ranging.hit_returns``), corrupted with ``noise`` (n_readings,) from ``draw``
         (``corrupt_returns``). One compiled call (``range_readings_into``), the same numbers."""
-        range_readings_into(dist, np.zeros(0) if offsets is None else offsets, offsets is not None, self.max_range,
+        range_readings_into(dist, _NO_OFFSETS if offsets is None else offsets, offsets is not None, self.max_range,
                             int(rays_per_reading), noise, float(self._resolution), out)
 
     def __call__(self, value: np.ndarray, random_state: np.random.RandomState) -> np.ndarray:
@@ -289,6 +290,9 @@ class RangeCorruptor:
             return np.array(value, dtype=float)
         returns = np.where(value >= self.max_range, np.inf, value)
         return self.corrupt_returns(returns, self.draw(random_state, value.shape))
+
+
+_NO_OFFSETS = np.zeros(0)
 
 
 @njit(cache=True)
@@ -335,7 +339,7 @@ class PredrawnNoise:
         self._next = 0
 
     def next(self) -> np.ndarray:
-        """The noise of the next reading (a read-only view; ``RangeCorruptor.corrupt_returns`` adds it)."""
+        """The noise of the next reading (a read-only view, for ``RangeCorruptor.readings_into``)."""
         if self._next == len(self._noise):
             self._noise = self._corruptor.draw(self._random_state, (self._block, *self._shape))
             self._noise.flags.writeable = False

@@ -109,7 +109,7 @@ class DeadReckoning:
     def reset(self, pose: np.ndarray, left_angle: float, right_angle: float) -> None:
         """Start from a known pose (x, y, θ) and the current encoder angles [rad]."""
         x, y, theta = (float(v) for v in pose)
-        self._state[:] = [x, y, (theta + math.pi) % _TAU - math.pi, float(left_angle), float(right_angle), 0.0]
+        self._state[:] = [x, y, _wrap(theta), float(left_angle), float(right_angle), 0.0]
 
     def update(self, left_angle: float, right_angle: float, compass: float | None) -> np.ndarray:
         """Integrate new encoder angles [rad] and a compass heading [rad] (None: no compass); return the pose."""

@@ -43,7 +43,7 @@ class ProprioceptiveReading:
 
 
 _TAU = 2.0 * math.pi
-#: Readings whose noise ``Proprioception.read`` draws at once.
+#: Readings whose noise ``Proprioception.normals`` draws at once.
 NOISE_BLOCK = 64
 
 

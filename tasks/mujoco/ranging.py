@@ -403,12 +403,6 @@ class TeamRayCaster:
         """Per ray, the distance from the cast origin to its sensor [m] (None: all zero)."""
         return self._offsets
 
-    def cast_returns(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
-        """True returns of all casters' rays, concatenated in team order (n_rays,) [m]: ``inf`` where nothing
-        is hit within ``max_range`` (see ``hit_returns``); ``sync_key`` as in ``RayCaster.cast``."""
-        return hit_returns(self.cast_raw(model, data, sync_key), self._offsets, self.max_range)
-
     def cast(self, model: mujoco.MjModel, data: mujoco.MjData, sync_key=None) -> np.ndarray:
         """True ranges of all casters' rays, concatenated in team order (n_rays,) [m] (see ``RayCaster.cast``)."""
-        out = self.cast_returns(model, data, sync_key)
-        return np.minimum(out, self.max_range, out=out)
+        return hit_ranges(self.cast_raw(model, data, sync_key), self._offsets, self.max_range)

@@ -142,12 +142,6 @@ class TeamSlipGauge:
         """The arguments of ``slip_into`` after ``qvel`` and ``xmat``."""
         return self._constants
 
-    def ratios_into(self, data, out: np.ndarray, sums: np.ndarray, abs_sums: np.ndarray, counts: np.ndarray,
-                    integrate: bool) -> None:
-        """The slip ratio of every wheel into ``out`` (n_wheels,); with ``integrate``, add it to the running
-        sums of the ratio and its magnitude and to the count of each wheel that moved (see ``slip_into``)."""
-        slip_into(data.qvel, data.xmat.reshape(-1), *self._constants, out, sums, abs_sums, counts, integrate)
-
 
 #: Rim or ground speed above which a wheel counts as moving in the slip statistics [m/s].
 MOVING_SPEED = 0.05

@@ -20,9 +20,10 @@ Lifecycle: ``initialize_episode`` draws everything with the environment's ``rand
 ``dm_control.composer.variation`` distributions and writes it into the compiled model (no recompilation).
 ``before_step`` writes the wheel commands; ``after_step`` samples the proprioceptive sensors of all robots
 (``proprioception``; one reading that the observation, the dead reckoning and the messages all use), updates
-each robot's dead reckoning, measures the wheel slip and exchanges the robots' messages. The laser and sonar
-are observables with corruptors, cast at their update interval (the sensing rate) in a ray scene of their
-own (``ranging.RayScene``). Nothing runs per physics substep.
+each robot's dead reckoning, measures the wheel slip and exchanges the robots' messages; at the sensing rates
+it first casts the lasers and sonars of the whole team in a ray scene of their own (``ranging.RayScene``) and
+corrupts them together (``noise.RangeCorruptor``). The observables read the robots' readings. Nothing runs per
+physics substep.
 
 The per-reading sensor noise is drawn from ``numpy.random.Generator`` streams (proprioception, lasers, sonars)
 seeded from the environment's random state at each episode start, so the environment's seed still determines
