@@ -114,6 +114,9 @@ def main(argv=None) -> None:
     parser.add_argument("--laser-beams", type=int, default=181, help="beams per 180 deg laser scan")
     parser.add_argument("--sensing-period", type=float, default=0.2, help="seconds between laser scans")
     args = parser.parse_args(argv)
+    for name in ("control_steps", "repeats", "laser_beams"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} must be an integer >= 1, got {getattr(args, name)}")
     overrides = {"sensing": SensingConfig(laser_beams=args.laser_beams), "sensing_period": args.sensing_period}
     r = run(args.control_steps, args.repeats, args.seed, args.preset, **overrides)
     q = run(args.control_steps, args.repeats, args.seed, args.preset, ranging=False, **overrides)

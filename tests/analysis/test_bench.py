@@ -12,3 +12,16 @@ def test_bench_quick_prints_each_goal_with_its_baseline(tmp_path):
     assert "[train] SQKF, 1,000 rounds" in out
     assert "filterpy" in out and "speedup" in out and "max rel diff" in out
     assert list(tmp_path.iterdir()) == []  # benchmarks write nothing into the working directory
+
+
+def test_mujoco_task_benchmark_rejects_bad_counts_in_one_line(capsys):
+    import pytest
+
+    from analysis.benchmarks import mujoco_task
+
+    for argv in (["--repeats", "0"], ["--control-steps", "-3"], ["--laser-beams", "0"]):
+        with pytest.raises(SystemExit) as exit_info:
+            mujoco_task.main(argv)
+        assert exit_info.value.code == 2
+        error = capsys.readouterr().err.strip().splitlines()[-1]
+        assert "must be an integer >= 1" in error, error
