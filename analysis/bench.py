@@ -95,10 +95,10 @@ def main(which: str = "default", quick: bool = False) -> int:
         from analysis.benchmarks import physics
 
         print("\n[physics]")
-        physics.main()
+        physics.main([])
     if which in ("mujoco", "all"):
         from analysis.benchmarks import mujoco_task
 
         print("\n[mujoco]")
-        mujoco_task.main()
+        mujoco_task.main([])
     return 0

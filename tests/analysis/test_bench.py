@@ -25,3 +25,18 @@ def test_mujoco_task_benchmark_rejects_bad_counts_in_one_line(capsys):
         assert exit_info.value.code == 2
         error = capsys.readouterr().err.strip().splitlines()[-1]
         assert "must be an integer >= 1" in error, error
+
+
+def test_bench_runs_the_physics_and_mujoco_benchmarks_on_their_defaults(monkeypatch):
+    """`sqkf bench physics|mujoco` runs each module's own defaults, not the sqkf command line."""
+    import sys
+
+    from analysis import bench
+    from analysis.benchmarks import mujoco_task, physics
+
+    calls = []
+    monkeypatch.setattr(sys, "argv", ["sqkf", "bench", "mujoco"])
+    monkeypatch.setattr(physics, "main", lambda argv=None: calls.append(("physics", argv)))
+    monkeypatch.setattr(mujoco_task, "main", lambda argv=None: calls.append(("mujoco", argv)))
+    assert bench.main("physics") == 0 and bench.main("mujoco") == 0
+    assert calls == [("physics", []), ("mujoco", [])]
