@@ -8,19 +8,15 @@ fastest of each gives the step costs and their ratio (the minimum is what the co
 other work on the machine), and the median of the paired ratios (task run / the bare run right after it)
 shows how much a shared machine moves them. Everything runs on one core.
 
-Where the time goes, per control step of 25 physics steps (about 880 us of bare physics), measured on the
-2-core development machine by timing the parts inside the running task:
-
-- the ray casts (``mj_multiRay``; 543 laser rays every second control step, 160 sonar rays every fourth,
-  cast in ``ranging.RayScene``): about 55 us, 0.06x, the largest single part. Cutting the arena's 8 m walls
-  into 2 m pieces in the ray scene took a team laser scan from about 108 to 80 us (every ray had tested every
-  wall); what is left is the fixed cost of a ray (two ``atan2`` and a loop over the scene's geoms, about
-  70 ns) and the intersections with the box and the robots near it;
-- the Python around the scans (scene sync, the team's hit returns and corruption, messages): about 30 us;
-- the rest of the control step (the compiled proprioception, slip and dead reckoning, the message exchange,
-  the readings and observation dicts, the commands, the physics call): about 60 us;
-- the physics itself runs about 25 us slower inside the task than in the bare loop: the Python in between
-  evicts MuJoCo's code and data from the caches, and the first substeps of each control step pay for it.
+Where the time goes: ``--breakdown`` times the parts of a control step inside the running task (see
+``breakdown``). On the 2-core development machine the ray casts (``mj_multiRay`` and the scene sync; 543
+laser rays every second control step, 160 sonar rays every fourth) are the largest part, about 70 us of the
+about 180 us the task adds to 890 us of bare physics per control step. Cutting the arena's 8 m walls into
+2 m pieces in the ray scene took a team laser scan from about 108 to 80 us (every ray had tested every wall);
+what is left is the fixed cost of a ray (two ``atan2`` and a loop over the scene's geoms, about 70 ns) and
+the intersections with the box and the robots near it. The physics itself runs 20-30 us per control step
+slower inside the task than in the bare loop: the Python in between evicts MuJoCo's code and data from the
+caches, and the first substeps of each control step pay for it.
 
 History (best-of ratios on the same machine): 1.59x before any optimisation, 1.36x after the first pass
 (fewer numpy calls, a reduced ray scene), 1.31x with the team's scans cast and corrupted together, 1.26x
@@ -105,6 +101,66 @@ def run(control_steps: int = 200, repeats: int = 10, seed: int = 0, preset: str 
     }
 
 
+def _timed(calls: dict, key: str, fn):
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        out = fn(*args, **kwargs)
+        calls[key] += time.perf_counter() - t0
+        return out
+
+    return timed
+
+
+def breakdown(control_steps: int = 200, repeats: int = 5, seed: int = 0, preset: str = "realistic",
+              **overrides) -> dict[str, float]:
+    """Microseconds per control step in each part of the task's control step, timed inside the running task
+    (fastest of ``repeats`` runs per part; each timer adds well under a microsecond), and the bare physics of
+    the same trajectory. ``overrides`` are ``MujocoTaskConfig`` fields."""
+    env = make_env(preset, seed=seed, time_limit=1e9, **overrides)
+    env.reset()
+    m, d = env.physics.model.ptr, env.physics.data.ptr
+    specs = env.action_spec()
+    commands = np.random.RandomState(seed + 1)
+    actions = [[commands.uniform(s.minimum, s.maximum, size=s.shape) for s in specs] for _ in range(control_steps)]
+    task = env.task
+    spent = dict.fromkeys(["physics in the task", "scans", "ray casts", "sensing", "observation"], 0.0)
+    env._step_physics = _timed(spent, "physics in the task", env._step_physics)
+    task._scan = _timed(spent, "scans", task._scan)
+    for team in (task._laser_team, task._sonar_team):
+        if team is not None:
+            team.cast_raw = _timed(spent, "ray casts", team.cast_raw)
+    task._sense = _timed(spent, "sensing", task._sense)
+    updater = env._observation_updater
+    updater.get_observation = _timed(spent, "observation", updater.get_observation)
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    start = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, start, spec)
+    controls = np.empty((control_steps, m.nu))
+    best: dict[str, float] = {}
+    for _ in range(repeats):
+        mujoco.mj_setState(m, d, start, spec)
+        mujoco.mj_forward(m, d)
+        for key in spent:
+            spent[key] = 0.0
+        t0 = time.perf_counter()
+        for k, a in enumerate(actions):
+            env.step(a)
+            controls[k] = d.ctrl
+        total = time.perf_counter() - t0
+        mujoco.mj_setState(m, d, start, spec)
+        mujoco.mj_forward(m, d)
+        t0 = time.perf_counter()
+        for k in range(control_steps):
+            d.ctrl[:] = controls[k]
+            for _ in range(env.task.config.substeps):
+                mujoco.mj_step(m, d)
+        bare = time.perf_counter() - t0
+        run_parts = {**spent, "whole control step": total, "bare physics": bare}
+        for key, value in run_parts.items():
+            best[key] = min(best.get(key, np.inf), value / control_steps * 1e6)
+    return best
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--control-steps", type=int, default=200, help="control steps per timing")
@@ -113,6 +169,8 @@ def main(argv=None) -> None:
     parser.add_argument("--preset", default="realistic")
     parser.add_argument("--laser-beams", type=int, default=181, help="beams per 180 deg laser scan")
     parser.add_argument("--sensing-period", type=float, default=0.2, help="seconds between laser scans")
+    parser.add_argument("--breakdown", action="store_true",
+                        help="also time the parts of a control step inside the running task")
     args = parser.parse_args(argv)
     for name in ("control_steps", "repeats", "laser_beams"):
         if getattr(args, name) < 1:
@@ -133,6 +191,21 @@ def main(argv=None) -> None:
           f"range {paired[0]:.2f}-{paired[-1]:.2f}x over {len(paired)} pairs")
     print(f"  task / bare = {r['ratio']:.2f}x (goal <= 1.25x); task real-time factor {r['task_rtf']:.0f}x "
           f"(goal >= 50x); replay follows the task's trajectory: {r['same_trajectory']}")
+    if args.breakdown:
+        b = breakdown(args.control_steps, min(args.repeats, 5), args.seed, args.preset, **overrides)
+        rest = (b["whole control step"] - b["physics in the task"] - b["scans"] - b["sensing"]
+                - b["observation"])
+        print(f"  per control step ({r['settings'].split('(')[1].split(')')[0]}), fastest of "
+              f"{min(args.repeats, 5)} runs, us:")
+        rows = [("bare physics", b["bare physics"]),
+                ("physics in the task (minus bare: cold caches)", b["physics in the task"] - b["bare physics"]),
+                ("ray casts (mj_multiRay, scene sync)", b["ray casts"]),
+                ("rest of the scans (noise, readings, messages)", b["scans"] - b["ray casts"]),
+                ("sensing (compiled), message exchange, readings", b["sensing"]),
+                ("observation dicts", b["observation"]),
+                ("everything else (commands, hooks, reward)", rest)]
+        for label, value in rows:
+            print(f"    {label:48s}{value:8.1f}")
 
 
 if __name__ == "__main__":
