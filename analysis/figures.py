@@ -114,7 +114,7 @@ def planar_rollout(rollout, task, path: str | Path, title: str = "", every: int 
     fig, ax = plt.subplots(figsize=(6.2, 6.2))
     ax.add_patch(Polygon([(-half, -half), (half, -half), (half, half), (-half, half)], closed=True, fill=False,
                          lw=2, color="0.2"))
-    for ox, oy, r in rollout.layout.obstacles:
+    for ox, oy, r in rollout.layout.discs:
         ax.add_patch(Circle((ox, oy), r, color="0.35"))
         ax.add_patch(Circle((ox, oy), r + task.sensing_radius, fill=False, ls=":", color="0.6", lw=0.8))
     gx, gy = rollout.layout.goal

@@ -30,10 +30,13 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+from models.specs import ARENA, BOX
 from sqkf.errors import ConfigError
 from sqkf.spec import TaskSpec
 from tasks import state_encoding
+from tasks.layout import OBSTACLE_KINDS
 from tasks.reward import RewardWeights
+from tasks.round_rules import RoundRules
 
 #: Robot kinds a task may name: the Pioneer 3-AT (four wheels, skid steer) and the Pioneer 3-DX.
 ROBOT_KINDS = ("p3at", "p3dx")
@@ -64,6 +67,10 @@ class PushingLocation(NamedTuple):
 class BoxPushingTask:
     """The task definition shared by the planar and the MuJoCo world.
 
+    The arena size, the box size, the goal radius and the obstacle kinds' sizes default to the models'
+    single source, :mod:`models.specs` (``ARENA``, ``BOX``, ``OBSTACLES``): the MuJoCo world compiles its
+    models from the same numbers. ``tests/test_single_source.py`` checks every copy.
+
     Attributes:
         arena_size: Side of the square arena [m]; walls run along its boundary, centred on the origin.
         box_length: Box extent along its x axis (the long axis) [m].
@@ -73,31 +80,44 @@ class BoxPushingTask:
         goal_radius: A round succeeds when the box centre comes this close to the goal point [m].
         sensing_radius: Obstacles count in the state when their surface is this close to the box [m].
         min_start_goal_distance: Least distance between the box's start centre and the goal [m].
-        wall_clearance: Least gap between the start box and a wall, and between obstacles [m].
-        obstacle_count_range: (min, max) number of disc obstacles per round, inclusive.
-        obstacle_radius_range: (min, max) obstacle radius [m] (bin-like cylinders).
+        wall_clearance: Least gap between the box at the goal and a wall, and between obstacles and walls or
+            each other [m].
+        robot_clearance: Clear floor kept around the start box's rectangle, free of walls and obstacles, for
+            the robots at the pushing locations [m] (a Pioneer standing behind a face reaches about 0.6 m
+            out).
+        obstacle_count_range: (min, max) number of obstacles per round, inclusive.
+        obstacle_kinds: Obstacle kinds drawn uniformly per obstacle, among "bin" and "crate" (sizes from
+            ``models.specs.OBSTACLES``; see :mod:`tasks.layout`).
         path_obstacle_probability: Chance that the first obstacle is placed near the straight start–goal
             line, so that the box must be steered around it.
         robot_kinds: Kind of each robot, in the world's robot order. Robot 0 is the Pioneer 3-AT, which
             pushes harder; robots 1 and 2 are Pioneer 3-DX.
         max_decision_steps: Cap on decision steps per round; a round that reaches it is truncated.
+        stall_window: K, decision steps over which a stall is judged. 10 rather than fewer: with
+            48 of 120 joint actions standing still, a random policy would stall by chance with K = 5.
+        stall_distance: A stall is a box that moved less than this over the last K steps [m] ...
+        stall_rotation: ... and turned less than this [rad].
         reward_weights: Weights of the global reward's terms.
     """
 
-    arena_size: float = 8.0
-    box_length: float = 1.2
-    box_width: float = 0.8
-    box_height: float = 0.5
+    arena_size: float = ARENA.size
+    box_length: float = BOX.size[0]
+    box_width: float = BOX.size[1]
+    box_height: float = BOX.size[2]
     long_face_offset: float = 0.3
-    goal_radius: float = 0.3
-    sensing_radius: float = 1.5
+    goal_radius: float = ARENA.goal_radius
+    sensing_radius: float = state_encoding.SENSING_RADIUS
     min_start_goal_distance: float = 3.0
     wall_clearance: float = 0.3
+    robot_clearance: float = 0.7
     obstacle_count_range: tuple[int, int] = (1, 4)
-    obstacle_radius_range: tuple[float, float] = (0.2, 0.35)
+    obstacle_kinds: tuple[str, ...] = OBSTACLE_KINDS
     path_obstacle_probability: float = 0.5
     robot_kinds: tuple[str, ...] = ("p3at", "p3dx", "p3dx")
     max_decision_steps: int = 100
+    stall_window: int = 10
+    stall_distance: float = 0.01
+    stall_rotation: float = 0.02
     reward_weights: RewardWeights = field(default_factory=RewardWeights)
 
     def __post_init__(self) -> None:
@@ -116,26 +136,37 @@ class BoxPushingTask:
                 f"long_face_offset must lie in (0, box_length/2 = {self.box_length / 2}) m, "
                 f"got {self.long_face_offset}"
             )
-        if not (math.isfinite(self.wall_clearance) and self.wall_clearance >= 0.0):
-            raise ConfigError(f"wall_clearance must be a finite number >= 0 [m], got {self.wall_clearance}")
+        for name in ("wall_clearance", "robot_clearance"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise ConfigError(f"{name} must be a finite number >= 0 [m], got {value!r}")
+        if self.box_radius + self.robot_clearance >= self.arena_size / 2:
+            raise ConfigError(
+                f"robot_clearance must be < arena_size/2 - box_radius = "
+                f"{self.arena_size / 2 - self.box_radius:.3f} m, got {self.robot_clearance}"
+            )
         usable = self.arena_size - 2 * (self.box_radius + self.wall_clearance)
         if not 0.0 < self.min_start_goal_distance < usable:
             raise ConfigError(
                 f"min_start_goal_distance must lie in (0, {usable:.3f}) m for an arena of "
                 f"{self.arena_size} m, got {self.min_start_goal_distance}"
             )
+        count_range = self.obstacle_count_range
+        if not (isinstance(count_range, (tuple, list)) and len(count_range) == 2):
+            raise ConfigError(f"obstacle_count_range must be (min, max) integers, got {count_range!r}")
+        object.__setattr__(self, "obstacle_count_range", tuple(count_range))
         lo, hi = self.obstacle_count_range
         if not (isinstance(lo, int) and isinstance(hi, int) and 0 <= lo <= hi):
             raise ConfigError(
                 f"obstacle_count_range must be (min, max) integers with 0 <= min <= max, "
                 f"got {self.obstacle_count_range}"
             )
-        rlo, rhi = self.obstacle_radius_range
-        if not (0.0 < rlo <= rhi < self.arena_size / 4):
+        kinds = tuple(self.obstacle_kinds) if isinstance(self.obstacle_kinds, (tuple, list)) else ()
+        if not kinds or any(kind not in OBSTACLE_KINDS for kind in kinds):
             raise ConfigError(
-                f"obstacle_radius_range must be (min, max) with 0 < min <= max < arena_size/4 "
-                f"= {self.arena_size / 4} m, got {self.obstacle_radius_range}"
+                f"obstacle_kinds must be a non-empty sequence of {OBSTACLE_KINDS}, got {self.obstacle_kinds!r}"
             )
+        object.__setattr__(self, "obstacle_kinds", kinds)
         if not 0.0 <= self.path_obstacle_probability <= 1.0:
             raise ConfigError(
                 f"path_obstacle_probability must lie in [0, 1], got {self.path_obstacle_probability}"
@@ -150,8 +181,15 @@ class BoxPushingTask:
             if kind not in ROBOT_KINDS:
                 raise ConfigError(f"unknown robot kind {kind!r}; accepted kinds are {ROBOT_KINDS}")
         object.__setattr__(self, "robot_kinds", kinds)
-        if not (isinstance(self.max_decision_steps, int) and self.max_decision_steps >= 1):
-            raise ConfigError(f"max_decision_steps must be an integer >= 1, got {self.max_decision_steps!r}")
+        _ = self.round_rules  # validates the goal radius, the step cap and the stall thresholds
+        if not isinstance(self.reward_weights, RewardWeights):
+            raise ConfigError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
+
+    @property
+    def round_rules(self) -> RoundRules:
+        """The goal radius, step cap and stall thresholds, as both worlds apply them."""
+        return RoundRules(self.goal_radius, self.max_decision_steps, self.stall_window, self.stall_distance,
+                          self.stall_rotation)
 
     @property
     def half_extents(self) -> tuple[float, float]:

@@ -12,6 +12,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from sqkf.spec import TaskSpec
+from tasks.layout import Layout
 
 
 class StepResult(NamedTuple):
@@ -51,10 +52,12 @@ class DecisionWorld(ABC):
         """|S|, the action sets Λ_i, Ω and the state encoding's name and version."""
 
     @abstractmethod
-    def reset(self, rng: np.random.Generator) -> int:
-        """Start a new round with a random layout drawn from `rng`; return the initial state.
+    def reset(self, rng: np.random.Generator, layout: Layout | None = None) -> int:
+        """Start a new round from `layout`, or from one drawn from `rng` when None; return the initial state.
 
-        The world keeps `rng` for the round's own randomness (action and reward noise).
+        Pass layouts from a :class:`~tasks.layout.LayoutStream` to pair runs: every learner and world with
+        seed k then starts round j from the same layout. The world keeps `rng` for the round's own randomness
+        (action and reward noise).
         """
 
     @abstractmethod

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from models.specs import BOX
 from sqkf.errors import ConfigError
 
 #: Name recorded in Q-table files.
@@ -36,8 +37,8 @@ N_SECTORS = 8
 N_OCCUPANCY = 256
 #: |S|.
 N_STATES = N_SECTORS * N_OCCUPANCY
-#: Default box half extents (half length along box x, half width along box y) [m].
-HALF_EXTENTS = (0.6, 0.4)
+#: Default box half extents (half length along box x, half width along box y) [m], from ``models.specs.BOX``.
+HALF_EXTENTS = (BOX.size[0] / 2, BOX.size[1] / 2)
 #: Default sensing radius [m] (paper Section IV: the robots sense within 1.5 m).
 SENSING_RADIUS = 1.5
 

@@ -1,10 +1,11 @@
-"""Settings of the planar world's physics, noise and round ending."""
+"""Settings of the planar world's physics and noise."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
+from models.specs import BOX, PUSH
 from sqkf.errors import ConfigError
 
 
@@ -40,18 +41,14 @@ class PlanarConfig:
             pushing location (a failed approach to the chosen location).
         push_force_noise_std: Relative standard deviation of each robot's push per step; the force is
             nominal · max(0, 1 + std · N(0, 1)).
-        stall_window: K, decision steps over which a stall is judged. 10 rather than fewer: with
-            48 of 120 joint actions standing still, a random policy would stall by chance with K = 5.
-        stall_distance: A stall is a box that moved less than this over the last K steps [m] ...
-        stall_rotation: ... and turned less than this [rad].
         difference_rewards: Compute the difference rewards g(all) − g(all but i) by counterfactual steps;
             False leaves them NaN and saves their cost.
     """
 
-    push_force_p3at: float = 70.0
-    push_force_p3dx: float = 50.0
-    box_mass: float = 15.0
-    box_friction: float = 0.5
+    push_force_p3at: float = PUSH.push_force_3at
+    push_force_p3dx: float = PUSH.push_force_3dx
+    box_mass: float = BOX.mass
+    box_friction: float = BOX.friction[0]
     sliding_speed: float = 0.4
     step_duration: float = 1.0
     substeps: int = 8
@@ -60,9 +57,6 @@ class PlanarConfig:
     reward_noise_reset: bool = True
     action_noise_probability: float = 0.0
     push_force_noise_std: float = 0.0
-    stall_window: int = 10
-    stall_distance: float = 0.01
-    stall_rotation: float = 0.02
     difference_rewards: bool = True
 
     def __post_init__(self) -> None:
@@ -71,7 +65,7 @@ class PlanarConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
-        for name in ("reward_noise_std", "push_force_noise_std", "stall_distance", "stall_rotation"):
+        for name in ("reward_noise_std", "push_force_noise_std"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -81,10 +75,8 @@ class PlanarConfig:
             raise ConfigError(
                 f"action_noise_probability must lie in [0, 1], got {self.action_noise_probability!r}"
             )
-        for name in ("substeps", "stall_window"):
-            value = getattr(self, name)
-            if not (isinstance(value, int) and value >= 1):
-                raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
+            raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
 
     def push_force(self, kind: str) -> float:
         """The push of a robot of `kind` ("p3at" or "p3dx") [N]."""

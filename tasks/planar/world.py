@@ -12,15 +12,26 @@ from sqkf.spec import TaskSpec
 from tasks import state_encoding
 from tasks.box_task import N_PUSHING_LOCATIONS, BoxPushingTask
 from tasks.interface import DecisionWorld, StepResult
+from tasks.layout import Layout, Obstacle, sample_layout
 from tasks.planar import physics
 from tasks.planar.config import PlanarConfig
-from tasks.planar.layout import Layout, sample_layout
-from tasks.reward import global_reward
+from tasks.reward import global_reward, global_reward_total
 
 # A motion is the box's pose change over one decision step in the start body frame:
 # (dx, dy, dψ, substep dx, substep dy, substep dψ, sweep), sweep bounding how far any point of the box
 # travels [m]; None when friction holds the box.
 _Motion = tuple  # (float, float, float, float, float, float, float) | None
+
+
+def _obstacle(obstacle) -> Obstacle:
+    """An :class:`~tasks.layout.Obstacle` with float fields, from an Obstacle or a (kind, x, y, yaw, radius)."""
+    if len(obstacle) != 5 or not isinstance(obstacle[0], str):
+        raise ConfigError(f"obstacles must be tasks.layout.Obstacle (kind, x, y, yaw, radius), got {obstacle!r}")
+    kind, x, y, yaw, radius = obstacle
+    radius = float(radius)
+    if not (math.isfinite(radius) and radius > 0.0):
+        raise ConfigError(f"an obstacle's radius must be a finite number > 0 [m], got {obstacle!r}")
+    return Obstacle(kind, float(x), float(y), float(yaw), radius)
 
 
 class PlanarWorld(DecisionWorld):
@@ -71,22 +82,26 @@ class PlanarWorld(DecisionWorld):
     step and shared: the counterfactuals use the same executed actions (after action noise) and the same
     push-force factors, draw nothing from the generator, and b_t cancels in the difference.
 
-    **Start.** :func:`~tasks.planar.layout.sample_layout`: a random box pose, a goal at least 3 m away,
-    1–4 disc obstacles of radius 0.2–0.35 m (half the time one of them on the way), inside 8 m × 8 m walls.
+    **Start.** A layout of :mod:`tasks.layout`, the sampler both worlds share: a random box pose, a goal
+    at least 3 m away, 1–4 obstacles (bins and crates, half the time one of them on the way), inside
+    8 m × 8 m walls. The world models each obstacle as the disc of its footprint radius (0.25 m for a bin, 0.32 m for
+    a crate). ``reset(rng, layout)`` takes the layout from the caller, typically a
+    :class:`~tasks.layout.LayoutStream`, so that the layouts do not depend on the exploration and noise
+    drawn from `rng`.
 
-    **Episode end.**
+    **Episode end** (:mod:`tasks.round_rules`, shared with the MuJoCo world).
 
     - terminated: the box centre reached the goal (``info["success"]``);
     - truncated: ``task.max_decision_steps`` (100) decision steps, or a stall: over the last
-      ``stall_window`` (10) steps the box moved less than ``stall_distance`` (1 cm) and turned less than
-      ``stall_rotation`` (0.02 rad) (``info["stalled"]``).
+      ``task.stall_window`` (10) steps the box moved less than ``task.stall_distance`` (1 cm) and turned
+      less than ``task.stall_rotation`` (0.02 rad) (``info["stalled"]``).
 
     **Info.** Besides the interface's keys: ``collision`` (bool), ``actions`` (the executed actions,
     after action noise), ``step`` (decision steps so far), ``goal_distance`` [m].
 
     Args:
         task: The shared task definition; defaults to :class:`~tasks.box_task.BoxPushingTask` ().
-        config: Physics, noise and stall settings; defaults to :class:`~tasks.planar.config.PlanarConfig` ().
+        config: Physics and noise settings; defaults to :class:`~tasks.planar.config.PlanarConfig` ().
     """
 
     name = "planar"
@@ -116,14 +131,12 @@ class PlanarWorld(DecisionWorld):
         w = self._weights = task.reward_weights
         self._w_progress, self._w_rotation = w.progress, w.rotation
         self._w_collision, self._w_goal = w.collision, w.goal
-        self._w_time, self._w_stall = w.time, w.stall
+        self._w_time = w.time
         self._substeps = cfg.substeps
         self._goal_radius = task.goal_radius
         self._sensing_radius = task.sensing_radius
-        self._max_steps = task.max_decision_steps
-        self._stall_window = cfg.stall_window
-        self._stall_distance = cfg.stall_distance
-        self._stall_rotation = cfg.stall_rotation
+        self._rules = task.round_rules
+        self._stall = self._rules.stall_detector()
         self._difference_rewards = cfg.difference_rewards
         self._noisy_forces = cfg.push_force_noise_std > 0.0
         self._noisy_actions = cfg.action_noise_probability > 0.0
@@ -142,11 +155,15 @@ class PlanarWorld(DecisionWorld):
         """|S| = 2048, Λ_i = {0..5} per robot, Ω empty, encoding ``goal8_obstacle8`` version 1."""
         return self._spec
 
-    def reset(self, rng: np.random.Generator) -> int:
-        """Draw a new layout from `rng` and return the initial state; `rng` also drives the round's noise."""
+    def reset(self, rng: np.random.Generator, layout: Layout | None = None) -> int:
+        """Start a round from `layout` (drawn from `rng` when None) and return s; `rng` drives the round's noise.
+
+        Raises:
+            ConfigError: `rng` is not a Generator, or the start box crosses a wall or overlaps an obstacle.
+        """
         if not isinstance(rng, np.random.Generator):
             raise ConfigError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        return self.reset_to(sample_layout(self.task, rng), rng)
+        return self.reset_to(sample_layout(self.task, rng) if layout is None else layout, rng)
 
     def reset_to(self, layout: Layout, rng: np.random.Generator) -> int:
         """Start a round from a given layout (to replay one, or to set up an experiment); return s.
@@ -156,25 +173,26 @@ class PlanarWorld(DecisionWorld):
         """
         if not isinstance(rng, np.random.Generator):
             raise ConfigError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if not isinstance(layout, Layout):
+            raise ConfigError(f"layout must be a tasks.layout.Layout, got {type(layout).__name__}")
         layout = Layout(tuple(float(v) for v in layout.box_pose), tuple(float(v) for v in layout.goal),
-                        tuple(tuple(float(v) for v in o) for o in layout.obstacles))
+                        tuple(_obstacle(o) for o in layout.obstacles))
         x, y, yaw = layout.box_pose
         c, s = math.cos(yaw), math.sin(yaw)
         if physics.box_hits_walls(x, y, c, s, self._half_length, self._half_width, self._half_arena):
             raise ConfigError(f"the start box {layout.box_pose} crosses the arena's walls "
                               f"(±{self._half_arena} m)")
-        for ox, oy, r in layout.obstacles:
+        for ox, oy, r in layout.discs:
             if physics.box_hits_disc(x, y, c, s, self._half_length, self._half_width, ox, oy, r):
                 raise ConfigError(f"the start box {layout.box_pose} overlaps the obstacle {(ox, oy, r)}")
         self._rng = rng
         self._layout = layout
         self._x, self._y, self._yaw = layout.box_pose
         self._gx, self._gy = layout.goal
-        self._obstacles = layout.obstacles
+        self._obstacles = layout.discs
         self._goal_distance = math.hypot(self._gx - self._x, self._gy - self._y)
         self._steps = 0
-        k = self.config.stall_window
-        self._history = [(self._x, self._y, self._yaw)] * (k + 1)
+        self._stall.reset(layout.box_pose)
         if self.config.reward_noise_reset:
             self._noise_b = 0.0
         self._started = True
@@ -189,8 +207,7 @@ class PlanarWorld(DecisionWorld):
         if self._noisy_actions:
             key = self._perturb_actions(key)
         if self._noisy_forces:
-            factors = self._force_factors()
-            motion, counterfactuals, sweep = self._noisy_motions(key, factors)
+            motion, counterfactuals, sweep = self._noisy_motions(key, self._force_factors())
         else:
             entry = self._motions.get(key)
             if entry is None:
@@ -200,24 +217,14 @@ class PlanarWorld(DecisionWorld):
         x, y, yaw = self._x, self._y, self._yaw
         c, s = math.cos(yaw), math.sin(yaw)
         near = self._near(x, y, sweep) if sweep > 0.0 else None
-        gx, gy, d0, r_goal = self._gx, self._gy, self._goal_distance, self._goal_radius
-
         nx, ny, nyaw, collided = self._move(motion, x, y, yaw, c, s, near)
-        d1 = math.hypot(gx - nx, gy - ny)
-        reached = d1 <= r_goal or (d1 - sweep <= r_goal and self._chord_reaches(x, y, nx, ny))
-
-        # Stall: compare with the pose `window` steps ago, kept in the slot after the current one.
+        d0, d1 = self._goal_distance, math.hypot(self._gx - nx, self._gy - ny)
+        reached = self._reached(x, y, nx, ny, d1, sweep)
+        stall = self._stall
+        reference = stall.reference()
+        stalled = not reached and stall.still((nx, ny, nyaw), reference)
+        stall.record((nx, ny, nyaw))
         self._steps = t = self._steps + 1
-        window = self._stall_window
-        history = self._history
-        slot = t % (window + 1)
-        judge = t >= window
-        if judge:
-            px, py, pyaw = history[(slot + 1) % (window + 1)]
-            stall_d, stall_r = self._stall_distance, self._stall_rotation
-        stalled = (judge and not reached and math.hypot(nx - px, ny - py) < stall_d
-                   and abs(nyaw - pyaw) < stall_r)
-        history[slot] = (nx, ny, nyaw)
 
         noise = self._noise_b
         terms = global_reward(self._weights, d0, d1, nyaw - yaw, collided, reached, noise, stalled)
@@ -225,40 +232,14 @@ class PlanarWorld(DecisionWorld):
         if self._noisy_reward:
             self._noise_b = noise + float(self._rng.normal(self.config.reward_noise_drift,
                                                            self.config.reward_noise_std))
-
         if self._difference_rewards:
-            g_true = g - noise
-            wp, wr, wc = self._w_progress, self._w_rotation, self._w_collision
-            wg, ws = self._w_goal, self._w_stall
-            g_still = -self._w_time  # g(all but i) when friction holds the box without robot i
-            if judge and math.hypot(x - px, y - py) < stall_d and abs(yaw - pyaw) < stall_r:
-                g_still -= ws
-            diffs = []
-            for cf in counterfactuals:
-                if cf is None:
-                    diffs.append(g_true - g_still)
-                    continue
-                if near is None:  # the usual case, inlined: nothing within reach, closed-form motion
-                    cx, cy, cyaw = x + c * cf[0] - s * cf[1], y + s * cf[0] + c * cf[1], yaw + cf[2]
-                    ccol = False
-                else:
-                    cx, cy, cyaw, ccol = self._move(cf, x, y, yaw, c, s, near)
-                cd = math.hypot(gx - cx, gy - cy)
-                gi = wp * (d0 - cd) - wr * abs(cyaw - yaw) - self._w_time
-                if ccol:
-                    gi -= wc
-                if cd <= r_goal or (cd - sweep <= r_goal and self._chord_reaches(x, y, cx, cy)):
-                    gi += wg
-                elif judge and math.hypot(cx - px, cy - py) < stall_d and abs(cyaw - pyaw) < stall_r:
-                    gi -= ws
-                diffs.append(g_true - gi)
-            difference_rewards = np.array(diffs)
+            difference_rewards = self._difference(g - noise, counterfactuals, near, sweep, reference)
         else:
             difference_rewards = self._nan_diffs.copy()
 
         self._x, self._y, self._yaw, self._goal_distance = nx, ny, nyaw, d1
-        truncated = not reached and (stalled or t >= self._max_steps)
-        self._done = reached or truncated
+        terminated, truncated = self._rules.outcome(reached, stalled, t)
+        self._done = terminated or truncated
         info = {
             "reward_terms": terms.as_dict(),
             "difference_rewards": difference_rewards,
@@ -270,9 +251,46 @@ class PlanarWorld(DecisionWorld):
             "step": t,
             "goal_distance": d1,
         }
-        state = state_encoding.encode_pose(nx, ny, nyaw, gx, gy, self._obstacles, self._half_length,
+        state = state_encoding.encode_pose(nx, ny, nyaw, self._gx, self._gy, self._obstacles, self._half_length,
                                            self._half_width, self._sensing_radius)
-        return StepResult(state, g, reached, truncated, info)
+        return StepResult(state, g, terminated, truncated, info)
+
+    def _difference(self, g_true: float, counterfactuals: tuple, near, sweep: float, reference) -> np.ndarray:
+        """g(all) − g(all but i) per robot, from counterfactual steps from the pre-step pose (noise-free)."""
+        x, y, yaw, d0 = self._x, self._y, self._yaw, self._goal_distance
+        c, s = math.cos(yaw), math.sin(yaw)
+        weights, still = self._weights, self._stall.still
+        g_still = None  # g(all but i) when friction holds the box without robot i
+        diffs = []
+        for cf in counterfactuals:
+            if cf is None:
+                if g_still is None:
+                    g_still = global_reward_total(weights, d0, d0, 0.0, False, False,
+                                                  still((x, y, yaw), reference))
+                diffs.append(g_true - g_still)
+                continue
+            if near is None:  # the usual case, inlined: nothing within reach, closed-form motion
+                cx, cy, cyaw = x + c * cf[0] - s * cf[1], y + s * cf[0] + c * cf[1], yaw + cf[2]
+                ccol = False
+            else:
+                cx, cy, cyaw, ccol = self._move(cf, x, y, yaw, c, s, near)
+            cd = math.hypot(self._gx - cx, self._gy - cy)
+            creached = self._reached(x, y, cx, cy, cd, sweep)
+            cstalled = not creached and still((cx, cy, cyaw), reference)
+            diffs.append(g_true - global_reward_total(weights, d0, cd, cyaw - yaw, ccol, creached, cstalled))
+        return np.array(diffs)
+
+    def _reached(self, x0: float, y0: float, x1: float, y1: float, d1: float, sweep: float) -> bool:
+        """Whether the step from (x0, y0) to (x1, y1), ending `d1` from the goal, reached it (round rules).
+
+        The rules' chord test is skipped when the end lies farther than the step's `sweep` from the goal
+        radius: no point of the chord can then come within it.
+        """
+        if d1 <= self._goal_radius:
+            return True
+        if d1 - sweep > self._goal_radius:
+            return False
+        return self._rules.reached((x0, y0), (x1, y1), (self._gx, self._gy))
 
     # ------------------------------------------------------------------ read-only views
 
@@ -297,8 +315,8 @@ class PlanarWorld(DecisionWorld):
 
     @property
     def obstacles(self) -> tuple[tuple[float, float, float], ...]:
-        """The obstacle discs (x [m], y [m], radius [m])."""
-        return self.layout.obstacles
+        """The obstacles as the world sees them: discs (x [m], y [m], footprint radius [m])."""
+        return self.layout.discs
 
     @property
     def reward_noise_offset(self) -> float:
@@ -403,17 +421,3 @@ class PlanarWorld(DecisionWorld):
                     return x, y, yaw, True
             x, y, yaw, c, s = nx, ny, nyaw, nc, ns
         return x, y, yaw, False
-
-    def _chord_reaches(self, x0: float, y0: float, x1: float, y1: float) -> bool:
-        """Whether the straight chord of the step passes within the goal radius.
-
-        Called only when both ends lie outside the goal radius but within a step's sweep of it.
-        """
-        lx, ly = x1 - x0, y1 - y0
-        l2 = lx * lx + ly * ly
-        if l2 == 0.0:
-            return False
-        t = ((self._gx - x0) * lx + (self._gy - y0) * ly) / l2
-        if not 0.0 < t < 1.0:
-            return False
-        return math.hypot(self._gx - x0 - t * lx, self._gy - y0 - t * ly) <= self.task.goal_radius

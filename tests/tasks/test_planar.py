@@ -4,10 +4,12 @@ import math
 import numpy as np
 import pytest
 
+from models.specs import BOX, PUSH
 from sqkf.errors import ConfigError
 from tasks.box_task import BoxPushingTask
 from tasks.interface import DecisionWorld
-from tasks.planar import Layout, PlanarConfig, PlanarWorld, physics
+from tasks.layout import footprint_radius
+from tasks.planar import Layout, Obstacle, PlanarConfig, PlanarWorld, physics
 from tasks.reward import RewardWeights
 
 JOINT_ACTIONS = list(itertools.permutations(range(6), 3))
@@ -18,9 +20,24 @@ def _rng(seed=0):
     return np.random.default_rng(seed)
 
 
+def _disc(x, y, r):
+    return Obstacle("bin", x, y, 0.0, r)
+
+
+def _push_direction():
+    """Unit box-frame direction of the joint action (0, 1, 2): the 3-AT at the rear, both 3-DX on the right."""
+    config = PlanarConfig()
+    fx, fy = config.push_force_p3at, 2 * config.push_force_p3dx
+    return fx / math.hypot(fx, fy), fy / math.hypot(fx, fy)
+
+
+#: Three 3-DX: (0, 1, 5) leaves the box still (1 and 5 cancel; one 3-DX alone cannot slide it).
+THREE_DX = BoxPushingTask(obstacle_count_range=(0, 0), robot_kinds=("p3dx",) * 3)
+
+
 def _world_at(pose, goal=(3.5, 3.5), obstacles=(), task=NO_OBSTACLES, config=None, seed=0):
     world = PlanarWorld(task, config)
-    world.reset_to(Layout(pose, goal, tuple(obstacles)), _rng(seed))
+    world.reset_to(Layout(pose, goal, tuple(_disc(*o) for o in obstacles)), _rng(seed))
     return world
 
 
@@ -78,20 +95,24 @@ def test_off_centre_push_rotates_with_the_right_sign(actions, sign):
     assert result.info["reward_terms"]["rotation"] == pytest.approx(-0.5 * abs(dyaw))
 
 
-def test_one_robot_barely_moves_the_box_and_two_or_three_move_it_well():
+def test_pushes_follow_the_measured_forces_against_the_box_friction():
+    # The defaults come from models.specs: a 3-DX (PUSH.push_force_3dx) is below the box's sliding force,
+    # the 3-AT (PUSH.push_force_3at) above it, two 3-DX together above it.
     def moved(kinds, actions):
         task = BoxPushingTask(obstacle_count_range=(0, 0), robot_kinds=kinds)
         world = _world_at((0.0, 0.0, 0.0), task=task)
         x, y, _ = world.step(actions).info["box_pose"]
         return math.hypot(x, y)
 
+    assert PUSH.push_force_3dx < BOX.sliding_force < PUSH.push_force_3at < 2 * BOX.sliding_force
+    assert BOX.sliding_force < 2 * PUSH.push_force_3dx
     assert moved(("p3dx",), (0,)) == 0.0
     assert moved(("p3dx",), (2,)) == 0.0
-    assert moved(("p3at",), (0,)) == 0.0
-    assert moved(("p3at",), (2,)) < 0.08
+    assert moved(("p3at",), (0,)) > 0.2
     assert moved(("p3dx", "p3dx"), (1, 2)) > 0.12
-    assert moved(("p3at", "p3dx"), (1, 2)) > 0.2
-    assert moved(("p3at", "p3dx", "p3dx"), (0, 1, 2)) > 0.25
+    assert moved(("p3dx", "p3dx"), (0, 3)) == 0.0  # opposite pushes cancel
+    assert moved(("p3at", "p3dx"), (0, 3)) == 0.0  # 77 - 32 N is below the sliding force
+    assert moved(("p3at", "p3dx", "p3dx"), (0, 1, 2)) > 0.4
 
 
 def test_obstacle_blocks_the_box():
@@ -145,7 +166,7 @@ def test_random_rollouts_never_penetrate_and_terms_sum_to_reward():
 
 @pytest.mark.parametrize("weights", [RewardWeights(), RewardWeights(time=0.0, stall=0.0)])
 def test_difference_rewards_match_worlds_without_that_robot(weights):
-    layout = Layout((0.0, 0.0, 0.3), (3.0, 2.0), ((1.0, 1.3, 0.3),))
+    layout = Layout((0.0, 0.0, 0.3), (3.0, 2.0), (_disc(1.0, 1.3, 0.3),))
     kinds = ("p3at", "p3dx", "p3dx")
 
     def task(kinds):
@@ -217,8 +238,9 @@ def test_same_seed_gives_identical_trajectories():
 
 
 def test_round_reaches_the_goal():
-    # (0, 1, 2) moves the box along box-frame direction (70, 100) N; the goal lies 0.5 m that way.
-    u = (70.0 / math.hypot(70.0, 100.0), 100.0 / math.hypot(70.0, 100.0))
+    # (0, 1, 2) moves the box along the box-frame direction of the 3-AT's push and both 3-DX's; the goal
+    # lies 0.5 m that way.
+    u = _push_direction()
     world = _world_at((0.0, 0.0, 0.0), goal=(0.5 * u[0], 0.5 * u[1]))
     result = world.step((0, 1, 2))
     assert result.terminated and not result.truncated
@@ -230,7 +252,7 @@ def test_round_reaches_the_goal():
 
 def test_goal_is_detected_along_the_chord():
     # the goal 0.16 m beside the box's path and halfway along it: both ends lie outside 0.3 m
-    u = (70.0 / math.hypot(70.0, 100.0), 100.0 / math.hypot(70.0, 100.0))
+    u = _push_direction()
     world = _world_at((0.0, 0.0, 0.0))
     step = math.hypot(*world.step((0, 1, 2)).info["box_pose"][:2])
     half = step / 2
@@ -250,10 +272,9 @@ def test_step_cap_truncates():
 
 
 def test_stall_truncates():
-    # The 3-AT at the rear against a 3-DX at the front, the other 3-DX off-centre: friction holds the box.
-    world = _world_at((0.0, 0.0, 0.0))
-    window = world.config.stall_window
-    results = [world.step((0, 3, 1)) for _ in range(window)]
+    world = _world_at((0.0, 0.0, 0.0), task=THREE_DX)
+    window = world.task.stall_window
+    results = [world.step((0, 1, 5)) for _ in range(window)]
     assert [r.truncated for r in results] == [False] * (window - 1) + [True]
     assert results[-1].info["stalled"] is True
     assert not results[-1].terminated
@@ -263,22 +284,20 @@ def test_stall_truncates():
 def test_stall_penalty_and_its_difference_rewards():
     # With a stall penalty, the stalling step carries it; a robot whose removal would have moved the box
     # (and so avoided the stall) gets the penalty in its difference reward.
-    task = BoxPushingTask(obstacle_count_range=(0, 0), reward_weights=RewardWeights(time=0.1, stall=2.0))
-    world = _world_at((0.0, 0.0, 0.0), task=task)
-    window = world.config.stall_window
+    world = _world_at((0.0, 0.0, 0.0), task=THREE_DX)
+    window = world.task.stall_window
     for _ in range(window - 1):
-        result = world.step((0, 3, 1))
+        result = world.step((0, 1, 5))
         assert result.reward == pytest.approx(-0.1)
-    result = world.step((0, 3, 1))
+    result = world.step((0, 1, 5))
     assert result.info["stalled"]
     assert result.info["reward_terms"]["stall"] == -2.0
     assert result.reward == pytest.approx(-2.1)
-    # Without robot 1 (the 3-DX at the front) the 3-AT's rear push and robot 2's side push move the box.
+    # Without robot 1 the rear push and robot 2's side push together slide the box.
     diffs = result.info["difference_rewards"]
-    free = PlanarWorld(BoxPushingTask(obstacle_count_range=(0, 0), robot_kinds=("p3at", "p3dx"),
-                                      reward_weights=RewardWeights(time=0.1, stall=2.0)))
+    free = PlanarWorld(BoxPushingTask(obstacle_count_range=(0, 0), robot_kinds=("p3dx",) * 2))
     free.reset_to(Layout((0.0, 0.0, 0.0), (3.5, 3.5), ()), _rng())
-    without_1 = free.step((0, 1))
+    without_1 = free.step((0, 5))
     assert without_1.info["box_pose"][0] > 0.0
     assert diffs[1] == pytest.approx(result.reward - without_1.reward)
 
@@ -293,8 +312,8 @@ def test_layouts_respect_the_task():
         assert math.hypot(layout.goal[0] - x, layout.goal[1] - y) >= task.min_start_goal_distance
         assert not _penetrates(world)
         assert 0 <= len(layout.obstacles) <= 4
-        for ox, oy, r in layout.obstacles:
-            assert 0.2 <= r <= 0.35
+        for ox, oy, r in layout.discs:
+            assert r in (0.25, pytest.approx(math.hypot(0.25, 0.2)))
             assert abs(ox) + r <= 4.0 and abs(oy) + r <= 4.0
 
 
@@ -328,7 +347,6 @@ def test_bad_actions_raise():
         ({"action_noise_probability": 1.5}, "action_noise_probability must lie in [0, 1], got 1.5"),
         ({"reward_noise_std": -0.1}, "reward_noise_std must be a finite number >= 0, got -0.1"),
         ({"reward_noise_drift": math.inf}, "reward_noise_drift must be a finite number, got inf"),
-        ({"stall_window": 0}, "stall_window must be an integer >= 1, got 0"),
     ],
 )
 def test_bad_config_raises(kwargs, message):
@@ -342,6 +360,8 @@ def test_bad_start_layout_raises():
     with pytest.raises(ConfigError, match="crosses the arena's walls"):
         world.reset_to(Layout((3.8, 0.0, 0.0), (0.0, 0.0), ()), _rng())
     with pytest.raises(ConfigError, match="overlaps the obstacle"):
+        world.reset_to(Layout((0.0, 0.0, 0.0), (3.0, 0.0), (_disc(0.5, 0.0, 0.2),)), _rng())
+    with pytest.raises(ConfigError, match=r"obstacles must be tasks.layout.Obstacle \(kind, x, y, yaw, radius\)"):
         world.reset_to(Layout((0.0, 0.0, 0.0), (3.0, 0.0), ((0.5, 0.0, 0.2),)), _rng())
     with pytest.raises(ConfigError, match="rng must be a numpy.random.Generator, got int"):
         world.reset(0)
@@ -349,15 +369,15 @@ def test_bad_start_layout_raises():
 
 def test_documented_defaults_match_the_code():
     doc = PlanarWorld.__doc__
-    config, task = PlanarConfig(), BoxPushingTask()
+    task = BoxPushingTask()
     assert f"``task.max_decision_steps`` ({task.max_decision_steps})" in doc
-    assert f"``stall_window`` ({config.stall_window})" in doc
-    assert f"``stall_distance`` ({config.stall_distance * 100:g} cm)" in doc
-    assert f"``stall_rotation`` ({config.stall_rotation:g} rad)" in doc
+    assert f"``task.stall_window`` ({task.stall_window})" in doc
+    assert f"``task.stall_distance`` ({task.stall_distance * 100:g} cm)" in doc
+    assert f"``task.stall_rotation`` ({task.stall_rotation:g} rad)" in doc
     assert f"at least {task.min_start_goal_distance:g} m away" in doc
     lo, hi = task.obstacle_count_range
-    rlo, rhi = task.obstacle_radius_range
-    assert f"{lo}–{hi} disc obstacles of radius {rlo:g}–{rhi:g} m" in doc
+    assert f"{lo}–{hi} obstacles (bins and crates" in doc
+    assert f"{footprint_radius('bin'):g} m for a bin, {footprint_radius('crate'):.2f} m for" in doc
     assert f"{task.arena_size:g} m × {task.arena_size:g} m walls" in doc
 
 
