@@ -447,6 +447,7 @@ class _Salvage:
         self.stop_reason: str | None = None
 
     def __iter__(self) -> Iterator[Any]:
+        from mcap.exceptions import EndOfFile
         from mcap.records import Chunk, Footer
         from mcap.stream_reader import StreamReader, breakup_chunk
 
@@ -461,9 +462,11 @@ class _Salvage:
                     self.complete = True
                 else:
                     yield record
-        except Exception as exc:  # any failure marks the end of the salvageable part: a truncated record,
-            # a chunk whose CRC or compression is broken, or garbage after the last complete record
-            self.stop_reason = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+        except (EndOfFile, struct.error):
+            self.stop_reason = "the file ends inside a record"
+        except Exception as exc:  # any other failure also ends the salvageable part: a chunk whose CRC or
+            # compression is broken, or garbage after the last complete record
+            self.stop_reason = f"corrupt record ({type(exc).__name__}: {exc})"
 
 
 def _check_mcap(path: str | Path) -> Path:
