@@ -122,14 +122,14 @@ def breakdown(control_steps: int = 200, repeats: int = 5, seed: int = 0, preset:
     specs = env.action_spec()
     commands = np.random.RandomState(seed + 1)
     actions = [[commands.uniform(s.minimum, s.maximum, size=s.shape) for s in specs] for _ in range(control_steps)]
-    task = env.task
+    sensors = env.task.sensors
     spent = dict.fromkeys(["physics in the task", "scans", "ray casts", "sensing", "observation"], 0.0)
     env._step_physics = _timed(spent, "physics in the task", env._step_physics)
-    task._scan = _timed(spent, "scans", task._scan)
-    for team in (task._laser_team, task._sonar_team):
+    sensors.scan = _timed(spent, "scans", sensors.scan)
+    for team in (sensors._laser_team, sensors._sonar_team):
         if team is not None:
             team.cast_raw = _timed(spent, "ray casts", team.cast_raw)
-    task._sense = _timed(spent, "sensing", task._sense)
+    sensors.sense = _timed(spent, "sensing", sensors.sense)
     updater = env._observation_updater
     updater.get_observation = _timed(spent, "observation", updater.get_observation)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -203,7 +203,7 @@ def main(argv=None) -> None:
                 ("rest of the scans (noise, readings, messages)", b["scans"] - b["ray casts"]),
                 ("sensing (compiled), message exchange, readings", b["sensing"]),
                 ("observation dicts", b["observation"]),
-                ("everything else (commands, hooks, reward)", rest)]
+                ("everything else (checked commands, hooks, reward)", rest)]
         for label, value in rows:
             print(f"    {label:48s}{value:8.1f}")
 

@@ -7,6 +7,12 @@
     timestep = env.step(actions)
 
 See `tasks.mujoco.task` for the specification (actions, observations, reward, start state, episode end).
+
+Layout: ``environment`` (the dm_env environment and its fast stepping), ``task`` (the lifecycle),
+``initializer`` (episode set-up), ``streams`` (the random streams), ``actions`` (wheel commands),
+``config`` and ``validation``; ``entities/`` (arena, box, obstacles, robots, observables), ``sensors/``
+(ranging, noise, proprioception, slip, odometry, comms, the suite), ``control/`` (drive controllers) and
+``perception/``.
 """
 
 from __future__ import annotations
@@ -17,15 +23,17 @@ import os
 if not os.environ.get("DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
-from tasks.mujoco.comms import CommsConfig, CommunicationChannel
+from tasks.mujoco.actions import ActionError
 from tasks.mujoco.config import LOCALIZATION_MODES, MujocoTaskConfig, Randomization
 from tasks.mujoco.environment import make_env, make_task
-from tasks.mujoco.noise import PRESETS, SensorNoise, get_preset, preset_names
-from tasks.mujoco.odometry import DeadReckoning
-from tasks.mujoco.sensing import SensingConfig
+from tasks.mujoco.sensors.comms import CommsConfig, CommunicationChannel
+from tasks.mujoco.sensors.noise import PRESETS, SensorNoise, get_preset, preset_names
+from tasks.mujoco.sensors.odometry import DeadReckoning
+from tasks.mujoco.sensors.ranging import SensingConfig
 from tasks.mujoco.task import BoxPushing
 
 __all__ = [
+    "ActionError",
     "BoxPushing",
     "CommsConfig",
     "CommunicationChannel",

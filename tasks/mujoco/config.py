@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 
 from sqkf.errors import ConfigError
 from tasks.box_task import BoxPushingTask
-from tasks.mujoco.comms import CommsConfig
-from tasks.mujoco.noise import SensorNoise, get_preset
-from tasks.mujoco.sensing import SensingConfig
+from tasks.mujoco.sensors.comms import CommsConfig
+from tasks.mujoco.sensors.noise import SensorNoise, get_preset
+from tasks.mujoco.sensors.ranging import SensingConfig
+from tasks.mujoco.validation import check_bool, check_integer, check_number, check_type
 
 __all__ = ["Randomization", "MujocoTaskConfig", "LOCALIZATION_MODES"]
 
@@ -20,7 +21,7 @@ LOCALIZATION_MODES = ("dead_reckoning", "ground_truth")
 
 def _check_range(name: str, value, lower: float, upper: float = math.inf, unit: str = "") -> None:
     ok = (isinstance(value, (tuple, list)) and len(value) == 2
-          and all(isinstance(v, (int, float)) and math.isfinite(v) for v in value)
+          and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
           and lower <= value[0] <= value[1] <= upper)
     if not ok:
         bound = f"{lower} <= min <= max" + (f" <= {upper}" if math.isfinite(upper) else "")
@@ -70,6 +71,8 @@ class MujocoTaskConfig:
         randomization: Per-episode physics randomization.
         comms: Delay and loss of the robots' communication (ideal by default).
         localization: "dead_reckoning" (default) or "ground_truth" (ablations only).
+        privileged_observations: Enable the robots' ``privileged_*`` observables (true wheel slip and
+            pose; ground truth, for analysis only). Off by default.
         compass_gain: Complementary-filter gain of the compass in the dead reckoning, in [0, 1].
         calibrate_odometry: Dead-reckon with the rolling radius and track width measured by
             ``tasks.mujoco.calibration`` (as ARIA's DistConvFactor/RevCount do on the real robots) instead of
@@ -92,6 +95,7 @@ class MujocoTaskConfig:
     randomization: Randomization = field(default_factory=Randomization)
     comms: CommsConfig = field(default_factory=CommsConfig)
     localization: str = "dead_reckoning"
+    privileged_observations: bool = False
     compass_gain: float = 0.2
     calibrate_odometry: bool = True
     physics_timestep: float = 0.004
@@ -103,19 +107,25 @@ class MujocoTaskConfig:
     time_limit: float = 120.0
 
     def __post_init__(self) -> None:
+        check_type("definition", self.definition, BoxPushingTask, "a tasks.box_task.BoxPushingTask")
         object.__setattr__(self, "noise", get_preset(self.noise))
         if self.sensing is None:
             r = self.definition.sensing_radius
             object.__setattr__(self, "sensing", SensingConfig(laser_max_range=r, sonar_max_range=r))
-        if self.localization not in LOCALIZATION_MODES:
+        check_type("sensing", self.sensing, SensingConfig, "a SensingConfig or None")
+        check_type("randomization", self.randomization, Randomization, "a Randomization")
+        check_type("comms", self.comms, CommsConfig, "a CommsConfig")
+        if not (isinstance(self.localization, str) and self.localization in LOCALIZATION_MODES):
             raise ConfigError(
                 f"unknown localization {self.localization!r}; accepted: {', '.join(LOCALIZATION_MODES)}")
-        if not 0.0 <= self.compass_gain <= 1.0:
-            raise ConfigError(f"compass_gain must lie in [0, 1], got {self.compass_gain!r}")
-        for name in ("physics_timestep", "control_timestep", "sensing_period", "sonar_period", "time_limit"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and value > 0.0):
-                raise ConfigError(f"{name} must be a number > 0 [s], got {value!r}")
+        check_bool("privileged_observations", self.privileged_observations)
+        check_number("compass_gain", self.compass_gain, 0.0, 1.0)
+        check_bool("calibrate_odometry", self.calibrate_odometry)
+        # A timestep beyond 0.02 s makes the wheel contacts unstable; periods are capped at an hour.
+        check_number("physics_timestep", self.physics_timestep, 0.0, 0.02, low_open=True, unit=" [s]")
+        for name in ("control_timestep", "sensing_period", "sonar_period"):
+            check_number(name, getattr(self, name), 0.0, 3600.0, low_open=True, unit=" [s]")
+        check_number("time_limit", self.time_limit, 0.0, low_open=True, unit=" [s]")
         steps = self.control_timestep / self.physics_timestep
         if abs(steps - round(steps)) > 1e-6:
             raise ConfigError(
@@ -127,10 +137,9 @@ class MujocoTaskConfig:
                 raise ConfigError(
                     f"{name} ({getattr(self, name)} s) must be a whole multiple of control_timestep "
                     f"({self.control_timestep} s)")
-        if self.obstacle_slots is not None and not (isinstance(self.obstacle_slots, int) and self.obstacle_slots >= 0):
-            raise ConfigError(f"obstacle_slots must be an integer >= 0 or None, got {self.obstacle_slots!r}")
-        if not (math.isfinite(self.robot_standoff) and self.robot_standoff >= 0.0):
-            raise ConfigError(f"robot_standoff must be a finite number >= 0 [m], got {self.robot_standoff!r}")
+        if self.obstacle_slots is not None:
+            check_integer("obstacle_slots", self.obstacle_slots, 0, " (or None)")
+        check_number("robot_standoff", self.robot_standoff, 0.0, unit=" [m]")
 
     @property
     def substeps(self) -> int:

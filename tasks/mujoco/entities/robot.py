@@ -1,13 +1,4 @@
-"""Composer entities built from the MJCF in ``models/``: the arena, the Pioneer robots, the box and obstacles.
-
-The models ship with their own ``<freejoint name="root"/>`` so that each scene.xml can drop them anywhere.
-Here that joint is removed and the attachment frame gets the free joint instead (``Arena.add_free_entity``),
-as dm_control's own arenas do, so that ``get_pose``/``set_pose`` work on every movable entity.
-
-Two changes are made to the loaded element trees, both invisible in renders: the arena's floor collision geom
-moves to geom group 4 so that range finders (which see group 3 only) never return the floor, and obstacles
-are attached without joints (static bodies, moved between episodes through ``model.body_pos``).
-"""
+"""The Pioneer robots as composer entities, driven at wheel level, with their latest sensor readings."""
 
 from __future__ import annotations
 
@@ -17,154 +8,25 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from dm_control import composer, mjcf
-from dm_control.composer.observation import observable
 from dm_env import specs
 
-import models
 from models import specs as model_specs
 from sqkf.errors import ConfigError
-from tasks.mujoco import noise as noise_lib
-from tasks.mujoco import ranging
-from tasks.mujoco.sensing import SensingConfig
+from tasks.mujoco.entities.loading import load_model, remove_root_freejoint
+from tasks.mujoco.entities.observables import RobotObservables
+from tasks.mujoco.sensors import ranging
+from tasks.mujoco.sensors.ranging import SensingConfig
 
-__all__ = [
-    "load_model",
-    "Arena",
-    "Box",
-    "Obstacle",
-    "Robot",
-    "Pioneer3DX",
-    "Pioneer3AT",
-    "RobotReadings",
-    "RobotObservables",
-    "RAY_GROUP",
-    "FLOOR_RAY_HIDDEN_GROUP",
-]
+__all__ = ["Robot", "Pioneer3DX", "Pioneer3AT", "RobotReadings", "ROBOT_CLASSES", "RAY_GROUP"]
 
 #: Geom group of the collision geoms that range finders see (the models' collision class).
 RAY_GROUP = 3
-#: Geom group the floor's collision geom is moved to so that rays skip it.
-FLOOR_RAY_HIDDEN_GROUP = 4
-
-
-def load_model(name: str, xml_path: str | Path | None = None) -> mjcf.RootElement:
-    """Load the MJCF of model ``name`` (one of ``models.MODEL_NAMES``), or of ``xml_path`` if given.
-
-    Raises:
-        ConfigError: the name is unknown, the file does not exist or does not parse.
-    """
-    if xml_path is None:
-        try:
-            xml_path = models.model_path(name)
-        except KeyError as e:
-            raise ConfigError(str(e)) from None
-    path = Path(xml_path)
-    if not path.is_file():
-        raise ConfigError(
-            f"model file for {name!r} not found: {str(path)!r}; expected an existing MJCF file "
-            f"(default: models/{Path(models.model_path(name)).relative_to(models.MODELS_DIR)})"
-        )
-    try:
-        return mjcf.from_path(str(path))
-    except Exception as e:  # noqa: BLE001 - mjcf raises several unrelated types for a broken file
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ConfigError(f"cannot load model {name!r} from {str(path)!r}: {first}") from None
 
 
 def _quat_to_mat(quat) -> np.ndarray:
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
     return mat.reshape(3, 3)
-
-
-def _remove_root_freejoint(root: mjcf.RootElement) -> None:
-    joint = root.find("joint", "root")
-    if joint is not None:
-        joint.remove()
-
-
-class Arena(composer.Entity):
-    """The walled arena with the floor, the goal marker (a mocap body) and the overhead/tracking cameras."""
-
-    def _build(self, xml_path: str | Path | None = None):
-        self._mjcf_root = load_model("arena", xml_path)
-        self._floor = self._mjcf_root.find("geom", "floor")
-        self._floor.group = FLOOR_RAY_HIDDEN_GROUP
-        self._goal = self._mjcf_root.find("body", "goal")
-        self._walls = [self._mjcf_root.find("geom", f"wall_{s}") for s in ("px", "nx", "py", "ny")]
-
-    @property
-    def mjcf_model(self):
-        return self._mjcf_root
-
-    @property
-    def floor(self):
-        return self._floor
-
-    @property
-    def goal(self):
-        return self._goal
-
-    @property
-    def walls(self):
-        return self._walls
-
-    def add_free_entity(self, entity: composer.Entity):
-        """Attach ``entity`` through a frame with a free joint; return the frame."""
-        frame = self.attach(entity)
-        frame.add("freejoint")
-        return frame
-
-
-class Box(composer.Entity):
-    """The pushed box with its colored blobs (visual only)."""
-
-    def _build(self, xml_path: str | Path | None = None):
-        self._mjcf_root = load_model("box", xml_path)
-        _remove_root_freejoint(self._mjcf_root)
-        self._body = self._mjcf_root.find("body", "box")
-        self._geom = self._mjcf_root.find("geom", "box_geom")
-
-    @property
-    def mjcf_model(self):
-        return self._mjcf_root
-
-    @property
-    def body(self):
-        return self._body
-
-    @property
-    def geom(self):
-        return self._geom
-
-
-class Obstacle(composer.Entity):
-    """A static obstacle without blobs: ``kind`` is "bin" (a cylinder) or "crate" (a box)."""
-
-    KINDS = ("bin", "crate")
-
-    def _build(self, kind: str, name: str, xml_path: str | Path | None = None):
-        if kind not in self.KINDS:
-            raise ConfigError(f"unknown obstacle kind {kind!r}; accepted: {', '.join(self.KINDS)}")
-        self.kind = kind
-        self._mjcf_root = load_model(kind, xml_path)
-        self._mjcf_root.model = name
-        self._geom = self._mjcf_root.find("geom", f"{kind}_geom")
-
-    @property
-    def mjcf_model(self):
-        return self._mjcf_root
-
-    @property
-    def geom(self):
-        return self._geom
-
-    @property
-    def footprint_radius(self) -> float:
-        """Radius of the obstacle's circumscribed circle in the floor plane [m]."""
-        if self.kind == "bin":
-            return float(self._geom.size[0])
-        return float(math.hypot(self._geom.size[0], self._geom.size[1]))
 
 
 class RobotReadings:
@@ -209,7 +71,6 @@ class Robot(composer.Entity):
     def _build(
         self,
         name: str,
-        noise: noise_lib.SensorNoise,
         sensing: SensingConfig,
         n_peers: int = 2,
         message_sonar: int = 16,
@@ -218,7 +79,7 @@ class Robot(composer.Entity):
         self._name = name
         self._mjcf_root = load_model(self.MODEL, xml_path)
         self._mjcf_root.model = name
-        _remove_root_freejoint(self._mjcf_root)
+        remove_root_freejoint(self._mjcf_root)
         root = self._mjcf_root
         self._base = root.find("body", "base")
         self._wheel_joints = [root.find("joint", w) for w in self.WHEELS]
@@ -242,7 +103,6 @@ class Robot(composer.Entity):
         if absent:
             raise ConfigError(f"model {self.MODEL!r} lacks {', '.join(absent)}; the task needs all of "
                               f"{', '.join(required)}")
-        self.noise = noise
         self.sensing = sensing
         self.readings = RobotReadings(len(self.WHEELS), self.N_SONAR, sensing.laser_beams, n_peers, message_sonar)
         self._model = self._data = None
@@ -265,9 +125,9 @@ class Robot(composer.Entity):
         self.compass_adr = -1
         self._left = np.array([self.WHEELS.index(w) for w in self.LEFT])
         self._right = np.array([self.WHEELS.index(w) for w in self.RIGHT])
-        self._ctrl_map = np.zeros(len(self.WHEELS), dtype=int)  # action index per wheel
-        self._ctrl_map[self._left] = 0
-        self._ctrl_map[self._right] = 1
+        #: Per wheel, the index of its command in the robot's (2,) action: 0 left, 1 right.
+        self.wheel_command_index = np.zeros(len(self.WHEELS), dtype=int)
+        self.wheel_command_index[self._right] = 1
         #: (2, n_wheels) weights that average the left and the right wheels' angles.
         self.side_weights = np.zeros((2, len(self.WHEELS)))
         self.side_weights[0, self._left] = 1.0 / len(self._left)
@@ -417,14 +277,6 @@ class Robot(composer.Entity):
         rot = d.xmat[self.root_body_id]
         return np.array([x, y, math.atan2(rot[3], rot[0])])
 
-    def true_heading(self, physics) -> float:
-        """Heading of the IMU site's x axis in the floor plane, from the framexaxis 'compass' sensor [rad]."""
-        sd = physics.data.ptr.sensordata
-        return math.atan2(sd[self.compass_adr + 1], sd[self.compass_adr])
-
-    def apply_action(self, physics, action) -> None:
-        physics.data.ptr.ctrl[self.actuator_ids] = np.asarray(action, dtype=float)[self._ctrl_map]
-
 
 class Pioneer3DX(Robot):
     """Pioneer 3-DX: differential drive with a rear caster. Action: (left, right) wheel speeds [rad/s]."""
@@ -457,115 +309,4 @@ class Pioneer3AT(Robot):
 
 ROBOT_CLASSES = {"p3dx": Pioneer3DX, "p3at": Pioneer3AT}
 
-
-#: Readings the task replaces with new arrays at every control step (``RobotReadings``); the goal stays.
-_FRESH_READINGS = frozenset({
-    "encoders", "compass", "gyro", "accelerometer", "pose_estimate", "wheel_slip", "peer_pose_estimates",
-    "peer_message_age", "peer_laser", "peer_sonar"})
-
-
-def _fresh(obs: observable.Observable, fresh: bool = True) -> observable.Observable:
-    """Mark ``obs`` as returning, at every evaluation, a new float64 array that nothing writes to later, so
-    that the environment's updater hands it out without a copy (``environment._ScheduledUpdater``). The
-    mark holds while the observable has no corruptor or one marked ``fresh_values`` as well."""
-    obs.fresh_values = fresh
-    return obs
-
-
-def _reader(attr: str):
-    def read(physics):
-        del physics
-        return getattr(read.readings, attr)
-
-    return read
-
-
-class RobotObservables(composer.Observables):
-    """Per-robot observables, read from ``Robot.readings``: the task writes the proprioceptive readings, the
-    pose estimate, slip and messages once per control step, and casts and corrupts the laser and sonar of the
-    whole team at their rates (``task.BoxPushing``), which are also these observables' update intervals.
-
-    ========================  ===================  ======================================================
-    name                      shape                meaning
-    ========================  ===================  ======================================================
-    wheel_encoders            (n_wheels,)          wheel angles from the encoders [rad] (quantized, noisy)
-    compass                   (1,)                 heading [rad] with bias and noise
-    gyro                      (3,)                 angular velocity, IMU frame [rad/s]
-    accelerometer             (3,)                 specific force, IMU frame [m/s^2]
-    laser                     (n_beams,)           ranges -90°..+90° [m]; max range = no return
-    sonar                     (n_sonar,)           ranges per transducer [m]; max range = no return
-    pose_estimate             (3,)                 dead-reckoned x [m], y [m], θ [rad]
-    wheel_slip                (n_wheels,)          slip ratio per wheel [-] (ground truth, for analysis)
-    goal_position             (2,)                 the goal, known in advance [m]
-    peer_pose_estimates       (n_peers, 3)         the peers' shared pose estimates
-    peer_message_age          (n_peers,)           control steps since each peer's message; -1 none yet
-    peer_laser                (n_peers, n_beams)   the peers' shared laser scans [m]
-    peer_sonar                (n_peers, 16)        the peers' shared sonar ranges [m], padded with max range
-    onboard_camera            (h, w, 3)            RGB render (disabled by default)
-    ========================  ===================  ======================================================
-    """
-
-    def _generic(self, attr: str) -> observable.Generic:
-        read = _reader(attr)
-        read.readings = self._entity.readings
-        obs = _fresh(observable.Generic(read), attr in _FRESH_READINGS)
-        #: What the observable reads (the environment's updater may read it directly, see there).
-        obs.reading = (self._entity.readings, attr)
-        return obs
-
-    @composer.observable
-    def wheel_encoders(self):
-        return self._generic("encoders")
-
-    @composer.observable
-    def compass(self):
-        return self._generic("compass")
-
-    @composer.observable
-    def gyro(self):
-        return self._generic("gyro")
-
-    @composer.observable
-    def accelerometer(self):
-        return self._generic("accelerometer")
-
-    @composer.observable
-    def pose_estimate(self):
-        return self._generic("pose_estimate")
-
-    @composer.observable
-    def wheel_slip(self):
-        return self._generic("wheel_slip")
-
-    @composer.observable
-    def goal_position(self):
-        return self._generic("goal_position")
-
-    @composer.observable
-    def peer_pose_estimates(self):
-        return self._generic("peer_pose_estimates")
-
-    @composer.observable
-    def peer_message_age(self):
-        return self._generic("peer_message_age")
-
-    @composer.observable
-    def peer_laser(self):
-        return self._generic("peer_laser")
-
-    @composer.observable
-    def peer_sonar(self):
-        return self._generic("peer_sonar")
-
-    @composer.observable
-    def laser(self):
-        return self._generic("laser")
-
-    @composer.observable
-    def sonar(self):
-        return self._generic("sonar")
-
-    @composer.observable
-    def onboard_camera(self):
-        return observable.MJCFCamera(self._entity._camera, height=240, width=320)
 

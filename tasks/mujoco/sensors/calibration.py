@@ -53,12 +53,11 @@ def calibrate(robot_class, timestep: float, xml_path: str | None = None) -> Odom
 
 @functools.lru_cache(maxsize=16)
 def _calibrate(robot_class, timestep: float, xml_path: str | None) -> OdometryCalibration:
-    from tasks.mujoco import entities
-    from tasks.mujoco.noise import PRESETS
-    from tasks.mujoco.sensing import SensingConfig
+    from tasks.mujoco import entities  # the entities use the sensors: imported here, where they are needed
+    from tasks.mujoco.sensors.ranging import SensingConfig
 
     arena = entities.Arena()
-    robot = robot_class(name="calibration", noise=PRESETS["perfect"], sensing=SensingConfig(), n_peers=0,
+    robot = robot_class(name="calibration", sensing=SensingConfig(), n_peers=0,
                         xml_path=xml_path)
     arena.add_free_entity(robot)
     arena.mjcf_model.option.timestep = timestep

@@ -4,19 +4,18 @@ The paper's robots "inquire the current positions and orientations of its peer r
 Ethernet network" and "exchange [their] sensory information with [their] peers". The channel is ideal by
 default (every message arrives in the same control step). Optionally a message is delivered ``delay`` control
 steps after it was sent, and each (sender, receiver) delivery is lost with probability ``drop_prob``, drawn
-from the random state the task passes in. A receiver keeps the newest message it got from each peer, with its
-age in control steps.
+from the random state the task passes in (the episode's own ``comms`` stream). A receiver keeps the newest
+message it got from each peer, with its age in control steps.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from sqkf.errors import ConfigError
+from tasks.mujoco.validation import check_integer, check_number
 
 __all__ = ["CommsConfig", "CommunicationChannel"]
 
@@ -32,11 +31,8 @@ class CommsConfig:
     drop_prob: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.delay, (int, np.integer)) and self.delay >= 0):
-            raise ConfigError(f"comms delay must be an integer >= 0 [control steps], got {self.delay!r}")
-        if not (isinstance(self.drop_prob, (int, float)) and math.isfinite(self.drop_prob)
-                and 0.0 <= self.drop_prob < 1.0):
-            raise ConfigError(f"comms drop_prob must lie in [0, 1), got {self.drop_prob!r}")
+        check_integer("comms delay", self.delay, 0, " [control steps]")
+        check_number("comms drop_prob", self.drop_prob, 0.0, 1.0, high_open=True)
 
 
 class CommunicationChannel:

@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from sqkf.errors import ConfigError
+from tasks.mujoco.validation import check_bool, check_number
 
 __all__ = [
     "SensorNoise",
@@ -58,6 +59,9 @@ class SensorNoise:
         sonar_noise_std: Std. dev. of the sonar range noise [m].
         sonar_resolution: Sonar range quantum [m]; 0 disables the quantization.
         sonar_dropout: Probability that a sonar misses its echo (reads max range) [-].
+        initial_position_std: Std. dev. of the error of each robot's start position given to its dead
+            reckoning, per axis [m]: a surveyed but imperfect start pose.
+        initial_heading_std: Std. dev. of the error of the start heading given to the dead reckoning [rad].
     """
 
     quantize_encoders: bool = False
@@ -72,14 +76,15 @@ class SensorNoise:
     sonar_noise_std: float = 0.0
     sonar_resolution: float = 0.0
     sonar_dropout: float = 0.0
+    initial_position_std: float = 0.0
+    initial_heading_std: float = 0.0
 
     def __post_init__(self) -> None:
+        check_bool("sensor noise quantize_encoders", self.quantize_encoders)
         for f in dataclasses.fields(self):
             if f.name == "quantize_encoders":
                 continue
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"sensor noise {f.name} must be a finite number >= 0, got {value!r}")
+            check_number(f"sensor noise {f.name}", getattr(self, f.name), 0.0)
         for name in ("laser_dropout", "sonar_dropout"):
             if getattr(self, name) > 1.0:
                 raise ConfigError(f"sensor noise {name} is a probability in [0, 1], got {getattr(self, name)!r}")
@@ -110,6 +115,8 @@ _REALISTIC = SensorNoise(
     sonar_noise_std=0.03,
     sonar_resolution=0.02,
     sonar_dropout=0.02,
+    initial_position_std=0.02,
+    initial_heading_std=math.radians(1.0),
 )
 
 #: Named presets: ``perfect`` (noise-free features, for debugging and ablations), ``realistic`` (the

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
-from tasks.mujoco import noise as noise_lib
+from tasks.mujoco.sensors import noise as noise_lib
 
 __all__ = ["Proprioception", "ProprioceptiveReading", "corrupt_into", "NOISE_BLOCK"]
 
@@ -136,11 +136,6 @@ class Proprioception:
             bool(self.encoder._quantize), self._n_noisy[0], float(self.compass._noise_std), self._n_noisy[1],
             np.array(np.broadcast_to(self.compass.bias, n), dtype=float),
             np.array(np.broadcast_to(self.imu.bias, 6 * n), dtype=float), self._imu_std, bool(self.imu._noisy))
-
-    def true_headings(self, data) -> np.ndarray:
-        """Headings of the IMU x axes in the floor plane (the 'compass' framexaxis sensors) [rad] (n_robots,)."""
-        sd = data.sensordata
-        return np.arctan2(sd[self._compass_adr + 1], sd[self._compass_adr])
 
     @property
     def size(self) -> int:

@@ -1,4 +1,4 @@
-"""Laser and sonar range finders cast on demand with ``mujoco.mj_multiRay``.
+"""Laser and sonar range finders, their geometry (``SensingConfig``), cast on demand with ``mujoco.mj_multiRay``.
 
 A scan is cast only when the task asks for it (at the sensing rate), instead of as per-physics-step
 ``rangefinder`` sensors: hundreds of rays every physics step would dominate the step cost.
@@ -22,14 +22,49 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from sqkf.errors import ConfigError
+from tasks.box_task import BoxPushingTask
+from tasks.mujoco.validation import check_integer, check_number
 
 __all__ = ["fan_directions", "hit_returns", "hit_ranges", "RayCaster", "TeamRayCaster", "RayScene", "LASER_FOV",
-           "HIDDEN_GROUP"]
+           "HIDDEN_GROUP", "SensingConfig", "DEFAULT_SENSING_RADIUS"]
+
+#: The task's sensing radius (the paper's "the sensors are assumed to only detect objects within a radius of
+#: 1.5 m"), from the shared task definition [m].
+DEFAULT_SENSING_RADIUS = float(BoxPushingTask.sensing_radius)
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """Range-finder geometry.
+
+    Attributes:
+        laser_beams: Beams of one 180° laser scan (SICK LMS-2xx at 1° resolution: 181).
+        laser_max_range: Laser detection radius [m]; the paper's 1.5 m by default.
+        sonar_max_range: Sonar detection radius [m].
+        sonar_cone_deg: Full width of a sonar cone [deg] (Polaroid transducers: about 30°).
+        sonar_rays: Rays cast across one sonar cone; the sonar reads the nearest.
+    """
+
+    laser_beams: int = 181
+    laser_max_range: float = DEFAULT_SENSING_RADIUS
+    sonar_max_range: float = DEFAULT_SENSING_RADIUS
+    sonar_cone_deg: float = 30.0
+    sonar_rays: int = 5
+
+    def __post_init__(self) -> None:
+        for name in ("laser_beams", "sonar_rays"):
+            check_integer(name, getattr(self, name), 1)
+        for name in ("laser_max_range", "sonar_max_range"):
+            check_number(name, getattr(self, name), 0.0, low_open=True, unit=" [m]")
+        check_number("sonar_cone_deg", self.sonar_cone_deg, 0.0, 180.0, low_open=True, high_open=True,
+                     unit=" [deg]")
+
 
 #: Field of view of the SICK LMS-2xx scan on the Pioneers [rad].
 LASER_FOV = math.pi

@@ -67,76 +67,31 @@ class WheelSlipGauge:
 
 
 class TeamSlipGauge:
-    """`WheelSlipGauge` for all wheels of a team at once.
-
-    Per call: one gather from ``qvel`` (the bases' linear and angular velocities and the wheel rates), one from
-    ``xmat`` (the bases' headings), and one constant matrix product that maps the robots' forward speeds,
-    angular velocities and wheel rates to every wheel's rim and ground speed.
+    """The constants of ``slip_into`` for all wheels of a team, and each robot's share of the team's wheels.
 
     Args:
         gauges: One ``WheelSlipGauge`` per robot.
     """
 
     def __init__(self, gauges):
-        n = len(gauges)
-        self._bases = np.array([g._base for g in gauges])
-        self._lin = np.array([np.arange(g._lin.start, g._lin.stop) for g in gauges])  # (n_robots, 3)
-        self._ang = np.array([np.arange(g._ang.start, g._ang.stop) for g in gauges])
-        self._robot = np.concatenate([np.full(len(g._wheels), i) for i, g in enumerate(gauges)])
-        self._wheels = np.concatenate([g._wheels for g in gauges])
+        bases = np.array([g._base for g in gauges])
+        lin = np.array([np.arange(g._lin.start, g._lin.stop) for g in gauges])  # (n_robots, 3)
+        ang = np.array([np.arange(g._ang.start, g._ang.stop) for g in gauges])
+        robot = np.concatenate([np.full(len(g._wheels), i) for i, g in enumerate(gauges)])
+        wheels = np.concatenate([g._wheels for g in gauges])
         offsets = np.concatenate([g._offsets for g in gauges])
-        self._pz, self._py = offsets[:, 2], offsets[:, 1]
-        self._rim_scale = np.concatenate([g._rim_scale for g in gauges])
-        self.splits = np.cumsum([len(g._wheels) for g in gauges])[:-1]
-        bounds = np.concatenate([[0], np.cumsum([len(g._wheels) for g in gauges])])
+        rim_scale = np.concatenate([g._rim_scale for g in gauges])
+        counts = [len(g._wheels) for g in gauges]
+        #: Where each robot's wheels start in the team's wheel arrays (as for ``np.split``).
+        self.splits = np.cumsum(counts)[:-1]
+        bounds = np.concatenate([[0], np.cumsum(counts)])
         #: Each robot's slice of the team's wheel arrays.
         self.slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
-        w = len(self._wheels)
-        # State vector x = [forward speeds (n), linear velocities (3n), angular velocities (3n), wheel rates (w)];
-        # everything but the forward speeds is gathered from qvel in one index operation.
-        self._qvel_adr = np.concatenate([self._lin.reshape(-1), self._ang.reshape(-1), self._wheels])
-        self._x = np.zeros(n + 6 * n + w)
-        self._x_speed = self._x[:n]
-        self._x_qvel = self._x[n:]
-        self._x_lin = self._x[n:4 * n].reshape(n, 3)
-        self._heading = np.zeros((n, 3))
-        self._heading_flat = self._heading.reshape(-1)
-        self._xmat_adr = (9 * self._bases[:, None] + np.array([0, 3, 6])).reshape(-1)  # base x axes
-        # (2, w, len(x)): rim speed = scale * wheel rate; ground speed = forward speed + ω_y p_z − ω_z p_y.
-        m = np.zeros((2, w, len(self._x)))
-        k = np.arange(w)
-        m[0, k, 7 * n + k] = self._rim_scale
-        m[1, k, self._robot] = 1.0
-        m[1, k, 4 * n + 3 * self._robot + 1] = self._pz
-        m[1, k, 4 * n + 3 * self._robot + 2] = -self._py
-        self._map = m.reshape(2 * w, len(self._x))
-        self._w = w
-        self._views_of: int | None = None
-        self._constants = (self._qvel_adr.astype(np.int64), self._xmat_adr.astype(np.int64),
-                           self._robot.astype(np.int64), self._rim_scale, np.ascontiguousarray(self._pz),
-                           np.ascontiguousarray(self._py))
-
-    def _views(self, data) -> None:
-        self._views_of = id(data)
-        self._qvel = data.qvel
-        self._xmat = data.xmat.reshape(-1)
-
-    def rim_ground(self, data) -> np.ndarray:
-        """Rim speeds (row 0) and wheel-centre ground speeds along the heading (row 1) of every wheel
-        (2, n_wheels) [m/s]."""
-        if self._views_of != id(data):
-            self._views(data)
-        self._qvel.take(self._qvel_adr, out=self._x_qvel)
-        self._xmat.take(self._xmat_adr, out=self._heading_flat)
-        heading = self._heading
-        heading *= self._x_lin
-        np.add.reduce(heading, axis=1, out=self._x_speed)
-        return (self._map @ self._x).reshape(2, self._w)
-
-    def speeds(self, data) -> tuple[np.ndarray, np.ndarray]:
-        """Rim speeds and wheel-centre ground speeds along the heading of every wheel (n_wheels,) [m/s]."""
-        rim, ground = self.rim_ground(data)
-        return rim, ground
+        # qvel addresses: the bases' linear velocities (3 n), angular velocities (3 n), then the wheel rates.
+        qvel_adr = np.concatenate([lin.reshape(-1), ang.reshape(-1), wheels])
+        xmat_adr = (9 * bases[:, None] + np.array([0, 3, 6])).reshape(-1)  # the bases' x axes in xmat
+        self._constants = (qvel_adr.astype(np.int64), xmat_adr.astype(np.int64), robot.astype(np.int64),
+                           rim_scale, np.ascontiguousarray(offsets[:, 2]), np.ascontiguousarray(offsets[:, 1]))
 
     def kernel_constants(self) -> tuple:
         """The arguments of ``slip_into`` after ``qvel`` and ``xmat``."""
@@ -150,7 +105,7 @@ MOVING_SPEED = 0.05
 @njit(cache=True)
 def slip_into(qvel, xmat, qvel_adr, xmat_adr, wheel_robot, rim_scale, pz, py, out, sums, abs_sums, counts, integrate):
     """Slip ratios of the team's wheels into ``out`` (compiled; ``slip_ratio`` of the rim and ground speeds
-    of ``TeamSlipGauge.rim_ground``), and, with ``integrate``, the running statistics of the moving wheels."""
+    of ``WheelSlipGauge.speeds``), and, with ``integrate``, the running statistics of the moving wheels."""
     n = (qvel_adr.shape[0] - out.shape[0]) // 6  # robots: qvel_adr holds 6 per robot, then the wheels
     for k in range(out.shape[0]):
         r = wheel_robot[k]

@@ -113,7 +113,7 @@ def test_comms_delay_and_drop_in_the_task():
     ages = [env.step([np.full(2, 2.0)] * 3).observation[0]["peer_message_age"] for _ in range(30)]
     assert ages[0][0] == -1  # nothing delivered yet
     assert min(a.min() for a in ages[5:]) >= 2
-    assert env.task.channel.dropped_count > 0
+    assert env.task.sensors.channel.dropped_count > 0
 
 
 def test_batched_and_substep_stepping_are_identical():

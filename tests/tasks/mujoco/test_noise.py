@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from sqkf.errors import ConfigError
-from tasks.mujoco import noise
-from tasks.mujoco.comms import CommsConfig, CommunicationChannel
-from tasks.mujoco.odometry import DeadReckoning
+from tasks.mujoco.sensors import noise
+from tasks.mujoco.sensors.comms import CommsConfig, CommunicationChannel
+from tasks.mujoco.sensors.odometry import DeadReckoning
 
 
 def test_presets_are_frozen_and_named():
@@ -90,7 +90,7 @@ def test_comms_ideal_delay_and_drop():
     for _ in range(200):
         lossy.exchange(np.zeros((3, 1)), rs)
     assert 0.4 < lossy.dropped_count / lossy.sent_count < 0.6
-    with pytest.raises(ConfigError, match=r"drop_prob must lie in \[0, 1\)"):
+    with pytest.raises(ConfigError, match=r"comms drop_prob must be a finite number >= 0 and < 1, got"):
         CommsConfig(drop_prob=1.0)
     with pytest.raises(ConfigError, match=r"delay must be an integer >= 0"):
         CommsConfig(delay=-1)
@@ -150,7 +150,7 @@ def test_fused_proprioception_matches_the_corruptors():
         rs = np.random.RandomState(2)
         for _ in range(5):
             env.step([rs.uniform(-5.0, 5.0, size=2) for _ in range(3)])
-        prop, data = env.task.proprioception, env.physics.data.ptr
+        prop, data = env.task.sensors.proprioception, env.physics.data.ptr
         fast = prop.sample(data, np.random.Generator(np.random.PCG64(3)))
         ref = prop.sample_reference(data, np.random.Generator(np.random.PCG64(3)))
         np.testing.assert_allclose(np.concatenate(fast.encoders), np.concatenate(ref.encoders), rtol=0, atol=1e-12)
@@ -164,14 +164,14 @@ def test_compiled_team_sensing_matches_the_reference_formulas():
     here, fed with the observed (corrupted) encoders and compass."""
     from tasks.mujoco import make_env
 
-    env = make_env("realistic", seed=5)
-    env.reset()
+    env = make_env("realistic", seed=5, privileged_observations=True)
+    start = env.reset().observation
     task, physics = env.task, env.physics
     data = physics.data.ptr
     states = []
     for i, rb in enumerate(task.robots):
         left, right = rb.side_weights @ data.qpos[rb.wheel_qpos_adr]  # the true angles at the reset
-        states.append([*task.true_poses(physics)[i], left, right])
+        states.append([*start[i]["pose_estimate"], left, right])  # the surveyed start pose
     k = task.config.compass_gain
 
     def wrap(a):
@@ -180,8 +180,9 @@ def test_compiled_team_sensing_matches_the_reference_formulas():
     rs = np.random.RandomState(6)
     for _ in range(40):
         obs = env.step([rs.uniform(-6.0, 6.0, size=2) for _ in task.robots]).observation
-        for i, (rb, (r, b)) in enumerate(zip(task.robots, task.odometry_constants)):
-            np.testing.assert_allclose(obs[i]["wheel_slip"], task.slip_ratios(physics)[i], rtol=0, atol=1e-12)
+        for i, (rb, (r, b)) in enumerate(zip(task.robots, task.sensors.odometry_constants)):
+            np.testing.assert_allclose(obs[i]["privileged_wheel_slip"], task.slip_ratios(physics)[i], rtol=0,
+                                       atol=1e-12)
             x, y, theta, last_left, last_right = states[i]
             left, right = rb.side_weights @ obs[i]["wheel_encoders"]
             ds = r * ((right - last_right) + (left - last_left)) / 2
@@ -196,7 +197,7 @@ def test_compiled_range_readings_match_the_numpy_path():
     """``RangeCorruptor.readings_into`` (compiled) equals ``ranging.hit_returns``, the minimum over each
     reading's rays and ``corrupt_returns``, on misses, hits beyond range, negative offset hits, dropouts and
     quantization."""
-    from tasks.mujoco import ranging
+    from tasks.mujoco.sensors import ranging
 
     rs = np.random.Generator(np.random.PCG64(8))
     dist = rs.uniform(-0.5, 2.0, size=600)

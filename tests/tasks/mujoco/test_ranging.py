@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sqkf.errors import ConfigError
-from tasks.mujoco import ranging
+from tasks.mujoco.sensors import ranging
 
 from .helpers import PARKED, scripted_env, settle
 
@@ -66,7 +66,7 @@ def test_laser_sees_box_face_and_obstacle_at_true_ranges():
     bin_edge = 1.2  # from the laser axis to the bin's surface (site y = 0)
     np.testing.assert_allclose(true[ahead], box_rear - laser_x, atol=2e-3)
     np.testing.assert_allclose(true[left], bin_edge, atol=2e-3)
-    sigma = rb.noise.laser_noise_std
+    sigma = task.config.noise.laser_noise_std
     hits = obs < rb.sensing.laser_max_range
     assert np.all(np.abs(obs[ahead & hits] - (box_rear - laser_x)) < 5 * sigma + 2e-3)
     # Nothing beyond the detection radius: every return lies within it, and the crate (2.5 m) is absent.
@@ -115,14 +115,14 @@ def test_ray_scene_casts_match_the_compiled_model():
     env = make_env("realistic", seed=3)
     env.reset()
     task, physics = env.task, env.physics
-    assert task.ray_scene is not None
+    assert task.sensors.ray_scene is not None
     m, d = physics.model.ptr, physics.data.ptr
     pairs = []
     for i, rb in enumerate(task.robots):
         in_scene = (rb._laser_caster, rb._sonar_caster)
         rb.use_ray_scene(None)
         pairs += list(zip((rb._laser_caster, rb._sonar_caster), in_scene))
-        rb.use_ray_scene(task.ray_scene, i)
+        rb.use_ray_scene(task.sensors.ray_scene, i)
     rs = np.random.RandomState(0)
     hits = 0
     for step in range(60):
