@@ -2,7 +2,8 @@
 
 `model_path(name)` gives the path of a model's MJCF file; `scene_path(name)` the path of the scene that
 shows it. Every number in the models lives in `models.specs`, and `python -m models.generate` writes the
-MJCF and the README derivation tables from it; `python -m models.calibrate` prints the measured values.
+MJCF and the README derivation tables from it. Measuring the models (calibration, pictures) is analysis:
+`python -m analysis.tools.model_calibration` and `python -m analysis.tools.model_rendering`.
 """
 
 from __future__ import annotations

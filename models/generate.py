@@ -71,7 +71,7 @@ def camera_xyaxes(tilt_deg: float) -> str:
     return f(0, -1, 0, math.sin(t), 0, math.cos(t))
 
 
-def robot_defaults(prefix: str, wheel_friction: tuple, extra: list[str]) -> list[str]:
+def robot_defaults(prefix: str, wheel_friction: tuple, wheel_solimp: tuple, extra: list[str]) -> list[str]:
     return [
         "  <default>",
         f'    <default class="{prefix}">',
@@ -82,8 +82,10 @@ def robot_defaults(prefix: str, wheel_friction: tuple, extra: list[str]) -> list
         f'      <default class="{prefix}_collision">',
         '        <geom group="3"/>',
         f'        <default class="{prefix}_wheel">',
-        "          <!-- priority 1: this friction, not the floor's, is used at wheel-floor contacts. -->",
-        f'          <geom type="ellipsoid" priority="1" condim="3" friction="{f(*wheel_friction)}"/>',
+        "          <!-- priority 1: this friction and solimp, not the floor's, are used at wheel-floor contacts. -->",
+        "          <!-- solimp: a soft 1 mm tyre layer, so that friction follows the slip (README, Skid steer). -->",
+        f'          <geom type="ellipsoid" priority="1" condim="3" friction="{f(*wheel_friction)}" '
+        f'solimp="{f(*wheel_solimp)}"/>',
         "        </default>",
         *extra,
         "      </default>",
@@ -198,7 +200,7 @@ def pioneer3dx_xml() -> str:
     ]
     lines = header("pioneer3dx")
     lines += robot_materials(pre)
-    lines += robot_defaults(pre, s.wheel_friction, caster_extra)
+    lines += robot_defaults(pre, s.wheel_friction, s.wheel_solimp, caster_extra)
     lines += [
         "  <worldbody>",
         f'    <body name="base" childclass="{pre}">',
@@ -294,7 +296,7 @@ def pioneer3at_xml() -> str:
     }
     lines = header("pioneer3at")
     lines += robot_materials(pre)
-    lines += robot_defaults(pre, s.wheel_friction, [])
+    lines += robot_defaults(pre, s.wheel_friction, s.wheel_solimp, [])
     lines += [
         "  <worldbody>",
         f'    <body name="base" childclass="{pre}">',

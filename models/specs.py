@@ -25,8 +25,18 @@ ARIA_AT = "ARIA params/p3at.p (same sonar ring as p2at.p)"
 MANUAL = "Pioneer 3 Operations Manual, specifications table"
 CANON = "Canon VC-C4 specification (ARIA ArVCC4)"
 DESIGN = "DESIGN.md section 3"
+ARIA_AT_SH = "ARIA params/p3at-sh.p"
 MEASURED_CAL = "measured: tests/models/test_models_calibration.py"
 MEASURED_PUSH = "measured: tests/models/test_models_push.py"
+
+
+# The tyre contact both Pioneers share: a soft impedance layer 1 mm deep (solimp dmin 0.05 at zero
+# penetration, dmax 0.9 at 1 mm). Why: see models/pioneer3at/README.md, "Skid steer".
+TYRE_SOLIMP = (0.05, 0.9, 0.001, 0.5, 2.0)
+TYRE_SOLIMP_SOURCE = (
+    "chosen: a soft tyre layer; at the wheels' 0.5-0.8 mm sink the impedance is about 0.43, so the "
+    "friction regularizer exceeds the contact's mobility and the force follows the slip (README, Skid steer)"
+)
 
 
 def p(value: Any, unit: str, source: str, doc: str) -> Any:
@@ -176,6 +186,7 @@ class Pioneer3DX:
         "chosen: rubber on concrete; owns the wheel-floor friction (priority 1)",
         "wheel friction (slide, torsion, roll)",
     )
+    wheel_solimp: tuple = p(TYRE_SOLIMP, "-, -, m, -, -", TYRE_SOLIMP_SOURCE, "wheel contact impedance (solimp)")
     caster_friction: tuple = p(
         (1.0, 0.005, 0.0001),
         "-",
@@ -218,16 +229,19 @@ class Pioneer3DX:
     imu_pos: tuple = p((0.0, 0.0, 0.15), "m", "chosen: gyro board in the chassis above the axle", "imu site")
     encoder_ticks: int = p(500, "ticks/motor rev", WEBOTS, "encoder resolution (used by the task's noise model)")
     measured_straight_ratio: float = p(
-        0.994, "-", MEASURED_CAL + " (at 2 and 5 rad/s)", "straight-line speed / (omega r)"
+        0.992, "-", MEASURED_CAL + " (at 2 and 5 rad/s)", "straight-line speed / (omega r)"
     )
     measured_spin_ratio: float = p(
-        0.994,
+        0.991,
         "-",
-        MEASURED_CAL + " (at 2 and 6 rad/s)",
+        MEASURED_CAL + " (at 1 to 6 rad/s)",
         "spin-in-place yaw rate / kinematic (v_r - v_l) / (2 wheel_y)",
     )
-    measured_top_speed: float = p(1.193, "m/s", MEASURED_CAL, "speed at the wheel speed limit")
+    measured_top_speed: float = p(1.190, "m/s", MEASURED_CAL, "speed at the wheel speed limit")
     gear_ratio: float = p(38.3, "-", MANUAL, "gearbox ratio (encoder ticks per wheel rev = 500 x 38.3 x 4)")
+    diff_conv_factor: float = p(
+        0.0056, "1/mm", ARIA_DX + " (DiffConvFactor)", "yaw rate [rad/s] per wheel-speed difference [mm/s], x 2"
+    )
 
     @property
     def wheel_speed_max(self) -> float:
@@ -250,6 +264,16 @@ class Pioneer3DX:
         """Vertical FOV [deg] from the horizontal FOV and the aspect ratio."""
         half = math.radians(self.camera_hfov / 2)
         return math.degrees(2 * math.atan(math.tan(half) / self.camera_aspect))
+
+    @property
+    def aria_track_width(self) -> float:
+        """Effective track [m] of the real robot, 2 / DiffConvFactor: yaw rate = (v_r - v_l) / this."""
+        return 2.0 / self.diff_conv_factor / 1000.0
+
+    @property
+    def front_x(self) -> float:
+        """x [m] of the front bumper face in the base frame (mid drive axle)."""
+        return self.body_offset_x + self.length / 2
 
 
 PIONEER3DX = Pioneer3DX()
@@ -284,9 +308,10 @@ class Pioneer3AT:
         "torque margin over the skid-turn requirement",
     )
     wheel_kv: float = p(
-        5.0,
+        20.0,
         "N m s/rad",
-        "chosen: under 1% tracking error; stable with implicitfast",
+        "chosen: stands in for the firmware's speed PID; a skid turn loads each wheel with about 1.8 N m of "
+        "scrub, which at 5 left 0.37 rad/s of speed error; stable with implicitfast",
         "velocity actuator gain",
     )
     wheel_damping: float = p(0.01, "N m s/rad", "chosen: bearing and gearbox drag", "wheel joint damping")
@@ -296,6 +321,7 @@ class Pioneer3AT:
         "chosen: rubber on concrete; owns the wheel-floor friction (priority 1)",
         "wheel friction (slide, torsion, roll)",
     )
+    wheel_solimp: tuple = p(TYRE_SOLIMP, "-, -, m, -, -", TYRE_SOLIMP_SOURCE, "wheel contact impedance (solimp)")
     camera_pos: tuple = p(
         (0.15, 0.0, 0.36),
         "m",
@@ -336,19 +362,23 @@ class Pioneer3AT:
     imu_pos: tuple = p((0.0, 0.0, 0.2), "m", "chosen: centre of the chassis", "imu site")
     encoder_ticks: int = p(500, "ticks/motor rev", WEBOTS, "encoder resolution (used by the task's noise model)")
     measured_straight_ratio: float = p(
-        0.997, "-", MEASURED_CAL + " (at 2 and 5 rad/s)", "straight-line speed / (omega r)"
+        0.996, "-", MEASURED_CAL + " (at 2 and 5 rad/s)", "straight-line speed / (omega r)"
     )
     measured_spin_ratio: float = p(
-        0.323,
+        0.673,
         "-",
-        MEASURED_CAL + " (at 4 rad/s; 0.31-0.34 from 2 to 6 rad/s)",
+        MEASURED_CAL + " (at 4 rad/s; 0.63-0.68 from 1 to 6 rad/s; Coulomb theory 0.687, ARIA 0.670)",
         "spin-in-place yaw rate / kinematic (v_r - v_l) / (2 wheel_y)",
     )
-    measured_top_speed: float = p(0.698, "m/s", MEASURED_CAL, "speed at the wheel speed limit")
+    measured_top_speed: float = p(0.697, "m/s", MEASURED_CAL, "speed at the wheel speed limit")
+    diff_conv_factor: float = p(
+        0.0034, "1/mm", ARIA_AT_SH + " (DiffConvFactor)", "yaw rate [rad/s] per wheel-speed difference [mm/s], x 2"
+    )
     effective_track_width: float = p(
-        1.22,
+        0.588,
         "m",
-        MEASURED_CAL + " (yaw rate = (v_r - v_l) / track_eff, spin in place at nominal friction)",
+        MEASURED_CAL + " (yaw rate = (v_r - v_l) / track_eff with commanded v, spins in place at 2, 4, 6 rad/s; "
+        "ARIA 2 / DiffConvFactor = 0.588 m, Coulomb theory B + L^2 / B = 0.574 m)",
         "effective track width for skid-steer turning",
     )
 
@@ -380,6 +410,26 @@ class Pioneer3AT:
         """Vertical FOV [deg] from the horizontal FOV and the aspect ratio."""
         half = math.radians(self.camera_hfov / 2)
         return math.degrees(2 * math.atan(math.tan(half) / self.camera_aspect))
+
+    @property
+    def aria_track_width(self) -> float:
+        """Effective track [m] of the real robot, 2 / DiffConvFactor: yaw rate = (v_r - v_l) / this."""
+        return 2.0 / self.diff_conv_factor / 1000.0
+
+    @property
+    def front_x(self) -> float:
+        """x [m] of the front bumper face in the base frame (geometric centre)."""
+        return self.length / 2
+
+    @property
+    def coulomb_track_width(self) -> float:
+        """Effective track [m] of a rigid Coulomb skid steer spinning in place with equal wheel loads.
+
+        The four contact forces point along their slip velocities; their moment balance gives
+        yaw rate = (v_r - v_l) / (B + L^2 / B), with B the track and L the wheelbase.
+        """
+        track, base = 2 * self.wheel_y, 2 * self.wheel_x
+        return track + base**2 / track
 
 
 PIONEER3AT = Pioneer3AT()
@@ -480,22 +530,22 @@ ARENA = Arena()
 
 @dataclass(frozen=True)
 class PushResults:
-    """Measured pushing at nominal friction (tests/models/test_models_push.py, models/calibrate.py).
+    """Measured pushing at nominal friction (tests/models/test_models_push.py, analysis/tools/model_calibration.py).
 
     Box pushes: robots on the box's long face, all commanded 0.5 m/s; box speed over seconds 4-6.
     """
 
     push_force_3dx: float = p(
-        32.1,
+        32.2,
         "N",
         MEASURED_PUSH + " (torque limited: 2 x 1.57 N m / 0.0975 m = 32.1 N)",
         "3-DX maximum push force against a fixed frictionless wall",
     )
     push_force_3at: float = p(
-        77.0,
+        78.3,
         "N",
         MEASURED_PUSH + " (traction limited: the push lifts load off the front "
-        "wheels; torque limit alone would give 95 N)",
+        "wheels; torque limit alone would give 95 N; 77.0 N before the soft tyre layer)",
         "3-AT maximum push force against a fixed frictionless wall",
     )
     box_speed_1: float = p(
@@ -504,13 +554,19 @@ class PushResults:
         MEASURED_PUSH + " (below the 47 N sliding force: only contact creep)",
         "box speed, one 3-DX",
     )
-    box_speed_2: float = p(0.463, "m/s", MEASURED_PUSH, "box speed, two 3-DX at x = -0.3, +0.3 m")
-    box_speed_3: float = p(0.481, "m/s", MEASURED_PUSH, "box speed, 3-DX, 3-AT, 3-DX at x = -0.45, 0, +0.45 m")
+    box_speed_2: float = p(0.453, "m/s", MEASURED_PUSH, "box speed, two 3-DX at x = -0.3, +0.3 m")
+    box_speed_3: float = p(0.482, "m/s", MEASURED_PUSH, "box speed, 3-DX, 3-AT, 3-DX at x = -0.45, 0, +0.45 m")
     slip_ratios: tuple = p(
-        ((1.0, 1.024), (0.6, 1.45), (0.4, 3.39)),
+        ((1.0, 1.048), (0.6, 1.242)),
         "-, -",
-        MEASURED_PUSH + " (two 3-DX pushing the box)",
+        MEASURED_PUSH + " (two 3-DX pushing the box; at 0.5 and below they stall with spinning wheels)",
         "(wheel friction, slip ratio = rim speed / body speed)",
+    )
+    stall_friction: float = p(
+        0.5,
+        "-",
+        MEASURED_PUSH + " (box below 0.05 m/s; the tyre's creep force needs more slip than the 0.5 m/s rim gives)",
+        "wheel friction at which two 3-DX no longer push the box",
     )
 
 

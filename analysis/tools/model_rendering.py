@@ -1,4 +1,4 @@
-"""Renders each model's picture into its folder: `python -m analysis.render_models`.
+"""Renders each model's picture into its folder: `python -m analysis.tools.model_rendering`.
 
 Writes models/<folder>/<folder>.png from the scene's `render` camera. The arena picture shows the whole
 testbed (three robots, the box, two obstacles) from the arena's `tracking` camera. Rendering is offscreen;

@@ -21,8 +21,9 @@
       <default class="p3at_collision">
         <geom group="3"/>
         <default class="p3at_wheel">
-          <!-- priority 1: this friction, not the floor's, is used at wheel-floor contacts. -->
-          <geom type="ellipsoid" priority="1" condim="3" friction="1 0.005 0.0001"/>
+          <!-- priority 1: this friction and solimp, not the floor's, are used at wheel-floor contacts. -->
+          <!-- solimp: a soft 1 mm tyre layer, so that friction follows the slip (README, Skid steer). -->
+          <geom type="ellipsoid" priority="1" condim="3" friction="1 0.005 0.0001" solimp="0.05 0.9 0.001 0.5 2"/>
         </default>
       </default>
       <default class="p3at_sonar">
@@ -98,10 +99,10 @@
 
   <actuator>
     <!-- ctrlrange: top speed / wheel radius. forcerange: out-torques the lateral scrub of a skid turn (README, models/specs.py). -->
-    <velocity name="front_left_wheel" joint="front_left_wheel" kv="5" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
-    <velocity name="rear_left_wheel" joint="rear_left_wheel" kv="5" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
-    <velocity name="front_right_wheel" joint="front_right_wheel" kv="5" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
-    <velocity name="rear_right_wheel" joint="rear_right_wheel" kv="5" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
+    <velocity name="front_left_wheel" joint="front_left_wheel" kv="20" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
+    <velocity name="rear_left_wheel" joint="rear_left_wheel" kv="20" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
+    <velocity name="front_right_wheel" joint="front_right_wheel" kv="20" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
+    <velocity name="rear_right_wheel" joint="rear_right_wheel" kv="20" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
   </actuator>
 
   <sensor>

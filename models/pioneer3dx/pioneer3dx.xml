@@ -21,8 +21,9 @@
       <default class="p3dx_collision">
         <geom group="3"/>
         <default class="p3dx_wheel">
-          <!-- priority 1: this friction, not the floor's, is used at wheel-floor contacts. -->
-          <geom type="ellipsoid" priority="1" condim="3" friction="1 0.005 0.0001"/>
+          <!-- priority 1: this friction and solimp, not the floor's, are used at wheel-floor contacts. -->
+          <!-- solimp: a soft 1 mm tyre layer, so that friction follows the slip (README, Skid steer). -->
+          <geom type="ellipsoid" priority="1" condim="3" friction="1 0.005 0.0001" solimp="0.05 0.9 0.001 0.5 2"/>
         </default>
         <default class="p3dx_caster">
           <geom type="sphere" priority="1" condim="3" friction="1 0.005 0.0001"/>

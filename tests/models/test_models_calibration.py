@@ -1,4 +1,4 @@
-"""Drive calibration at nominal friction: straight-line speed, yaw rate, top speed, effective track width.
+"""Drive calibration at nominal friction: straight-line speed, skid turn against ARIA, top speed.
 
 Run with `-s` to see the measured values.
 """
@@ -7,10 +7,12 @@ from __future__ import annotations
 
 import pytest
 
-from models import calibrate as C
+from analysis.tools import model_calibration as C
 from models import specs as S
+from sqkf.errors import ConfigError
 
 ROBOTS = {"pioneer3dx": S.PIONEER3DX, "pioneer3at": S.PIONEER3AT}
+TIMESTEPS = (0.002, 0.004)  # [s] the models' own and the MuJoCo world's
 
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
@@ -26,16 +28,39 @@ def test_straight_speed_within_3_percent_of_kinematic(robot, wheel_speed):
     assert abs(yaw) < 1e-3
 
 
-@pytest.mark.parametrize("wheel_speed", [2.0, 6.0])
-def test_pioneer3dx_spin_within_10_percent_of_kinematic(wheel_speed):
-    s = S.PIONEER3DX
-    kinematic = 2 * wheel_speed * s.wheel_radius / (2 * s.wheel_y)
-    _, yaw = C.drive("pioneer3dx", -wheel_speed, wheel_speed)
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+@pytest.mark.parametrize("timestep", TIMESTEPS)
+def test_effective_track_within_15_percent_of_aria(robot, timestep):
+    """ARIA's DiffConvFactor: 2 / 0.0056 = 0.357 m (3-DX), 2 / 0.0034 = 0.588 m (3-AT)."""
+    s = ROBOTS[robot]
+    track = C.effective_track_width(robot, timestep=timestep)
     print(
-        f"\npioneer3dx spin at {wheel_speed} rad/s: {yaw:.4f} rad/s, kinematic {kinematic:.4f} rad/s "
-        f"({100 * (yaw / kinematic - 1):+.2f}%)"
+        f"\n{robot} at {timestep * 1e3:g} ms: effective track {track:.4f} m, ARIA {s.aria_track_width:.4f} m "
+        f"({100 * (track / s.aria_track_width - 1):+.1f}%), geometric {2 * s.wheel_y:.3f} m"
     )
-    assert yaw == pytest.approx(kinematic, rel=0.10)
+    assert track == pytest.approx(s.aria_track_width, rel=0.15)
+
+
+@pytest.mark.parametrize("timestep", TIMESTEPS)
+@pytest.mark.parametrize("wheel_speed", [2.0, 6.0])
+def test_pioneer3at_skid_turn_reaches_coulomb_theory(timestep, wheel_speed):
+    """With the encoders' wheel speeds the turn follows B + L^2 / B (0.574 m), and no wheel leaves the floor."""
+    s = S.PIONEER3AT
+    turn = C.spin("pioneer3at", wheel_speed, timestep)
+    print(
+        f"\npioneer3at spin at {wheel_speed} rad/s, {timestep * 1e3:g} ms: track from encoders "
+        f"{turn.track_encoder:.4f} m, Coulomb {s.coulomb_track_width:.4f} m, commanded {turn.track_commanded:.4f} m, "
+        f"steps without contact {100 * turn.contact_free:.1f}%"
+    )
+    assert turn.track_encoder == pytest.approx(s.coulomb_track_width, rel=0.03)
+    assert turn.contact_free == 0.0
+
+
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+def test_spin_does_not_depend_on_the_timestep(robot):
+    yaw = {dt: C.spin(robot, 4.0, dt).yaw_rate for dt in (0.001, 0.002, 0.004)}
+    print(f"\n{robot} spin at 4 rad/s: yaw rate {', '.join(f'{dt * 1e3:g} ms {w:.4f}' for dt, w in yaw.items())} rad/s")
+    assert max(yaw.values()) == pytest.approx(min(yaw.values()), rel=0.02)
 
 
 @pytest.mark.parametrize("left,right", [(-2.0, 2.0), (-4.0, 4.0), (-6.0, 6.0), (2.0, 4.0), (3.0, 6.0), (6.0, 3.0)])
@@ -51,6 +76,7 @@ def test_pioneer3at_yaw_rate_matches_effective_track(left, right):
         f"{kinematic:.4f} (ratio {yaw / kinematic:.3f}); v {v:.4f} m/s vs {(left + right) * r / 2:.4f}"
     )
     assert yaw == pytest.approx(predicted, rel=0.10)
+    assert v == pytest.approx((left + right) * r / 2, abs=0.01)
 
 
 def test_pioneer3at_documented_track_is_the_measured_one():
@@ -63,10 +89,10 @@ def test_pioneer3at_documented_track_is_the_measured_one():
 
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
-def test_top_speed_within_10_percent_of_published(robot):
+def test_top_speed_within_3_percent_of_published(robot):
     v = C.top_speed(robot)
     print(f"\n{robot} top speed {v:.4f} m/s, published {ROBOTS[robot].top_speed} m/s")
-    assert v == pytest.approx(ROBOTS[robot].top_speed, rel=0.10)
+    assert v == pytest.approx(ROBOTS[robot].top_speed, rel=0.03)
 
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
@@ -83,3 +109,25 @@ def test_recorded_calibration_values_are_current(robot):
     assert straight == pytest.approx(s.measured_straight_ratio, abs=0.005)
     assert spin == pytest.approx(s.measured_spin_ratio, abs=0.01)
     assert C.top_speed(robot) == pytest.approx(s.measured_top_speed, abs=0.005)
+
+
+def test_calibration_rejects_bad_input():
+    with pytest.raises(ConfigError, match=r"^unknown robot 'pioneer2'; expected one of: pioneer3dx, pioneer3at$"):
+        C.spin("pioneer2", 4.0)
+    with pytest.raises(ConfigError, match=r"^timestep must be a finite number in \(0, 0.01\] s, got inf$"):
+        C.drive("pioneer3dx", 1.0, 1.0, timestep=float("inf"))
+    with pytest.raises(ConfigError, match=r"^unknown push team 4; expected one of: 1, 2, 3$"):
+        C.push_box(4)
+
+
+def test_cli_prints_the_table_and_rejects_a_bad_timestep(capsys):
+    assert C.main(["--timestep", "0.004"]) == 0
+    out = capsys.readouterr().out
+    print(out)
+    assert "physics timestep 0.004 s" in out
+    for text in ("| effective track, commanded", "ARIA 0.357", "ARIA 0.588", "| push force", "3 robot(s)"):
+        assert text in out
+    with pytest.raises(SystemExit) as err:
+        C.main(["--timestep", "0"])
+    assert err.value.code == 2
+    assert "timestep must be a finite number in (0, 0.01] s, got 0.0" in capsys.readouterr().err

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from models import calibrate as C
+from analysis.tools import model_calibration as C
 from models import specs as S
 
 
@@ -23,18 +23,20 @@ def test_push_force_matches_documented(robot, documented):
     assert force == pytest.approx(documented, rel=0.05)
 
 
-def test_one_pioneer3dx_cannot_slide_the_box():
+@pytest.mark.parametrize("timestep", [None, 0.004])
+def test_one_pioneer3dx_cannot_slide_the_box(timestep):
     assert S.PUSH.push_force_3dx < S.BOX.sliding_force < 2 * S.PUSH.push_force_3dx
-    result = C.push_box(1)
-    print(f"\none 3-DX: box {result.box_speed:.4f} m/s")
+    result = C.push_box(1, timestep=timestep)
+    print(f"\none 3-DX, timestep {timestep}: box {result.box_speed:.4f} m/s")
     assert result.box_speed < 0.02
 
 
+@pytest.mark.parametrize("timestep", [None, 0.004])
 @pytest.mark.parametrize("team,documented", [(2, S.PUSH.box_speed_2), (3, S.PUSH.box_speed_3)])
-def test_two_or_three_robots_push_the_box(team, documented):
-    result = C.push_box(team)
+def test_two_or_three_robots_push_the_box(team, documented, timestep):
+    result = C.push_box(team, timestep=timestep)
     print(
-        f"\nteam of {team}: box {result.box_speed:.4f} m/s (documented {documented}, commanded "
+        f"\nteam of {team}, timestep {timestep}: box {result.box_speed:.4f} m/s (documented {documented}, commanded "
         f"{C.PUSH_SPEED}), slip ratio {result.slip_ratio:.3f}"
     )
     assert result.box_speed > 0.6 * C.PUSH_SPEED
@@ -51,9 +53,15 @@ def test_lower_wheel_friction_raises_slip_in_a_hard_push():
             f"slip ratio {result.slip_ratio:.3f} (documented {documented}), box {result.box_speed:.4f} m/s"
         )
         assert result.slip_ratio == pytest.approx(documented, rel=0.15)  # slip near the traction limit is sensitive
+    stalled = C.push_box(2, wheel_friction=S.PUSH.stall_friction)
+    print(
+        f"\nwheel friction {S.PUSH.stall_friction}: box {stalled.box_speed:.4f} m/s, slip ratio "
+        f"{stalled.slip_ratio:.1f}"
+    )
     mus = sorted(ratios, reverse=True)
     assert all(ratios[a] < ratios[b] for a, b in zip(mus, mus[1:]))
-    assert ratios[mus[-1]] > 2 * ratios[mus[0]]
+    assert stalled.box_speed < 0.05
+    assert stalled.slip_ratio > 5 * ratios[mus[-1]]
 
 
 def test_floor_friction_does_not_override_wheel_friction():

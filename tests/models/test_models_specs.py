@@ -64,6 +64,7 @@ def test_robot_wheels_and_actuators_match_specs(robot):
         assert model.actuator_gainprm[a, 0] == spec.wheel_kv
         assert geom.priority[0] == 1  # the wheel owns the wheel-floor friction
         assert geom.friction[0] == spec.wheel_friction[0]
+        assert geom.solimp.tolist() == pytest.approx(list(spec.wheel_solimp))  # the soft tyre layer
     if robot == "pioneer3at":
         assert abs(model.body("front_left_wheel").pos[0]) == pytest.approx(spec.wheel_x)
 
