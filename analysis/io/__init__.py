@@ -1,6 +1,9 @@
 """Files a run writes and reads back: MCAP recordings (Foxglove schemas) and the recorder of planar rounds."""
 
 from analysis.io.recording import (
+    ChannelInfo,
+    Entity,
+    Primitive,
     Recorder,
     RecordingError,
     RecordingInfo,
@@ -15,6 +18,9 @@ from analysis.io.recording import (
 )
 
 __all__ = [
+    "ChannelInfo",
+    "Entity",
+    "Primitive",
     "Recorder",
     "RecordingError",
     "RecordingInfo",

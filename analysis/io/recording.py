@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import platform
 import struct
 import zlib
@@ -413,10 +414,16 @@ class Recorder:
         """Messages written so far."""
         return sum(self._counts.values())
 
-    def flush(self) -> None:
-        """End the chunk in progress and write it out: everything recorded so far survives a crash."""
+    def flush(self, fsync: bool = False) -> None:
+        """End the chunk in progress and write it out: everything recorded so far survives a killed process.
+
+        Args:
+            fsync: Also ask the OS to put the file on disk (survives a power cut too; slower).
+        """
         if not self._closed:
             self._writer.flush()
+            if fsync:
+                os.fsync(self._file.fileno())
 
     def close(self) -> None:
         """Write the summary and the index and close the file (idempotent)."""

@@ -345,3 +345,20 @@ def test_cli_bad_file_is_one_line_and_exit_2(tmp_path, make, command):
     assert len(lines) == 1 and lines[0].startswith("sqkf recording: error: ")
     assert ("does not exist" if make == "missing" else "is not an MCAP file") in lines[0]
     assert not (tmp_path / "x.recovered.mcap").exists()
+
+
+def test_every_exported_name_resolves():
+    import analysis.io
+
+    assert analysis.io.__all__ and all(getattr(analysis.io, name, None) is not None for name in analysis.io.__all__)
+
+
+def test_flush_with_fsync_keeps_the_file_readable_after_recovery(tmp_path):
+    path = tmp_path / "run.mcap"
+    rec = Recorder(path)
+    _step_messages(rec, 0)
+    rec.flush(fsync=True)
+    _step_messages(rec, 1)  # never flushed: lost
+    report = recover(path, tmp_path / "fixed.mcap")
+    assert report.messages == 2 and report.chunks == 1
+    rec.close()
