@@ -29,7 +29,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from analysis.io.recording import Entity, Primitive, Recorder, RecordingError
-from models.specs import PIONEER3AT, PIONEER3DX
+from models.specs import OBSTACLES, PIONEER3AT, PIONEER3DX
 from sqkf.availability import available_actions
 from tasks import state_encoding
 
@@ -37,7 +37,6 @@ TOPICS = ("/tf", "/scene", "/state", "/decision", "/reward", "/filter")
 
 _BOX_COLOR = (0.62, 0.45, 0.26, 1.0)
 _GOAL_COLOR = (0.1, 0.8, 0.2, 0.5)
-_OBSTACLE_COLOR = (0.45, 0.45, 0.5, 1.0)
 _WALL_COLOR = (0.7, 0.7, 0.7, 1.0)
 _LOCATION_COLOR = (0.1, 0.3, 0.9, 1.0)
 _ROBOT_COLORS = ((0.85, 0.2, 0.15, 0.9), (0.95, 0.6, 0.1, 0.9), (0.6, 0.2, 0.7, 0.9), (0.2, 0.6, 0.6, 0.9))
@@ -63,12 +62,13 @@ class RoundRecording(NamedTuple):
     counts: dict[str, int]
 
 
-def _obstacle(o: Any) -> tuple[float, float, float, str]:
-    """(x [m], y [m], footprint radius [m], kind) of a disc tuple (x, y, r) or an obstacle with attributes."""
+def _obstacle(o: Any) -> tuple[float, float, float, str, float]:
+    """(x [m], y [m], footprint radius [m], kind, yaw [rad]) of a disc (x, y, r) or an obstacle with attributes."""
     if hasattr(o, "radius"):
-        return float(o.x), float(o.y), float(o.radius), str(getattr(o, "kind", "disc"))
+        return (float(o.x), float(o.y), float(o.radius), str(getattr(o, "kind", "disc")),
+                float(getattr(o, "yaw", 0.0)))
     x, y, r = (float(v) for v in tuple(o)[:3])
-    return x, y, r, "disc"
+    return x, y, r, "disc", 0.0
 
 
 def robot_pose_in_box(task: Any, action: int, kind: str) -> tuple[float, float, float]:
@@ -110,10 +110,14 @@ def scene_entities(world: Any, actions: tuple[int, ...] | None) -> list[Entity]:
                tuple((str(loc.action), loc.face) for loc in task.pushing_locations)),
     ]
     for j, o in enumerate(world.obstacles):
-        x, y, r, kind = _obstacle(o)
-        entities.append(Entity(f"obstacle_{j}", "world",
-                               (Primitive("cylinder", (x, y, 0.25, 0.0), (2 * r, 2 * r, 0.5), _OBSTACLE_COLOR),),
-                               (("kind", kind), ("radius_m", f"{r:.3f}"))))
+        x, y, r, kind, yaw = _obstacle(o)
+        if kind == "crate":  # the real shape; the planar world and the state see its footprint disc
+            sx, sy, sz = OBSTACLES.crate_size
+            shape = Primitive("cube", (x, y, sz / 2, yaw), (sx, sy, sz), OBSTACLES.crate_rgba)
+        else:
+            hz = OBSTACLES.bin_height
+            shape = Primitive("cylinder", (x, y, hz / 2, 0.0), (2 * r, 2 * r, hz), OBSTACLES.bin_rgba)
+        entities.append(Entity(f"obstacle_{j}", "world", (shape,), (("kind", kind), ("radius_m", f"{r:.3f}"))))
     if actions is not None:
         for i, (name, kind) in enumerate(zip(world.spec.robot_names, task.robot_kinds, strict=True)):
             length, width, height = _FOOTPRINT[kind]
@@ -130,15 +134,27 @@ def _state_message(spec: Any, state: int) -> dict[str, Any]:
     return msg
 
 
+def choice_order(learner: Any) -> list[int] | None:
+    """The order in which `learner` lets the robots choose (world indices), or None for a simultaneous choice.
+
+    Sequential learners give it as ``sequence``; a ``GreedyPolicy`` as ``robot_order`` (its greedy choice is
+    sequential over Δ_i for every table kind but the team's joint argmax).
+    """
+    sequence = getattr(learner, "sequence", None)
+    if sequence is None and getattr(learner, "learner", None) != "team_q":
+        sequence = getattr(learner, "robot_order", None)
+    return None if sequence is None else [int(i) for i in sequence]
+
+
 def decision_message(spec: Any, learner: Any, step: int, state: int, decision: Any) -> dict[str, Any]:
     """The /decision message: the order, each robot's Δ_i and choice (paper Section II).
 
-    For a learner with a ``sequence`` (sequential learners) Δ_i removes the locations the robots before
+    For a learner that chooses in an order (:func:`choice_order`) Δ_i removes the locations the robots before
     robot i took (outside Ω); for the others (simultaneous or joint choice) Δ_i = Λ_i.
     """
     names = spec.robot_names
     actions = tuple(int(a) for a in decision.actions)
-    sequence = getattr(learner, "sequence", None)
+    sequence = choice_order(learner)
     order = [int(i) for i in sequence] if sequence is not None else list(range(spec.n_robots))
     available: dict[str, list[int]] = {}
     chosen: list[int] = []

@@ -362,3 +362,31 @@ def test_flush_with_fsync_keeps_the_file_readable_after_recovery(tmp_path):
     report = recover(path, tmp_path / "fixed.mcap")
     assert report.messages == 2 and report.chunks == 1
     rec.close()
+
+
+def test_greedy_policy_from_trained_tables_records_its_order_and_no_filter(tmp_path):
+    from sqkf import GreedyPolicy
+
+    world = PlanarWorld()
+    rng = np.random.default_rng(5)
+    learner = make_learner("sqkf", world.spec, rng)
+    for _ in range(20):  # a short training
+        state, done = world.reset(rng), False
+        while not done:
+            actions = learner.act(state).actions
+            result = world.step(actions)
+            learner.learn(state, actions, result.reward, result.state, result.terminated)
+            state, done = result.state, result.done
+    policy = GreedyPolicy(world.spec, learner.q_tables(), "sqkf", learner.sequence)
+    path = tmp_path / "greedy.mcap"
+    rec = record_round(world, policy, np.random.default_rng(6), path, learn=False)
+    assert "/filter" not in rec.counts and rec.counts["/decision"] == rec.steps
+    _, decisions = read_json(path, "/decision")
+    _, states = read_json(path, "/state")
+    names = world.spec.robot_names
+    for d, s in zip(decisions, states, strict=False):
+        assert d["sequential"] and d["order"] == [names[i] for i in learner.sequence]
+        assert tuple(d["actions"]) == policy.act(s["state"]).actions
+    with pytest.raises(RecordingError, match="learn=True"):
+        record_round(world, policy, np.random.default_rng(6), tmp_path / "x.mcap")
+    assert not (tmp_path / "x.mcap").exists()
