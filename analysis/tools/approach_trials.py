@@ -1,0 +1,193 @@
+"""Randomized approach manoeuvres in the MuJoCo world: do the robots reach their faces without touching?
+
+    python -m analysis.tools.approach_trials --trials 200 --seed 0
+
+Each trial resets the world (``realistic`` preset, so the robots dead-reckon: random box pose, random
+obstacles, the robots docked at random distinct pushing locations), draws new random distinct target
+locations and a random decision order, and runs the approach of ``DecisionStepExecutor`` (no push). The
+robots get the true box pose and the obstacles' discs (what a perfect perception would give them); they
+plan and drive on their own pose estimates. A robot *reached* its target if its true pose ends within
+5 cm and 5° of the pushing pose for the box's true pose. Contacts are read from ``physics.data.contact``
+after every physics step, for this analysis only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sqkf.errors import ConfigError
+
+__all__ = ["TrialSummary", "run_trials", "main"]
+
+_POSITION_TOLERANCE = 0.05  # [m]
+_HEADING_TOLERANCE = math.radians(5.0)
+
+
+@dataclass
+class TrialSummary:
+    """Counts over all trials (per robot manoeuvre where it says so)."""
+
+    trials: int = 0
+    manoeuvres: int = 0
+    reached: int = 0
+    touched_box: int = 0
+    touched_peer: int = 0
+    touched_obstacle: int = 0
+    touched_wall: int = 0
+    approach_times: list = field(default_factory=list)
+    path_lengths: list = field(default_factory=list)
+    position_errors: list = field(default_factory=list)
+    heading_errors: list = field(default_factory=list)
+    wall_time: float = 0.0
+
+    def lines(self) -> list[str]:
+        m = max(self.manoeuvres, 1)
+        t, p = np.array(self.approach_times or [0.0]), np.array(self.path_lengths or [0.0])
+        e, h = np.array(self.position_errors or [0.0]), np.degrees(np.array(self.heading_errors or [0.0]))
+        return [
+            f"trials: {self.trials} ({self.manoeuvres} robot manoeuvres)",
+            f"reached within 5 cm and 5 deg: {self.reached} ({100.0 * self.reached / m:.1f} %)",
+            f"touched the box before pushing: {self.touched_box}",
+            f"touched a peer: {self.touched_peer}",
+            f"touched an obstacle: {self.touched_obstacle}",
+            f"touched a wall: {self.touched_wall}",
+            f"approach time [s]: mean {t.mean():.1f}, max {t.max():.1f}",
+            f"path length [m]: mean {p.mean():.2f}, max {p.max():.2f}",
+            f"final position error [m]: mean {e.mean():.3f}, max {e.max():.3f}",
+            f"final heading error [deg]: mean {h.mean():.2f}, max {h.max():.2f}",
+            f"wall time [s]: {self.wall_time:.1f}",
+        ]
+
+
+class _ContactMonitor:
+    """Which robots touched what, from the contacts after every physics step."""
+
+    def __init__(self, env):
+        task, physics = env.task, env.physics
+        m = physics.model.ptr
+        self.n = len(task.robots)
+        self.owner = np.full(m.ngeom, -1, dtype=int)  # robot index per geom
+        for i, rb in enumerate(task.robots):
+            ids = np.atleast_1d(physics.bind(rb.mjcf_model.find_all("geom")).element_id)
+            self.owner[ids] = i
+        self.is_box = np.zeros(m.ngeom, dtype=bool)
+        self.is_box[np.atleast_1d(physics.bind(task.box.mjcf_model.find_all("geom")).element_id)] = True
+        self.is_obstacle = np.zeros(m.ngeom, dtype=bool)
+        for o in task.obstacles:
+            self.is_obstacle[np.atleast_1d(physics.bind(o.mjcf_model.find_all("geom")).element_id)] = True
+        floor = np.atleast_1d(physics.bind(task.arena.mjcf_model.find_all("geom")).element_id)
+        self.is_arena = np.zeros(m.ngeom, dtype=bool)
+        self.is_arena[floor] = True
+        self.floor = int(physics.bind(task.arena.floor).element_id) if hasattr(task.arena, "floor") else -1
+        self.reset()
+        env.add_extra_hook("after_substep", self)
+
+    def reset(self) -> None:
+        self.box = np.zeros(self.n, dtype=bool)
+        self.peer = np.zeros(self.n, dtype=bool)
+        self.obstacle = np.zeros(self.n, dtype=bool)
+        self.wall = np.zeros(self.n, dtype=bool)
+
+    def __call__(self, physics, random_state) -> None:
+        del random_state
+        d = physics.data.ptr
+        if d.ncon == 0:
+            return
+        for a, b in zip(d.contact.geom1[:d.ncon], d.contact.geom2[:d.ncon]):
+            for x, y in ((a, b), (b, a)):
+                i = self.owner[x]
+                if i < 0:
+                    continue
+                if self.owner[y] >= 0 and self.owner[y] != i:
+                    self.peer[i] = True
+                elif self.is_box[y]:
+                    self.box[i] = True
+                elif self.is_obstacle[y]:
+                    self.obstacle[i] = True
+                elif self.is_arena[y] and y != self.floor:
+                    self.wall[i] = True
+
+
+def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool = False) -> TrialSummary:
+    """Run ``trials`` randomized approach manoeuvres and count what happened.
+
+    Args:
+        trials: Number of trials (>= 1).
+        seed: Seed of the environment and of the target draws.
+        preset: Sensor noise preset.
+        progress: Print one line per trial to stderr.
+    """
+    if not (isinstance(trials, int) and trials >= 1):
+        raise ConfigError(f"--trials must be an integer >= 1, got {trials!r}")
+    from tasks.mujoco import make_env
+    from tasks.mujoco.control.executor import DecisionStepExecutor
+
+    start = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    env = make_env(preset=preset, seed=int(seed))
+    monitor = _ContactMonitor(env)
+    summary = TrialSummary()
+    n_locations = len(env.task.config.definition.pushing_locations)
+    for k in range(trials):
+        env.reset()
+        task, physics = env.task, env.physics
+        executor = DecisionStepExecutor(env)
+        current = list(executor.locations)
+        targets = [int(x) for x in rng.choice(n_locations, size=len(current), replace=False)]
+        order = [int(x) for x in rng.permutation(len(current))]
+        box = task.box_pose(physics)
+        obstacles = np.array([(x, y, r) for _, x, y, r in task.episode_parameters.get("obstacles", [])])
+        monitor.reset()
+        report = executor.approach_step(targets, box, obstacles.reshape(-1, 3), order)
+        true_box = task.box_pose(physics)
+        poses = task.true_poses(physics)
+        summary.trials += 1
+        for i, moved in enumerate(report.moved):
+            if not moved:
+                continue
+            target = np.array(task.pushing_pose(true_box, i, targets[i]))
+            err = float(np.hypot(*(poses[i, :2] - target[:2])))
+            yaw = abs(math.remainder(poses[i, 2] - target[2], 2 * math.pi))
+            summary.manoeuvres += 1
+            summary.reached += int(report.docked[i] and err <= _POSITION_TOLERANCE and yaw <= _HEADING_TOLERANCE)
+            summary.position_errors.append(err)
+            summary.heading_errors.append(yaw)
+            summary.approach_times.append(report.approach_time[i])
+            summary.path_lengths.append(report.path_length[i])
+        summary.touched_box += int(monitor.box.sum())
+        summary.touched_peer += int(monitor.peer.sum())
+        summary.touched_obstacle += int(monitor.obstacle.sum())
+        summary.touched_wall += int(monitor.wall.sum())
+        if progress:
+            print(f"trial {k}: from {current} to {targets} order {order}: docked {report.docked} "
+                  f"times {[round(x, 1) for x in report.approach_time]} waves {report.waves} "
+                  f"box {monitor.box.tolist()} peer {monitor.peer.tolist()} obstacle {monitor.obstacle.tolist()}",
+                  file=sys.stderr)
+    summary.wall_time = time.perf_counter() - start
+    return summary
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--trials", type=int, default=200, help="number of randomized manoeuvres")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the layouts and targets")
+    parser.add_argument("--preset", default="realistic", help="sensor noise preset")
+    parser.add_argument("--progress", action="store_true", help="one line per trial on stderr")
+    args = parser.parse_args(argv)
+    try:
+        summary = run_trials(args.trials, args.seed, args.preset, args.progress)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print("\n".join(summary.lines()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,362 @@
+"""Approach: each robot whose pushing location changed drives to its new face and docks onto it.
+
+Every robot plans with what it knows: its own dead-reckoned pose, the poses its peers share
+(``peer_pose_estimates``), the box pose estimate and the obstacles it knows of; never the ground truth.
+A moving robot's manoeuvre has three parts:
+
+1. **Undock.** A robot standing at a face backs straight out (its swept footprint checked against the box,
+   its peers and the obstacles) until the disc that holds its footprint is clear of everything by the safety
+   margin, so it may turn. All movers undock together: at distinct faces they back away from each other.
+2. **Travel.** A collision-free path (``planner.GridPlanner``) for that disc to the *approach pose*, which lies
+   ``approach_distances[0]`` out along the face normal from the pushing pose (shorter where an obstacle, a
+   wall or a docked peer leaves no room). The robot turns in place at each corner and follows the legs.
+3. **Dock.** It turns to the face and drives straight in, slowly, to the pushing pose, with the laser fixing
+   the face's distance and direction (``docking``); its swept footprint along this leg was checked against
+   the docked peers beside it and the obstacles.
+
+**Order (priority rule).** Moving robots never cross: they travel in *waves*. At each wave the remaining
+movers, in the team's decision order, plan with every other robot where it stands; a robot joins the wave if
+it has a plan and its path keeps ``pair_margin`` beyond the two discs from every path already in the wave.
+The wave runs until all its members have docked; then the next wave is formed. If no remaining mover has a
+plan (two robots swapping faces block each other's targets), the first one's blocker moves out of the way to
+the reachable place nearest it that is clear of the first one's path and of every mover's target, then
+plans again later. Robots that keep their location do not move.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sqkf.errors import ConfigError
+from tasks.mujoco.control.docking import LaserMount, fit_face
+from tasks.mujoco.control.geometry import Footprint, Scene, rectangle
+from tasks.mujoco.control.maneuvers import Leg, MotionLimits, Turn, wrap
+from tasks.mujoco.control.planner import GridPlanner, polyline_distance
+
+__all__ = ["ApproachConfig", "RobotPlan", "TeamApproach", "approach_point"]
+
+
+@dataclass(frozen=True)
+class ApproachConfig:
+    """Settings of the approach (all chosen).
+
+    Attributes:
+        approach_distances: Distances of the approach pose from the pushing pose, out along the face normal,
+            tried in order until one is clear [m].
+        margin: Clearance the travel path keeps from every shape beyond the robot's disc [m]; it absorbs the
+            error of the pose estimates (about 1 cm per metre driven under ``realistic`` noise).
+        min_margin: Smaller clearance tried where ``margin`` leaves no path [m].
+        pair_margin: Gap between the discs of two robots whose paths share a wave [m].
+        dock_margin: Clearance of the swept footprint while undocking and docking [m].
+        max_undock: Farthest a robot backs out of a face [m].
+        dock_speed: Speed of the docking leg [m/s].
+        motion: Speeds, gains and tolerances of the turns and legs.
+        resolution: Cell size of the path search [m].
+        laser_docking: Fix the face with the laser while docking.
+        timeout: A robot that has not docked this long after the step began gives up [s].
+    """
+
+    approach_distances: tuple[float, ...] = (0.6, 0.45, 0.3, 0.2)
+    margin: float = 0.12
+    min_margin: float = 0.06
+    pair_margin: float = 0.15
+    dock_margin: float = 0.03
+    max_undock: float = 1.2
+    dock_speed: float = 0.1
+    motion: MotionLimits = field(default_factory=MotionLimits)
+    resolution: float = 0.05
+    laser_docking: bool = True
+    timeout: float = 120.0
+
+    def __post_init__(self) -> None:
+        if not self.approach_distances or not all(
+                isinstance(d, (int, float)) and math.isfinite(d) and d > 0 for d in self.approach_distances):
+            raise ConfigError(f"approach_distances must be a non-empty tuple of numbers > 0 [m], "
+                              f"got {self.approach_distances!r}")
+        for name in ("margin", "min_margin", "pair_margin", "dock_margin", "max_undock", "dock_speed",
+                     "resolution", "timeout"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"ApproachConfig.{name} must be a finite number > 0, got {value!r}")
+
+
+def approach_point(pushing_pose, distance: float) -> np.ndarray:
+    """The point ``distance`` [m] out from a pushing pose (x, y, yaw) along the face normal."""
+    x, y, yaw = (float(v) for v in pushing_pose)
+    return np.array([x - distance * math.cos(yaw), y - distance * math.sin(yaw)])
+
+
+@dataclass
+class RobotPlan:
+    """One robot's planned approach.
+
+    Attributes:
+        path: Corners (k, 2) from the robot's position to the approach pose [m].
+        target: The pushing pose (x, y, yaw) [m, rad].
+        approach: The approach pose's position (x, y) [m].
+    """
+
+    path: np.ndarray
+    target: np.ndarray
+    approach: np.ndarray
+
+    @property
+    def corridor(self) -> np.ndarray:
+        """The whole route (k + 1, 2), docking leg included [m]."""
+        return np.vstack([self.path, self.target[:2]])
+
+
+class _Mover:
+    def __init__(self):
+        self.queue: list = []
+        self.dock: Leg | None = None
+        self.state = "undock"  # undock, waiting, moving, parked, docked, failed
+
+
+class TeamApproach:
+    """Plans and runs the approach of the whole team, one control step at a time.
+
+    Args:
+        footprints: One ``Footprint`` per robot.
+        arena_half: Half the arena's side [m].
+        config: Approach settings.
+        lasers: One ``LaserMount`` per robot (None: dock on dead reckoning).
+        standoff: Gap between the bumper and the face at the pushing pose [m].
+    """
+
+    def __init__(self, footprints: list[Footprint], arena_half: float, config: ApproachConfig | None = None,
+                 lasers: list[LaserMount] | None = None, standoff: float = 0.05):
+        self.footprints = list(footprints)
+        self.config = config or ApproachConfig()
+        self.arena_half = float(arena_half)
+        self.lasers = lasers
+        self.standoff = float(standoff)
+        self.planner = GridPlanner(arena_half, self.config.resolution)
+        self._movers: dict[int, _Mover] = {}
+        self._order: list[int] = []
+        self._wave: list[int] = []
+        self._undocking = False
+        self.waves = 0
+
+    # --- set-up --------------------------------------------------------------------------------------------
+
+    def start(self, targets: dict[int, np.ndarray], order, box_rect, obstacles, views) -> None:
+        """Begin the approach.
+
+        Args:
+            targets: Pushing pose (x, y, yaw) of each moving robot, by robot index.
+            order: Robot indices in priority order (the team's decision order).
+            box_rect: The box as an oriented rectangle (cx, cy, yaw, half_length, half_width) [m, rad].
+            obstacles: (k, 3) discs (x, y, radius) [m] the robots know of.
+            views: (n, n, 3) poses: row i holds what robot i believes of every robot's pose.
+        """
+        self.targets = {int(i): np.asarray(p, dtype=float) for i, p in targets.items()}
+        self._order = [int(i) for i in order if int(i) in self.targets]
+        self.box_rect = np.asarray(box_rect, dtype=float)
+        self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+        self._movers = {i: _Mover() for i in self._order}
+        self._wave = []
+        self.waves = 0
+        self._undocking = True
+        for i in self._order:
+            self._movers[i].queue = self._undock(i, views[i])
+
+    @property
+    def finished(self) -> bool:
+        return all(m.state in ("docked", "failed") for m in self._movers.values())
+
+    def docked(self, i: int) -> bool:
+        return i in self._movers and self._movers[i].state == "docked"
+
+    def give_up(self) -> None:
+        """Stop every robot that has not docked (the approach timed out): they count as failed."""
+        for m in self._movers.values():
+            if m.state != "docked":
+                m.state, m.queue, m.dock = "failed", [], None
+
+    def _scene(self, i: int, view, box: bool = True, skip=()) -> Scene:
+        rects = [self.box_rect] if box else []
+        rects += [rectangle(view[j], self.footprints[j]) for j in range(len(view)) if j != i and j not in skip]
+        return Scene(self.arena_half, self.obstacles, rects)
+
+    def _undock(self, i: int, view) -> list:
+        """Back out (or drive out) straight until the robot may turn: its disc clear of the box, the obstacles
+        and the walls by the margin, and not overlapping a peer's footprint."""
+        cfg, fp = self.config, self.footprints[i]
+        scene = self._scene(i, view)
+        static, peers = self._scene(i, view, skip=range(len(view))), self._scene(i, view, box=False)
+        pose = np.asarray(view[i], dtype=float)
+
+        def turnable(q) -> bool:
+            q = np.asarray(q)[None, :2]
+            return bool(static.clearance(q)[0] >= fp.radius + cfg.margin and peers.clearance(q)[0] >= fp.radius)
+
+        if turnable(pose):
+            return []
+        heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
+        farthest = (-1.0, 0.0)
+        for sign in (-1.0, 1.0):
+            for s in np.arange(0.05, cfg.max_undock + 1e-9, 0.05):
+                q = pose[:2] + sign * s * heading
+                if scene.rectangle_clearance(rectangle((*q, pose[2]), fp)) < cfg.dock_margin:
+                    break
+                if sign < 0 and s > farthest[1]:
+                    farthest = (sign, s)
+                if turnable(q):
+                    return [Leg(pose[:2], q, cfg.motion, reverse=sign < 0)]
+        if farthest[1] == 0.0:
+            return []
+        end = pose[:2] + farthest[0] * farthest[1] * heading
+        return [Leg(pose[:2], end, cfg.motion, reverse=True)]
+
+    # --- planning ------------------------------------------------------------------------------------------
+
+    def plan(self, i: int, view, skip=()) -> RobotPlan | None:
+        """Robot ``i``'s approach to its target as it sees the scene in ``view`` (n, 3), ignoring the robots in
+        ``skip``; None where it has none."""
+        cfg, fp = self.config, self.footprints[i]
+        target = self.targets[i]
+        scene = self._scene(i, view, skip=skip)
+        free_of_box = self._scene(i, view, box=False, skip=skip)
+        approach = None
+        for d in cfg.approach_distances:
+            a = approach_point(target, d)
+            if scene.clearance(a[None])[0] < fp.radius + cfg.margin:
+                continue
+            steps = np.linspace(0.0, 1.0, max(2, int(d / 0.02) + 1))
+            if all(free_of_box.rectangle_clearance(rectangle((*(a + t * (target[:2] - a)), target[2]), fp))
+                   >= cfg.dock_margin for t in steps):
+                approach = a
+                break
+        if approach is None:
+            return None
+        start = np.asarray(view[i][:2], dtype=float)
+        for margin in (cfg.margin, cfg.min_margin):
+            path = self.planner.plan(scene, start, approach, fp.radius + margin)
+            if path is not None:
+                return RobotPlan(path, target, approach)
+        return None
+
+    def _maneuvers(self, plan: RobotPlan, mover: _Mover) -> list:
+        lim = self.config.motion
+        out: list = []
+        for a, b in zip(plan.path[:-1], plan.path[1:]):
+            if np.linalg.norm(b - a) > 0.01:
+                out += [Turn(math.atan2(b[1] - a[1], b[0] - a[0]), lim), Leg(a, b, lim)]
+        mover.dock = Leg(plan.approach, plan.target[:2], lim, speed=self.config.dock_speed)
+        return out + [Turn(plan.target[2], lim), mover.dock]
+
+    def _form_wave(self, views) -> None:
+        cfg = self.config
+        remaining = [i for i in self._order if self._movers[i].state in ("undock", "waiting", "parked")]
+        wave: list[tuple[int, RobotPlan]] = []
+        for i in remaining:
+            plan = self.plan(i, views[i])
+            if plan is None:
+                continue
+            r = self.footprints[i].radius
+            if all(polyline_distance(plan.corridor, p.corridor) >= r + self.footprints[j].radius + cfg.pair_margin
+                   for j, p in wave):
+                wave.append((i, plan))
+        if not wave and remaining:
+            if not self._park(remaining, views):
+                for i in remaining:
+                    self._movers[i].state = "failed"
+            return
+        for i, plan in wave:
+            mover = self._movers[i]
+            mover.queue, mover.state = self._maneuvers(plan, mover), "moving"
+        self._wave = [i for i, _ in wave]
+        self.waves += 1
+
+    def _park(self, remaining: list[int], views) -> bool:
+        """Move the first blocker of the first remaining robot out of its way; False if there is none."""
+        cfg = self.config
+        first = remaining[0]
+        for blocker in remaining[1:]:
+            plan = self.plan(first, views[first], skip=(blocker,))
+            if plan is None:
+                continue
+            view = views[blocker]
+            fp = self.footprints[blocker]
+            scene = self._scene(blocker, view)
+            costs, pred = self.planner.reachable(scene, view[blocker][:2], fp.radius + cfg.margin)
+            cells = self.planner.cells
+            ok = np.isfinite(costs)
+            keep_out = [(plan.corridor, self.footprints[first].radius)]
+            keep_out += [(np.array([approach_point(self.targets[k], cfg.approach_distances[0]),
+                                    self.targets[k][:2]]), self.footprints[k].radius)
+                         for k in remaining if k != blocker]
+            for line, radius in keep_out:
+                far = fp.radius + radius + cfg.pair_margin
+                near_line = np.array([polyline_distance(line, c) < far for c in cells[ok]])
+                idx = np.flatnonzero(ok)
+                ok[idx[near_line]] = False
+            if not ok.any():
+                continue
+            cell = int(np.flatnonzero(ok)[np.argmin(costs[ok])])
+            path = self.planner.path_to_cell(scene, view[blocker][:2], cell, pred, fp.radius + cfg.margin)
+            lim = cfg.motion
+            queue: list = []
+            for a, b in zip(path[:-1], path[1:]):
+                if np.linalg.norm(b - a) > 0.01:
+                    queue += [Turn(math.atan2(b[1] - a[1], b[0] - a[0]), lim), Leg(a, b, lim)]
+            mover = self._movers[blocker]
+            mover.queue, mover.state, mover.dock = queue, "moving", None
+            self._wave = [blocker]
+            self.waves += 1
+            return True
+        return False
+
+    # --- running -------------------------------------------------------------------------------------------
+
+    def step(self, views, lasers=None, fresh=None) -> dict[int, tuple[float, float]]:
+        """The twist (v [m/s], ω [rad/s]) each moving robot requests this control step.
+
+        Args:
+            views: (n, n, 3) poses: row i is robot i's belief; its own pose estimate is ``views[i][i]``.
+            lasers: Per robot, its latest laser scan (n_beams,) [m], or None.
+            fresh: Per robot, whether its scan is new this control step.
+        """
+        if self._undocking:
+            if all(not self._movers[i].queue for i in self._order):
+                self._undocking = False
+                self._form_wave(views)
+        elif self._wave and all(not self._movers[i].queue for i in self._wave):
+            for i in self._wave:
+                mover = self._movers[i]
+                if mover.state == "moving":
+                    mover.state = "docked" if mover.dock is not None else "parked"
+            self._wave = []
+            if not self.finished:
+                self._form_wave(views)
+        out = {}
+        for i, mover in self._movers.items():
+            if not mover.queue:
+                out[i] = (0.0, 0.0)
+                continue
+            pose = np.asarray(views[i][i], dtype=float)
+            maneuver = mover.queue[0]
+            if (maneuver is mover.dock and self.lasers is not None and self.config.laser_docking
+                    and lasers is not None and fresh is not None and fresh[i]):
+                self._fix_dock(i, mover.dock, pose, lasers[i])
+            out[i] = maneuver.step(pose)
+            if maneuver.done:
+                mover.queue.pop(0)
+        return out
+
+    def _fix_dock(self, i: int, dock: Leg, pose, ranges) -> None:
+        """Re-aim the docking leg on the face the laser sees (where the fix agrees with the plan)."""
+        fix = fit_face(ranges, self.lasers[i])
+        if fix is None or abs(fix.normal) > math.radians(15.0):
+            return
+        direction = wrap(float(pose[2]) + fix.normal)
+        n = np.array([math.cos(direction), math.sin(direction)])
+        planned = dock.end - pose[:2]
+        left = fix.distance - self.footprints[i].front - self.standoff
+        if abs(left - float(planned @ n)) > 0.15:
+            return
+        dock.retarget(pose[:2] + left * n + (planned - (planned @ n) * n), direction)

@@ -1,0 +1,264 @@
+"""One decision step of the MuJoCo world at wheel level: approach, synchronization, push.
+
+``DecisionStepExecutor`` carries out the team's chosen pushing locations through the dm_env interface
+(``env.step`` with one wheel command per robot) and reports what happened. It reads the robots' own
+observations only (``pose_estimate``, ``peer_pose_estimates``, ``laser``); the box pose and the obstacles come
+from the caller (ground truth or a perception estimate, the caller's choice).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sqkf.errors import ConfigError
+from tasks.mujoco.control.approach import ApproachConfig, TeamApproach
+from tasks.mujoco.control.docking import laser_mount
+from tasks.mujoco.control.geometry import footprint_of
+from tasks.mujoco.control.maneuvers import wrap
+from tasks.mujoco.control.push import PushController
+from tasks.mujoco.control.synchronization import PushSynchronizer
+from tasks.mujoco.control.wheel_velocity import AccelerationLimits, WheelVelocityController, drive_geometry
+
+__all__ = ["ExecutorConfig", "StepReport", "DecisionStepExecutor"]
+
+
+@dataclass(frozen=True)
+class ExecutorConfig:
+    """Settings of a decision step (all chosen).
+
+    Attributes:
+        approach: Approach settings.
+        acceleration: ARIA-like acceleration limits of every motion command.
+        sync_timeout: Longest wait of a docked robot for its peers [s].
+        push_duration: How long each robot pushes [s].
+        push_speed: Push speed [m/s].
+        keep_tolerance: A robot that keeps its location but stands farther than this from its pushing pose
+            (position [m], heading [rad]) drives there like a moving robot.
+    """
+
+    approach: ApproachConfig = field(default_factory=ApproachConfig)
+    acceleration: AccelerationLimits = field(default_factory=AccelerationLimits)
+    sync_timeout: float = 30.0
+    push_duration: float = 4.0
+    push_speed: float = 0.3
+    keep_tolerance: tuple[float, float] = (0.15, math.radians(10.0))
+
+
+@dataclass
+class StepReport:
+    """What one decision step did, per robot where it is a list.
+
+    Attributes:
+        moved: Whether each robot drove to a new location.
+        docked: Whether each robot reached its face (robots that kept their place count as docked).
+        approach_time: Time from the step's start until each robot docked [s] (0 for robots that kept their
+            place, the time it gave up otherwise).
+        path_length: Distance each robot drove during the approach, from its own pose estimates [m].
+        synchronized: Whether each robot started its push with everyone in place (False: after the timeout,
+            or it never pushed).
+        pushed: Whether each robot pushed.
+        duration: Simulated duration of the whole step [s].
+        approach_duration: Simulated time until the last push began [s].
+        waves: Number of approach waves.
+        timestep: The environment's last time step.
+    """
+
+    moved: list[bool]
+    docked: list[bool]
+    approach_time: list[float]
+    path_length: list[float]
+    synchronized: list[bool]
+    pushed: list[bool]
+    duration: float
+    approach_duration: float
+    waves: int
+    timestep: object = None
+
+
+class DecisionStepExecutor:
+    """Runs decision steps of one environment.
+
+    Args:
+        env: The MuJoCo world's environment (``tasks.mujoco.make_env``), already reset.
+        config: Settings.
+    """
+
+    def __init__(self, env, config: ExecutorConfig | None = None):
+        self.env = env
+        self.config = config or ExecutorConfig()
+        task, physics = env.task, env.physics
+        self.n = len(task.robots)
+        self.dt = float(task.control_timestep)
+        self.footprints = [footprint_of(physics, rb) for rb in task.robots]
+        max_range = float(getattr(getattr(task.config, "sensing", None), "laser_max_range", 1.5))
+        self.lasers = [laser_mount(physics, rb, max_range) for rb in task.robots]
+        self.n_locations = len(task.config.definition.pushing_locations)
+        motion = self.config.approach.motion
+        self.wheels = []
+        for i in range(self.n):
+            geometry = drive_geometry(task, i)
+            top = geometry.max_wheel_speed * geometry.wheel_radius
+            self.wheels.append(WheelVelocityController(
+                geometry, self.dt, max(top, 1e-3), max(motion.turn_rate, 1e-3), self.config.acceleration))
+        d = task.config.definition
+        self.arena_half = d.arena_size / 2
+        self.box_half = (d.box_length / 2, d.box_width / 2)
+        standoff = float(getattr(task.config, "robot_standoff", 0.05))
+        self.approach = TeamApproach(self.footprints, self.arena_half, self.config.approach, self.lasers, standoff)
+        self.sync = PushSynchronizer(self.n, self.config.sync_timeout)
+        self.locations: list[int] | None = None
+        params = getattr(task, "episode_parameters", {}) or {}
+        if "pushing_locations" in params:
+            self.locations = [int(x) for x in params["pushing_locations"]]
+        self._timestep = None
+
+    # --- observations --------------------------------------------------------------------------------------
+
+    def _observation(self):
+        if self._timestep is None:
+            return None
+        return self._timestep.observation
+
+    def views(self, observation) -> np.ndarray:
+        """(n, n, 3): row i is robot i's belief of every robot's pose (its own estimate and its peers' shared
+        ones)."""
+        out = np.zeros((self.n, self.n, 3))
+        for i, obs in enumerate(observation):
+            peers = np.asarray(obs["peer_pose_estimates"], dtype=float).reshape(-1, 3)
+            others = [j for j in range(self.n) if j != i]
+            out[i, others] = peers
+            out[i, i] = np.asarray(obs["pose_estimate"], dtype=float)
+        return out
+
+    def _check(self, locations, box_pose, obstacles, order):
+        if len(locations) != self.n:
+            raise ConfigError(f"need one pushing location per robot ({self.n}), got {len(locations)}")
+        for loc in locations:
+            if not (isinstance(loc, (int, np.integer)) and 0 <= int(loc) < self.n_locations):
+                raise ConfigError(f"unknown pushing location {loc!r}; accepted: 0..{self.n_locations - 1}")
+        if len(set(int(x) for x in locations)) != len(locations):
+            raise ConfigError(f"pushing locations must be distinct, got {list(locations)}")
+        box = np.asarray(box_pose, dtype=float)
+        if box.shape != (3,) or not np.all(np.isfinite(box)):
+            raise ConfigError(f"box_pose must be a finite (x [m], y [m], yaw [rad]), got {box_pose!r}")
+        obs = np.asarray(obstacles, dtype=float).reshape(-1, 3) if len(obstacles) else np.zeros((0, 3))
+        if not np.all(np.isfinite(obs)) or np.any(obs[:, 2] < 0):
+            raise ConfigError("obstacles must be finite (x [m], y [m], radius >= 0 [m]) discs")
+        order = list(range(self.n)) if order is None else [int(i) for i in order]
+        if sorted(order) != list(range(self.n)):
+            raise ConfigError(f"order must be a permutation of 0..{self.n - 1}, got {order!r}")
+        return [int(x) for x in locations], box, obs, order
+
+    # --- a decision step -----------------------------------------------------------------------------------
+
+    def approach_step(self, locations, box_pose, obstacles=(), order=None, on_step=None) -> StepReport:
+        """Approach and dock only (no push): what ``execute`` does before the robots push."""
+        return self._run(locations, box_pose, obstacles, order, push=False, on_step=on_step)
+
+    def execute(self, locations, box_pose, obstacles=(), order=None, on_step=None) -> StepReport:
+        """Carry out one decision step: approach, synchronization, push.
+
+        Args:
+            locations: The pushing location (0..5) each robot chose, in robot order.
+            box_pose: The box pose estimate (x [m], y [m], yaw [rad]).
+            obstacles: Obstacles the robots know of, (k, 3) discs (x, y, radius) [m].
+            order: Robot indices in the team's decision order (the approach's priority); None: 0..n-1.
+            on_step: Called with the time step after every control step (for recording).
+        """
+        return self._run(locations, box_pose, obstacles, order, push=True, on_step=on_step)
+
+    def _movers(self, locations, box, views) -> dict[int, np.ndarray]:
+        task = self.env.task
+        targets = {}
+        pos_tol, yaw_tol = self.config.keep_tolerance
+        for i, loc in enumerate(locations):
+            target = np.array(task.pushing_pose(box, i, loc), dtype=float)
+            if self.locations is not None and self.locations[i] == loc:
+                own = views[i, i]
+                if np.hypot(*(own[:2] - target[:2])) <= pos_tol and abs(wrap(own[2] - target[2])) <= yaw_tol:
+                    continue
+            targets[i] = target
+        return targets
+
+    def _run(self, locations, box_pose, obstacles, order, push: bool, on_step) -> StepReport:
+        locations, box, obstacles, order = self._check(locations, box_pose, obstacles, order)
+        env, cfg = self.env, self.config
+        if self._timestep is None:
+            self._timestep = env.step([np.zeros(2) for _ in range(self.n)])
+        views = self.views(self._timestep.observation)
+        targets = self._movers(locations, box, views)
+        box_rect = np.array([box[0], box[1], box[2], *self.box_half])
+        self.approach.start(targets, order, box_rect, obstacles, views)
+        self.sync.reset()
+        pushes = [PushController(cfg.push_duration, cfg.push_speed) for _ in range(self.n)]
+        for w in self.wheels:
+            w.reset()
+        approach_time = [0.0] * self.n
+        path = np.zeros(self.n)
+        last_scan = [None] * self.n
+        last_pose = views[np.arange(self.n), np.arange(self.n)].copy()
+        t, approach_end = 0.0, None
+        while True:
+            obs = self._timestep.observation
+            views = self.views(obs)
+            own = views[np.arange(self.n), np.arange(self.n)]
+            path += np.hypot(*(own[:, :2] - last_pose[:, :2]).T) * [p.heading is None for p in pushes]
+            last_pose = own.copy()
+            lasers = [np.asarray(o["laser"], dtype=float) for o in obs]
+            fresh = [last_scan[i] is None or not np.array_equal(lasers[i], last_scan[i]) for i in range(self.n)]
+            last_scan = lasers
+            if t >= cfg.approach.timeout and not self.approach.finished:
+                self.approach.give_up()
+            twists = self.approach.step(views, lasers, fresh)
+            ready = np.array([i not in targets or self.approach.docked(i) for i in range(self.n)])
+            gave_up = np.array([i in targets and not self.approach.docked(i) and self.approach.finished
+                                for i in range(self.n)])
+            for i in range(self.n):
+                if i in targets and ready[i] and approach_time[i] == 0.0:
+                    approach_time[i] = t
+                if i in targets and gave_up[i] and approach_time[i] == 0.0:
+                    approach_time[i] = t
+            if self.approach.finished and not push:
+                break
+            if push:
+                for i in np.flatnonzero(self.sync.update(t, ready, gave_up)):
+                    pushes[i].start(own[i])
+                    approach_end = t
+                if self.approach.finished and all(p.done for i, p in enumerate(pushes) if self.sync.started[i]):
+                    break
+            commands = []
+            for i in range(self.n):
+                if pushes[i].heading is not None:
+                    v, w = pushes[i].step(own[i], self.dt)
+                else:
+                    v, w = twists.get(i, (0.0, 0.0))
+                commands.append(self.wheels[i].command(v, w))
+            self._timestep = env.step(commands)
+            t += self.dt
+            if on_step is not None:
+                on_step(self._timestep)
+            if self._timestep.last():
+                break
+        t += self._settle() * self.dt
+        self.locations = locations
+        docked = [bool(r) for r in (i not in targets or self.approach.docked(i) for i in range(self.n))]
+        return StepReport(
+            moved=[i in targets for i in range(self.n)], docked=docked, approach_time=approach_time,
+            path_length=[float(x) for x in path],
+            synchronized=[bool(self.sync.started[i] and not self.sync.timed_out[i]) for i in range(self.n)],
+            pushed=[bool(self.sync.started[i]) for i in range(self.n)], duration=t,
+            approach_duration=t if approach_end is None else approach_end, waves=self.approach.waves,
+            timestep=self._timestep)
+
+    def _settle(self) -> int:
+        """Brake every robot to a standstill within the acceleration limits; the control steps it took."""
+        steps = 0
+        while steps < 50 and not self._timestep.last():
+            if all(abs(w.twist[0]) < 1e-9 and abs(w.twist[1]) < 1e-9 for w in self.wheels):
+                break
+            self._timestep = self.env.step([w.stop() for w in self.wheels])
+            steps += 1
+        return steps

@@ -1,0 +1,141 @@
+"""Planar geometry of the approach: robot footprints, the shapes robots must avoid, and distances to them.
+
+Everything lies in the floor plane of the world frame. A pose is (x [m], y [m], yaw [rad]). The shapes a
+robot avoids are discs (bins, and crates by their circumscribed circle), oriented rectangles (the box, the
+peers' footprints) and the arena's walls. Distances are signed only in that they are ≤ 0 on contact.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["Footprint", "Scene", "footprint_of", "rectangle", "rectangles_overlap", "rectangle_distance"]
+
+
+class Footprint(NamedTuple):
+    """A robot's outline in its own frame: the rectangle x in [rear, front], y in [-half_width, half_width].
+
+    Attributes:
+        rear: Rearmost point, robot frame x [m] (negative).
+        front: Foremost point (the bumper), robot frame x [m].
+        half_width: Half the widest extent across [m].
+    """
+
+    rear: float
+    front: float
+    half_width: float
+
+    @property
+    def radius(self) -> float:
+        """Radius of the smallest disc about the robot's origin that holds the footprint [m]: what the robot
+        sweeps when it turns in place."""
+        return math.hypot(max(-self.rear, self.front), self.half_width)
+
+    @property
+    def centre(self) -> float:
+        """Robot frame x of the rectangle's centre [m]."""
+        return 0.5 * (self.front + self.rear)
+
+    @property
+    def half_length(self) -> float:
+        return 0.5 * (self.front - self.rear)
+
+
+def footprint_of(physics, robot) -> Footprint:
+    """The footprint of ``robot`` (an entity of the task) from its collision geoms' bounding boxes, measured
+    in the robot's own frame at its current pose."""
+    m, d = physics.model.ptr, physics.data.ptr
+    ids = np.atleast_1d(physics.bind(robot.mjcf_model.find_all("geom")).element_id)
+    x, y, yaw = robot.true_pose(physics)  # the robot's own frame, for its static shape only
+    rot = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    points = []
+    for g in ids:
+        if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
+            continue
+        centre, half = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+        world = d.geom_xpos[g] + (centre + corners * half) @ d.geom_xmat[g].reshape(3, 3).T
+        points.append((world[:, :2] - (x, y)) @ rot.T)
+    p = np.concatenate(points)
+    return Footprint(float(p[:, 0].min()), float(p[:, 0].max()), float(np.abs(p[:, 1]).max()))
+
+
+def rectangle(pose, footprint: Footprint, inflate: float = 0.0) -> np.ndarray:
+    """The oriented rectangle (cx, cy, yaw, half_length, half_width) of a footprint at ``pose``, grown by
+    ``inflate`` [m] on every side."""
+    x, y, yaw = (float(v) for v in pose)
+    c = footprint.centre
+    return np.array([x + c * math.cos(yaw), y + c * math.sin(yaw), yaw,
+                     footprint.half_length + inflate, footprint.half_width + inflate])
+
+
+def _corners(rect) -> np.ndarray:
+    cx, cy, yaw, hx, hy = rect
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    return local @ np.array([[c, s], [-s, c]]) + (cx, cy)
+
+
+def _point_rect_distance(points, rect) -> np.ndarray:
+    """Distance (k,) from points (k, 2) to a rectangle; 0 inside."""
+    cx, cy, yaw, hx, hy = rect
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = points[:, 0] - cx, points[:, 1] - cy
+    qx, qy = np.abs(c * dx + s * dy) - hx, np.abs(-s * dx + c * dy) - hy
+    return np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+
+
+def rectangles_overlap(a, b) -> bool:
+    """Whether two oriented rectangles overlap (separating axis test)."""
+    ca, cb = _corners(a), _corners(b)
+    for yaw in (a[2], a[2] + math.pi / 2, b[2], b[2] + math.pi / 2):
+        axis = np.array([math.cos(yaw), math.sin(yaw)])
+        pa, pb = ca @ axis, cb @ axis
+        if pa.max() < pb.min() or pb.max() < pa.min():
+            return False
+    return True
+
+
+def rectangle_distance(a, b) -> float:
+    """Least distance between two oriented rectangles [m]; 0 where they overlap."""
+    if rectangles_overlap(a, b):
+        return 0.0
+    return float(min(_point_rect_distance(_corners(a), b).min(), _point_rect_distance(_corners(b), a).min()))
+
+
+class Scene:
+    """The shapes a robot avoids, as it knows them.
+
+    Args:
+        arena_half: Half the arena's side: walls at x, y = ±arena_half [m].
+        discs: (k, 3) discs (x, y, radius) [m].
+        rectangles: (k, 5) oriented rectangles (cx, cy, yaw, half_length, half_width) [m, rad].
+    """
+
+    def __init__(self, arena_half: float, discs=(), rectangles=()):
+        self.arena_half = float(arena_half)
+        self.discs = np.asarray(discs, dtype=float).reshape(-1, 3)
+        self.rectangles = np.asarray(rectangles, dtype=float).reshape(-1, 5)
+
+    def clearance(self, points) -> np.ndarray:
+        """Distance (k,) from each point (k, 2) to the nearest shape or wall [m] (≤ 0 inside one)."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = self.arena_half - np.abs(p).max(axis=1)
+        for x, y, r in self.discs:
+            out = np.minimum(out, np.hypot(p[:, 0] - x, p[:, 1] - y) - r)
+        for rect in self.rectangles:
+            out = np.minimum(out, _point_rect_distance(p, rect))
+        return out
+
+    def rectangle_clearance(self, rect) -> float:
+        """Least distance from an oriented rectangle to every shape and wall [m] (0 on overlap)."""
+        corners = _corners(rect)
+        best = float(self.arena_half - np.abs(corners).max())
+        for x, y, r in self.discs:
+            best = min(best, float(_point_rect_distance(np.array([[x, y]]), rect)[0]) - r)
+        for other in self.rectangles:
+            best = min(best, rectangle_distance(rect, other))
+        return best

@@ -1,0 +1,65 @@
+"""Synchronization: the robots start pushing together once all are in place, or after a timeout.
+
+This stands in for the paper's synchronization server, but each robot still decides for itself: robot i
+knows which robots are ready (docked at their faces, or keeping their place) and which have given up, as
+they announce it, and it starts its push when it is ready and every robot still expected is ready too, or
+when it has waited ``timeout`` seconds since it became ready.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sqkf.errors import ConfigError
+
+__all__ = ["PushSynchronizer"]
+
+
+class PushSynchronizer:
+    """Per-robot start decisions of the push.
+
+    Args:
+        n_robots: Team size.
+        timeout: Longest wait of a ready robot for its peers [s].
+    """
+
+    def __init__(self, n_robots: int, timeout: float = 30.0):
+        if not (isinstance(n_robots, (int, np.integer)) and n_robots >= 1):
+            raise ConfigError(f"n_robots must be an integer >= 1, got {n_robots!r}")
+        if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout >= 0.0):
+            raise ConfigError(f"synchronization timeout must be a finite number >= 0 [s], got {timeout!r}")
+        self.n = int(n_robots)
+        self.timeout = float(timeout)
+        self.reset()
+
+    def reset(self) -> None:
+        """A new decision step: nobody is ready or pushing."""
+        self._ready_since = np.full(self.n, np.nan)
+        self.started = np.zeros(self.n, dtype=bool)
+        #: Per robot, whether it started because it timed out (rather than with everyone in place).
+        self.timed_out = np.zeros(self.n, dtype=bool)
+
+    def update(self, time: float, ready, gave_up) -> np.ndarray:
+        """The robots that start pushing now.
+
+        Args:
+            time: Time since the decision step began [s].
+            ready: (n,) bools: docked or keeping its place.
+            gave_up: (n,) bools: will not dock this step (no longer waited for).
+
+        Returns:
+            (n,) bools, True for each robot whose push starts at this call.
+        """
+        ready, gave_up = np.asarray(ready, dtype=bool), np.asarray(gave_up, dtype=bool)
+        if ready.shape != (self.n,) or gave_up.shape != (self.n,):
+            raise ConfigError(f"ready and gave_up must have shape ({self.n},), got {ready.shape}, {gave_up.shape}")
+        newly = ready & np.isnan(self._ready_since)
+        self._ready_since[newly] = time
+        everyone = bool(np.all(ready | gave_up))
+        waited = ready & (time - np.nan_to_num(self._ready_since, nan=np.inf) >= self.timeout)
+        start = ready & ~self.started & (everyone | waited)
+        self.timed_out |= start & ~everyone
+        self.started |= start
+        return start
