@@ -282,6 +282,9 @@ class Recorder:
                  chunk_size: int = 64 * 1024, compression: str = "zstd") -> None:
         from mcap.writer import CompressionType, Writer
 
+        if not callable(getattr(Writer, "flush", None)):
+            raise RecordingError("the installed mcap has no Writer.flush (it closes a chunk on demand); "
+                                 "install mcap>=1.6")
         self.path = Path(path)
         if not self.path.parent.is_dir():
             raise RecordingError(f"folder {str(self.path.parent)!r} of the recording does not exist")

@@ -316,15 +316,20 @@ def test_recorder_rejects_bad_input(tmp_path):
 
 def test_cli_info_and_recover(tmp_path, capsys):
     path = tmp_path / "run.mcap"
+    sizes = []
     with Recorder(path) as rec:
         for k in range(4):
             _step_messages(rec, k)
             rec.flush()
+            sizes.append(os.path.getsize(path))
     assert recording_cli.main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     assert "complete" in out and "8 messages in 2 channels" in out and "duration 3.000 s" in out
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(path.read_bytes()[: os.path.getsize(path) // 2])
+    cut.write_bytes(path.read_bytes()[: sizes[1] + 10])  # steps 0 and 1 complete, step 2 cut short
+    assert recording_cli.main(["info", str(cut)]) == 0
+    out = capsys.readouterr().out
+    assert "INCOMPLETE" in out and "4 messages in 2 channels" in out
     assert recording_cli.main(["recover", str(cut)]) == 0
     out = capsys.readouterr().out
     assert str(tmp_path / "cut.recovered.mcap") in out
