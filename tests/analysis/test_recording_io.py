@@ -266,18 +266,20 @@ def test_sigkill_mid_round_then_recover_keeps_every_flushed_step(tmp_path):
         child.wait(timeout=30)
     assert child.returncode == -signal.SIGKILL
 
+    def flushed_count(k: int) -> int:  # messages on disk after step k's flush
+        return 3 + k * (written_before_learn + 1)  # reset: box tf, scene, state; a step adds /filter too
+
     flushed = [line.split() for line in sig.read_text().splitlines() if line.startswith("flushed")]
-    last_step, last_count = int(flushed[-1][1]), int(flushed[-1][2])
+    assert all(int(c) == flushed_count(int(k)) for _, k, c in flushed)
     assert not info(path).complete
     report = recover(path, tmp_path / "recovered.mcap")
-    if last_step == kill_at - 1:  # killed while learning, as intended: the step in progress is lost
-        assert report.messages == last_count
-        lost = written_before_learn
-    else:  # the kill came after that step's flush: nothing was lost
-        assert (last_step, report.messages) == (kill_at, last_count)
-        lost = 0
+    # Killed while learning, as intended: the step in progress is lost. (Should the kill come late, after that
+    # step's flush, nothing is lost.)
+    assert report.messages in (flushed_count(kill_at - 1), flushed_count(kill_at))
+    kept = kill_at - 1 if report.messages == flushed_count(kill_at - 1) else kill_at
+    lost = written_before_learn if kept == kill_at - 1 else 0
     print(f"\nSIGKILL during decision step {kill_at} of {reference.steps}: recovered {report.messages} messages "
-          f"({report.chunks} complete chunks) through step {last_step}; lost {lost} messages written after the "
+          f"({report.chunks} complete chunks) through step {kept}; lost {lost} messages written after the "
           f"last complete chunk")
 
     # The recovered file opens in the seeking reader and holds exactly the first messages of the full round.
