@@ -13,7 +13,10 @@ import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+import numpy as np
+
 from models import MODELS_DIR
+from models import meshes as M
 from models import specs as S
 
 INDENT = "  "
@@ -43,6 +46,17 @@ def wheel_inertia(mass: float, radius: float, width: float) -> str:
     axial = mass * radius**2 / 2
     radial = mass * (3 * radius**2 + width**2) / 12
     return f(radial, axial, radial)
+
+
+def chassis_inertial(robot: str, mass: float) -> str:
+    """The chassis `<inertial>` attributes: trimesh's mass properties of the body mesh (`models.meshes`)."""
+    inertial = M.body_inertial(robot, mass)
+    tensor = np.round(inertial.inertia, 9) + 0.0  # + 0.0 turns -0.0 into 0.0
+    pos = f(*np.round(inertial.pos, 9))
+    if np.count_nonzero(tensor - np.diag(np.diag(tensor))):
+        full = f(tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2], tensor[1, 2])
+        return f'pos="{pos}" mass="{f(mass)}" fullinertia="{full}"'
+    return f'pos="{pos}" mass="{f(mass)}" diaginertia="{f(*np.diag(tensor))}"'
 
 
 def header(model: str) -> list[str]:
@@ -114,7 +128,7 @@ def wheel_body(
     ]
 
 
-def robot_materials(prefix: str) -> list[str]:
+def robot_materials(prefix: str, meshes: list[str]) -> list[str]:
     c = S.ROBOT_COLORS
     materials = {
         "body": c.body,
@@ -126,6 +140,7 @@ def robot_materials(prefix: str) -> list[str]:
     }
     lines = ["  <asset>"]
     lines += [f'    <material name="{prefix}_{k}" rgba="{rgba(v)}"/>' for k, v in materials.items()]
+    lines += [f'    <mesh name="{m}" file="{M.asset_file(m)}"/>' for m in meshes]
     return lines + ["  </asset>", ""]
 
 
@@ -199,14 +214,14 @@ def pioneer3dx_xml() -> str:
         "        </default>",
     ]
     lines = header("pioneer3dx")
-    lines += robot_materials(pre)
+    lines += robot_materials(pre, ["p3dx_body", "p3dx_deck", "p3dx_front_bumper", "p3dx_rear_bumper"])
     lines += robot_defaults(pre, s.wheel_friction, s.wheel_solimp, caster_extra)
     lines += [
         "  <worldbody>",
         f'    <body name="base" childclass="{pre}">',
         '      <freejoint name="root"/>',
-        f'      <inertial pos="{f(s.body_offset_x, 0, ch_z)}" mass="{f(s.chassis_mass)}" '
-        f'diaginertia="{box_inertia(s.chassis_mass, (ch_len, ch_w, ch_top - ch_bottom))}"/>',
+        "      <!-- inertia: the body mesh as a uniform solid (trimesh mass properties, models/meshes.py). -->",
+        f'      <inertial {chassis_inertial("pioneer3dx", s.chassis_mass)}/>',
         f'      <geom name="chassis" class="{pre}_collision" type="box" size="{f(*ch_size)}" '
         f'pos="{f(s.body_offset_x, 0, ch_z)}"/>',
         f'      <geom name="top_plate" class="{pre}_collision" type="box" '
@@ -218,19 +233,10 @@ def pioneer3dx_xml() -> str:
         f'      <geom name="rear_bumper" class="{pre}_collision" type="box" '
         f'size="{f(s.bumper_thickness / 2, s.bumper_width / 2, s.bumper_height / 2)}" '
         f'pos="{f(rear + s.bumper_thickness / 2, 0, s.bumper_z)}"/>',
-        f'      <geom class="{pre}_visual" type="box" size="{f(*ch_size)}" '
-        f'pos="{f(s.body_offset_x, 0, ch_z)}" '
-        f'material="{pre}_body"/>',
-        f'      <geom class="{pre}_visual" type="box" '
-        f'size="{f(ch_len / 2, s.width / 2, s.top_plate_thickness / 2)}" '
-        f'pos="{f(s.body_offset_x, 0, deck_z)}" '
-        f'material="{pre}_black"/>',
-        f'      <geom class="{pre}_visual" type="box" '
-        f'size="{f(s.bumper_thickness / 2, s.bumper_width / 2, s.bumper_height / 2)}" '
-        f'pos="{f(front - s.bumper_thickness / 2, 0, s.bumper_z)}" material="{pre}_black"/>',
-        f'      <geom class="{pre}_visual" type="box" '
-        f'size="{f(s.bumper_thickness / 2, s.bumper_width / 2, s.bumper_height / 2)}" '
-        f'pos="{f(rear + s.bumper_thickness / 2, 0, s.bumper_z)}" material="{pre}_black"/>',
+        f'      <geom class="{pre}_visual" type="mesh" mesh="p3dx_body" material="{pre}_body"/>',
+        f'      <geom class="{pre}_visual" type="mesh" mesh="p3dx_deck" material="{pre}_black"/>',
+        f'      <geom class="{pre}_visual" type="mesh" mesh="p3dx_front_bumper" material="{pre}_black"/>',
+        f'      <geom class="{pre}_visual" type="mesh" mesh="p3dx_rear_bumper" material="{pre}_black"/>',
         *sensor_mounts(pre, s, top),
         *wheel_body(pre, "left_wheel", (0, s.wheel_y, r), r, s.wheel_width, s.wheel_mass, s.wheel_damping, "      "),
         *wheel_body(pre, "right_wheel", (0, -s.wheel_y, r), r, s.wheel_width, s.wheel_mass, s.wheel_damping, "      "),
@@ -295,22 +301,21 @@ def pioneer3at_xml() -> str:
         "rear_right_wheel": (-s.wheel_x, -s.wheel_y, r),
     }
     lines = header("pioneer3at")
-    lines += robot_materials(pre)
+    lines += robot_materials(pre, ["p3at_body"])
     lines += robot_defaults(pre, s.wheel_friction, s.wheel_solimp, [])
     lines += [
         "  <worldbody>",
         f'    <body name="base" childclass="{pre}">',
         '      <freejoint name="root"/>',
-        f'      <inertial pos="{f(0, 0, ch_z)}" mass="{f(s.chassis_mass)}" '
-        f'diaginertia="{box_inertia(s.chassis_mass, (ch_len, s.chassis_width, ch_top - ch_bottom))}"/>',
+        "      <!-- inertia: the body mesh as a uniform solid (trimesh mass properties, models/meshes.py). -->",
+        f'      <inertial {chassis_inertial("pioneer3at", s.chassis_mass)}/>',
         f'      <geom name="chassis" class="{pre}_collision" type="box" size="{f(*ch_size)}" pos="{f(0, 0, ch_z)}"/>',
         f'      <geom name="top_plate" class="{pre}_collision" type="box" size="{f(*plate)}" pos="{f(0, 0, deck_z)}"/>',
         f'      <geom name="bumper" class="{pre}_collision" type="box" size="{f(*bumper)}" '
         f'pos="{f(bx, 0, s.bumper_z)}"/>',
         f'      <geom name="rear_bumper" class="{pre}_collision" type="box" size="{f(*bumper)}" '
         f'pos="{f(-bx, 0, s.bumper_z)}"/>',
-        f'      <geom class="{pre}_visual" type="box" size="{f(*ch_size)}" pos="{f(0, 0, ch_z)}" '
-        f'material="{pre}_body"/>',
+        f'      <geom class="{pre}_visual" type="mesh" mesh="p3at_body" material="{pre}_body"/>',
         f'      <geom class="{pre}_visual" type="box" size="{f(*plate)}" pos="{f(0, 0, deck_z)}" '
         f'material="{pre}_black"/>',
         f'      <geom class="{pre}_visual" type="box" size="{f(*bumper)}" pos="{f(bx, 0, s.bumper_z)}" '
@@ -590,6 +595,10 @@ def files() -> dict[Path, Callable[[], str]]:
         MODELS_DIR / "obstacles" / "scene.xml": lambda: obstacles_scene_xml(obst_cam),
         MODELS_DIR / "arena" / "arena.xml": arena_xml,
         MODELS_DIR / "arena" / "scene.xml": arena_scene_xml,
+        **{
+            MODELS_DIR / folder / M.asset_file(name): (lambda build=build: M.obj_text(build()))
+            for name, (folder, build) in M.MESHES.items()
+        },
     }
 
 

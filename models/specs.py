@@ -554,10 +554,10 @@ class PushResults:
         MEASURED_PUSH + " (below the 47 N sliding force: only contact creep)",
         "box speed, one 3-DX",
     )
-    box_speed_2: float = p(0.453, "m/s", MEASURED_PUSH, "box speed, two 3-DX at x = -0.3, +0.3 m")
+    box_speed_2: float = p(0.452, "m/s", MEASURED_PUSH, "box speed, two 3-DX at x = -0.3, +0.3 m")
     box_speed_3: float = p(0.482, "m/s", MEASURED_PUSH, "box speed, 3-DX, 3-AT, 3-DX at x = -0.45, 0, +0.45 m")
     slip_ratios: tuple = p(
-        ((1.0, 1.048), (0.6, 1.242)),
+        ((1.0, 1.050), (0.6, 1.154)),
         "-, -",
         MEASURED_PUSH + " (two 3-DX pushing the box; at 0.5 and below they stall with spinning wheels)",
         "(wheel friction, slip ratio = rim speed / body speed)",

@@ -10,6 +10,7 @@
     <material name="p3at_hub" rgba="0.6 0.6 0.6 1"/>
     <material name="p3at_laser" rgba="0.3 0.33 0.4 1"/>
     <material name="p3at_camera" rgba="0.15 0.15 0.15 1"/>
+    <mesh name="p3at_body" file="assets/p3at_body.obj"/>
   </asset>
 
   <default>
@@ -35,12 +36,13 @@
   <worldbody>
     <body name="base" childclass="p3at">
       <freejoint name="root"/>
-      <inertial pos="0 0 0.171" mass="8.8" diaginertia="0.0817843 0.171474 0.204676"/>
+      <!-- inertia: the body mesh as a uniform solid (trimesh mass properties, models/meshes.py). -->
+      <inertial pos="0 0 0.173351" mass="8.8" diaginertia="0.0809273 0.163268 0.197328"/>
       <geom name="chassis" class="p3at_collision" type="box" size="0.224 0.14 0.091" pos="0 0 0.171"/>
       <geom name="top_plate" class="p3at_collision" type="box" size="0.224 0.15 0.0075" pos="0 0 0.2695"/>
       <geom name="bumper" class="p3at_collision" type="box" size="0.015 0.14 0.035" pos="0.239 0 0.13"/>
       <geom name="rear_bumper" class="p3at_collision" type="box" size="0.015 0.14 0.035" pos="-0.239 0 0.13"/>
-      <geom class="p3at_visual" type="box" size="0.224 0.14 0.091" pos="0 0 0.171" material="p3at_body"/>
+      <geom class="p3at_visual" type="mesh" mesh="p3at_body" material="p3at_body"/>
       <geom class="p3at_visual" type="box" size="0.224 0.15 0.0075" pos="0 0 0.2695" material="p3at_black"/>
       <geom class="p3at_visual" type="box" size="0.015 0.14 0.035" pos="0.239 0 0.13" material="p3at_black"/>
       <geom class="p3at_visual" type="box" size="0.015 0.14 0.035" pos="-0.239 0 0.13" material="p3at_black"/>

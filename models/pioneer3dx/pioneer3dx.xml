@@ -10,6 +10,10 @@
     <material name="p3dx_hub" rgba="0.6 0.6 0.6 1"/>
     <material name="p3dx_laser" rgba="0.3 0.33 0.4 1"/>
     <material name="p3dx_camera" rgba="0.15 0.15 0.15 1"/>
+    <mesh name="p3dx_body" file="assets/p3dx_body.obj"/>
+    <mesh name="p3dx_deck" file="assets/p3dx_deck.obj"/>
+    <mesh name="p3dx_front_bumper" file="assets/p3dx_front_bumper.obj"/>
+    <mesh name="p3dx_rear_bumper" file="assets/p3dx_rear_bumper.obj"/>
   </asset>
 
   <default>
@@ -38,15 +42,16 @@
   <worldbody>
     <body name="base" childclass="p3dx">
       <freejoint name="root"/>
-      <inertial pos="-0.045 0 0.146" mass="7.8" diaginertia="0.0484542 0.13115 0.163297"/>
+      <!-- inertia: the body mesh as a uniform solid (trimesh mass properties, models/meshes.py). -->
+      <inertial pos="-0.045 0 0.146" mass="7.8" diaginertia="0.0448973 0.119184 0.147774"/>
       <geom name="chassis" class="p3dx_collision" type="box" size="0.2175 0.1245 0.056" pos="-0.045 0 0.146"/>
       <geom name="top_plate" class="p3dx_collision" type="box" size="0.2175 0.1905 0.0075" pos="-0.045 0 0.2095"/>
       <geom name="bumper" class="p3dx_collision" type="box" size="0.0125 0.17 0.03" pos="0.185 0 0.09"/>
       <geom name="rear_bumper" class="p3dx_collision" type="box" size="0.0125 0.17 0.03" pos="-0.275 0 0.09"/>
-      <geom class="p3dx_visual" type="box" size="0.2175 0.1245 0.056" pos="-0.045 0 0.146" material="p3dx_body"/>
-      <geom class="p3dx_visual" type="box" size="0.2175 0.1905 0.0075" pos="-0.045 0 0.2095" material="p3dx_black"/>
-      <geom class="p3dx_visual" type="box" size="0.0125 0.17 0.03" pos="0.185 0 0.09" material="p3dx_black"/>
-      <geom class="p3dx_visual" type="box" size="0.0125 0.17 0.03" pos="-0.275 0 0.09" material="p3dx_black"/>
+      <geom class="p3dx_visual" type="mesh" mesh="p3dx_body" material="p3dx_body"/>
+      <geom class="p3dx_visual" type="mesh" mesh="p3dx_deck" material="p3dx_black"/>
+      <geom class="p3dx_visual" type="mesh" mesh="p3dx_front_bumper" material="p3dx_black"/>
+      <geom class="p3dx_visual" type="mesh" mesh="p3dx_rear_bumper" material="p3dx_black"/>
       <geom class="p3dx_visual" type="box" size="0.078 0.0775 0.0515" pos="0.018 0 0.2585" material="p3dx_laser"/>
       <geom class="p3dx_visual" type="box" size="0.03 0.045 0.03" pos="0.1 0 0.3" material="p3dx_camera"/>
       <site name="imu" pos="0 0 0.15" size="0.01"/>
