@@ -11,6 +11,7 @@ import scipy.linalg.cython_blas as _cython_blas
 
 from sqkf._validate import non_negative, positive_int
 from sqkf.errors import ConfigError
+from sqkf.kalman_kernels import DEGENERATE, kalman_step
 from sqkf.noise import NoiseParameterEstimator
 
 #: An innovation variance S = C P̂ Cᵀ at or below this fraction of P̂(key,key) + P̂(b,b) counts as zero.
@@ -127,14 +128,17 @@ class KalmanRewardEstimator:
             `NoiseParameterEstimator`.
         window: n of the noise estimator (> 200).
         sigma_w2_min: Floor of the online σ_w² estimate.
+        compiled: Run each step's arithmetic in the compiled kernel (`sqkf.kalman_kernels`, default); False
+            runs the same operations in numpy, the reference that the kernel is tested against bit for bit.
     """
 
     def __init__(self, n_keys: int, *, sigma_w2: float = 0.1, mu_b: float = 0.0, estimate_noise: bool = False,
-                 window: int = 250, sigma_w2_min: float = 1e-8) -> None:
+                 window: int = 250, sigma_w2_min: float = 1e-8, compiled: bool = True) -> None:
         self.n_keys = positive_int("n_keys", n_keys)
         self.sigma_w2 = non_negative("sigma_w2", sigma_w2)
         self.mu_b = float(mu_b)
-        self.noise = (NoiseParameterEstimator(window, self.mu_b, self.sigma_w2, sigma_w2_min)
+        self.compiled = bool(compiled)
+        self.noise = (NoiseParameterEstimator(window, self.mu_b, self.sigma_w2, sigma_w2_min, compiled=compiled)
                       if estimate_noise else None)
         self.n_steps = 0
         self.n_degenerate = 0
@@ -159,6 +163,8 @@ class KalmanRewardEstimator:
         self._W = W  # (cap, fold_every) pending update vectors; rows outside the active block stay 0
         self._x = x  # (cap,), slot 0 is b
         self._v = np.zeros(cap)  # scratch for P̂Cᵀ
+        self._tmp = np.zeros(cap)  # scratch for W c (compiled path)
+        self._blas_scalars = np.zeros(2)  # α, β of the compiled path's dgemv
         self._cap = cap
         # Fixed dgemv arguments for v −= W[:n, :t] c (m = n and n = t are set per call).
         self._gemv_m = ctypes.c_int(0)
@@ -207,6 +213,18 @@ class KalmanRewardEstimator:
         if j == 0:
             j = self._add_key(key)
         n = len(self._keys) + 1
+        if self.compiled:
+            self._step_compiled(j, n, float(g))
+        else:
+            self._step_reference(j, n, g)
+        self.n_steps += 1
+        x = self._x
+        if self.noise is not None:
+            self.mu_b, self.sigma_w2 = self.noise.push(x.item(0))
+        return x.item(j)
+
+    def _step_reference(self, j: int, n: int, g: float) -> None:
+        """Predict and update in numpy (the reference of `kalman_step`)."""
         P = self._P
         x = self._x
         t = self._t
@@ -249,10 +267,23 @@ class KalmanRewardEstimator:
             self._t = t
             if t == self._fold_every:
                 self._fold()
-        self.n_steps += 1
-        if self.noise is not None:
-            self.mu_b, self.sigma_w2 = self.noise.push(x.item(0))
-        return x.item(j)
+
+    def _step_compiled(self, j: int, n: int, g: float) -> None:
+        """Predict and update in the compiled kernel; the fold of the pending updates stays here."""
+        t = self._t
+        in_place = bool(t) and n * t >= _GEMV_ONE_THREAD_BELOW
+        threads = _set_threads_local(1) if in_place and _set_threads_local is not None else None
+        status = kalman_step(self._P, self._W, self._x, self._v, self._c, self._tmp, self._blas_scalars, j, n, t,
+                             self.mu_b, self.sigma_w2, g, DEGENERATE_S_RTOL, in_place)
+        if threads is not None:
+            _set_threads_local(threads)
+        if status == DEGENERATE:
+            self.n_degenerate += 1
+            return
+        t += 1
+        self._t = t
+        if t == self._fold_every:
+            self._fold()
 
     # ----------------------------------------------------------------------------------------------------
     def reward(self, key: int) -> float:

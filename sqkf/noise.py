@@ -8,6 +8,7 @@ import numpy as np
 
 from sqkf._validate import non_negative
 from sqkf.errors import ConfigError
+from sqkf.kalman_kernels import noise_push
 
 #: Smallest accepted window: the paper asks for n > 200 warm-up steps.
 MIN_WINDOW = 201
@@ -35,20 +36,23 @@ class NoiseParameterEstimator:
         mu0: μ0 [reward units per step], held during the warm-up.
         sigma_w2_0: σ0² [reward units² per step], held during the warm-up.
         sigma_w2_min: Floor on the estimated σ_w².
+        compiled: Update the ring buffer and the running sums in the compiled `noise_push` (default); False
+            runs the same operations in Python, the reference it is tested against bit for bit.
     """
 
     def __init__(self, window: int = 250, mu0: float = 0.0, sigma_w2_0: float = 0.1,
-                 sigma_w2_min: float = 1e-8) -> None:
+                 sigma_w2_min: float = 1e-8, compiled: bool = True) -> None:
         if int(window) != window or window < MIN_WINDOW:
             raise ConfigError(f"window must be an integer > 200 (paper Section III.C), got {window!r}")
         self.window = int(window)
         self.mu0 = float(mu0)
         self.sigma_w2_0 = non_negative("sigma_w2_0", sigma_w2_0)
         self.sigma_w2_min = non_negative("sigma_w2_min", sigma_w2_min)
-        self._buf = [0.0] * self.window  # ring buffer of the last n b-estimates (floats: fast to index)
+        self.compiled = bool(compiled)
+        # Ring buffer of the last n b-estimates: an array for the kernel, floats (fast to index) otherwise.
+        self._buf: list[float] | np.ndarray = np.zeros(self.window) if self.compiled else [0.0] * self.window
         self._count = 0  # b-estimates pushed so far
-        self._sum_d = 0.0  # Σ d_k over the increments inside the window
-        self._sum_d2 = 0.0  # Σ d_k² over the increments inside the window
+        self._sums = np.zeros(2)  # Σ d_k and Σ d_k² over the increments inside the window
         self.mu = self.mu0
         self.sigma_w2 = self.sigma_w2_0
 
@@ -57,8 +61,28 @@ class NoiseParameterEstimator:
         """True once the window is full and the parameters are estimates."""
         return self._count >= self.window
 
+    @property
+    def _sum_d(self) -> float:
+        return self._sums.item(0)
+
+    @_sum_d.setter
+    def _sum_d(self, value: float) -> None:
+        self._sums[0] = value
+
+    @property
+    def _sum_d2(self) -> float:
+        return self._sums.item(1)
+
+    @_sum_d2.setter
+    def _sum_d2(self, value: float) -> None:
+        self._sums[1] = value
+
     def push(self, b: float) -> tuple[float, float]:
         """Record one b-estimate and return the parameters (μ_b, σ_w²) for the next step."""
+        if self.compiled:
+            noise_push(self._buf, self._sums, self._count, float(b))
+            self._count += 1
+            return self._estimate(self._count)
         n = self.window
         buf = self._buf
         c = self._count
@@ -75,6 +99,11 @@ class NoiseParameterEstimator:
         buf[pos] = float(b)
         c += 1
         self._count = c
+        return self._estimate(c)
+
+    def _estimate(self, c: int) -> tuple[float, float]:
+        """(μ_b, σ_w²) after the c-th push: the warm-up values, or the window's estimates."""
+        n = self.window
         if c >= n:
             if c % n == 0:
                 self._resync()
@@ -89,7 +118,7 @@ class NoiseParameterEstimator:
         """The b-estimates inside the window, oldest first, shape (min(count, n),)."""
         n = self.window
         c = self._count
-        buf = np.asarray(self._buf, dtype=float)
+        buf = np.array(self._buf, dtype=float)  # a copy: the compiled path's buffer is live
         if c < n:
             return buf[:c]
         return np.roll(buf, -(c % n))
@@ -114,7 +143,7 @@ class NoiseParameterEstimator:
             buf[:count] = hist
         else:
             buf[:] = np.roll(hist, count % n)
-        self._buf = buf.tolist()
+        self._buf = buf if self.compiled else buf.tolist()
         self._count = count
         self._resync()
         # The running sums are restored as they were, so that a resumed run continues bit for bit.

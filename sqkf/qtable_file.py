@@ -27,6 +27,9 @@ class QTableFile(NamedTuple):
         tables: One array per robot in world order (one joint table for team learners).
         header: The JSON header: format_version, learner, robot_order, state_encoding,
             state_encoding_version, n_states, action_sets, omega, robot_names, parameters, metadata.
+            For the sequential learners, ``parameters["bootstrap"]`` says which index tuples entered the max
+            of eq. (2) (`sqkf.sequential.BOOTSTRAPS`); files written before that option existed lack it and
+            were trained with ``all_tuples``.
     """
 
     tables: list[np.ndarray]

@@ -12,8 +12,12 @@ import numpy as np
 from sqkf.errors import ConfigError, NoAvailableActionError
 from sqkf.learner import Decision, LearnInfo
 from sqkf.order import RobotOrder
+from sqkf.sequential_kernels import choose_sequential, update_sequential
 from sqkf.spec import TaskSpec
 from sqkf.tabular import DEFAULT_EPSILON, DEFAULT_MU, KalmanMixin, TabularQLearner
+
+#: How eq. (2)'s max over the index tuple is taken (see `SequentialQLearner`).
+BOOTSTRAPS = ("reachable", "all_tuples")
 
 
 class SequentialQLearner(TabularQLearner):
@@ -25,6 +29,15 @@ class SequentialQLearner(TabularQLearner):
     This class learns from g directly (r_i = g): the "sequential Q without the filter" ablation.
     `SQKFLearner` adds the Kalman reward estimate.
 
+    **The max of eq. (2).** The paper writes Q_i ← (1−ε)Q_i + ε(r_i + μ·max over (a^1..a^i) of Q_i(s', ·)),
+    the max over the whole index tuple. Our reading (``bootstrap="reachable"``, the default): the max runs
+    only over the tuples that sequential choice can produce, those in which every a^k lies in Δ_k given
+    a^1..a^{k−1} (with Ω empty: no location taken twice; a location in Ω may repeat). The dense table also
+    holds the other tuples; they are never chosen, stay at 0, and with the whole-tuple max they would floor
+    the bootstrap of positions 2..n at 0, a value no joint action can earn. Team Q's max likewise runs over
+    the valid joint actions only. ``bootstrap="all_tuples"`` is the max as printed, over every entry of
+    Q_i[s']. The choice is recorded in the parameters of Q-table files and in `state_dict`.
+
     Order: ``fixed`` draws the sequence once from the rng (`rng.permutation`) at construction.
     ``adaptive`` (see `RobotOrder`) re-sorts the robots by recent mean r_i; the tables then belong to the
     sequence *positions*, and a robot that moves to position i takes over position i's table, so the
@@ -35,70 +48,130 @@ class SequentialQLearner(TabularQLearner):
         epsilon, mu, tau0, tau_decay, tau_min: See `TabularQLearner` (defaults ε = 0.2, μ = 0.9).
         order: ``fixed`` or ``adaptive``.
         reorder_every: Steps between re-sorts for ``adaptive``.
+        bootstrap: ``reachable`` (default) or ``all_tuples``: which index tuples enter the max of eq. (2).
+        compiled: Run the per-step arithmetic in the compiled kernels of `sqkf.sequential_kernels` (default);
+            False runs the same operations in Python, the reference they are tested against bit for bit.
     """
 
     name = "sequential_q"
 
     def __init__(self, spec: TaskSpec, rng: np.random.Generator, *, epsilon: float = DEFAULT_EPSILON,
                  mu: float = DEFAULT_MU, tau0: float = 0.99, tau_decay: float = 0.999, tau_min: float = 0.01,
-                 order: str = "fixed", reorder_every: int = 500) -> None:
+                 order: str = "fixed", reorder_every: int = 500, bootstrap: str = "reachable",
+                 compiled: bool = True) -> None:
+        if bootstrap not in BOOTSTRAPS:
+            raise ConfigError(f"bootstrap must be one of {list(BOOTSTRAPS)}, got {bootstrap!r}")
+        self.bootstrap = bootstrap
+        self.compiled = bool(compiled)
         super().__init__(spec, rng, epsilon=epsilon, mu=mu, tau0=tau0, tau_decay=tau_decay, tau_min=tau_min)
         self.order = RobotOrder(spec.n_robots, rng, order, reorder_every)
         if order == "adaptive" and len(set(spec.action_sets)) > 1:
             raise ConfigError("order 'adaptive' needs all robots to have the same action set; "
                               "use order 'fixed' for heterogeneous action sets")
-        self.params.update({"order": order, "reorder_every": int(reorder_every)})
+        self.params.update({"order": order, "reorder_every": int(reorder_every), "bootstrap": bootstrap})
         seq = self.order.sequence
-        shape = [spec.n_states]
-        self._tables: list[np.ndarray] = []  # by sequence position
+        # All positions' tables are views of one flat buffer (the compiled kernels' layout).
+        shapes, shape = [], [spec.n_states]
         for robot in seq:
             shape.append(self._m[robot])
-            self._tables.append(np.zeros(shape))
+            shapes.append(tuple(shape))
+        sizes = [math.prod(sh) for sh in shapes]
+        self._q = np.zeros(sum(sizes))
+        offs = [sum(sizes[:pos]) for pos in range(len(sizes))]
+        self._tables: list[np.ndarray] = [  # by sequence position
+            self._q[o:o + z].reshape(sh) for o, z, sh in zip(offs, sizes, shapes)]
+        self._offsets = offs
         self._omega_set = set(spec.omega)
-        self._fast_seq: list[int] | None = None  # the sequence the per-position tables below were built for
-        self._dirty = True  # the float mirrors must be rebuilt from the numpy tables before the next step
+        self._ai = np.zeros(self.n_robots, dtype=np.int64)
+        self._r = np.zeros(self.n_robots)
+        self._out = np.zeros(self.n_robots, dtype=np.int64)
+        self._weights = np.zeros(max(self._m))
+        self._action_ids = np.zeros((self.n_robots, max(self._m)), dtype=np.int64)
+        for robot, aset in enumerate(self._action_sets):
+            self._action_ids[robot, :len(aset)] = aset
+        self._fast_seq: list[int] | None = None  # the sequence the per-position layout below was built for
+        self._dirty = True  # the running maxima (and the reference's mirrors) must be rebuilt from the tables
 
     # ----------------------------------------------------------------------------------------------------
-    # Fast path. The numpy tables are the truth. For speed, each step works on plain Python mirrors:
-    # `_flat[pos]`, the table at position pos flattened in C order (entry index e = ((s·m1 + k1)·m2 + k2)…),
-    # and `_max[pos][s]`, max over the whole index tuple of Q_pos[s] (eq. 2), kept up to date incrementally.
-    # Every update writes both the mirror and the numpy table. The mirrors are rebuilt from the numpy tables
-    # after `q_tables()` (whose arrays a caller may edit) and after `load_state_dict`.
+    # The numpy tables are the truth. Each step also keeps `_mx[pos, s]`, the max of eq. (2) over Q_pos[s]
+    # (over the tuples that `bootstrap` admits), up to date incrementally; the reference path works on plain
+    # Python mirrors: `_flat[pos]`, the table at position pos flattened in C order (entry index
+    # e = ((s·m1 + k1)·m2 + k2)…), and `_max[pos]`, a list copy of `_mx[pos]`. Every update writes the
+    # numpy table too. Both are rebuilt from the tables after `q_tables()` (whose arrays a caller may edit) and
+    # after `load_state_dict`.
     def _sync(self) -> None:
-        if self._dirty:
-            self._flat = [t.ravel().tolist() for t in self._tables]
-            self._flat_np = [t.reshape(-1) for t in self._tables]  # views: writes go to the tables
-            self._max = [t.reshape(t.shape[0], -1).max(axis=1).tolist() for t in self._tables]
-            self._row = [t[0].size for t in self._tables]  # entries per state at each position
-            self._dirty = False
         seq = self.order.sequence
         if seq is not self._fast_seq:
             self._build_sequence_tables(seq)
-        self._plan = [(pos, robot, self._m[robot], self._action_sets[robot], self._flat[pos], self._avail[pos])
-                      for pos, robot in enumerate(seq)]
-        self._learn_plan = [(robot, self._m[robot], self._flat[pos], self._flat_np[pos], self._max[pos],
-                             self._row[pos]) for pos, robot in enumerate(seq)]
+        if self._dirty:
+            self._mx = np.zeros((len(self._tables), self.spec.n_states))
+            for pos, t in enumerate(self._tables):
+                mask = self._reach_np[pos]
+                if mask.any():
+                    self._mx[pos] = t.reshape(t.shape[0], -1)[:, mask].max(axis=1)
+            self._row = [t[0].size for t in self._tables]  # entries per state at each position
+            if not self.compiled:
+                self._flat = [t.ravel().tolist() for t in self._tables]
+                self._flat_np = [t.reshape(-1) for t in self._tables]  # views: writes go to the tables
+                self._max = [row.tolist() for row in self._mx]
+            self._dirty = False
+        if not self.compiled:
+            self._plan = [(pos, robot, self._m[robot], self._action_sets[robot], self._flat[pos], self._avail[pos])
+                          for pos, robot in enumerate(seq)]
+            self._learn_plan = [(robot, self._m[robot], self._flat[pos], self._flat_np[pos], self._max[pos],
+                                 self._row[pos], self._reach[pos]) for pos, robot in enumerate(seq)]
 
     def _build_sequence_tables(self, seq: list[int]) -> None:
-        """Per position: m of its robot, its action set, and Δ for every combination of earlier choices.
+        """Per position: Δ for every combination of earlier choices, and which index tuples enter the max.
 
         `_avail[pos][c]` is None when all of Λ is available, else the available indices into Λ (empty when
         none is), where c = ((k1·m2 + k2)·m3 + …) codes the action indices chosen at positions 1..pos−1.
+        `_reach[pos][code]` is True where the index tuple with code ((k1·m2 + k2)·m3 + …)·m_pos + k_pos enters
+        the max of eq. (2): every tuple for ``all_tuples``; for ``reachable``, those whose every index lies in
+        Δ given the earlier ones. The compiled kernels read the same in flat arrays (`sequential_kernels`).
         """
         omega = self._omega_set
         avail: list[list[list[int] | None]] = []
+        reach: list[list[bool]] = []
         combos: list[list[int]] = [[]]  # earlier actions (not indices) per code c
+        prefix_ok = [True]  # whether the earlier indices per code c are themselves reachable
         for robot in seq:
             aset = self._action_sets[robot]
             row: list[list[int] | None] = []
-            for chosen in combos:
+            ok_row: list[bool] = []
+            for chosen, fine in zip(combos, prefix_ok):
                 blocked = {a for a in chosen if a not in omega}
                 ok = [k for k, a in enumerate(aset) if a not in blocked]
                 row.append(None if len(ok) == len(aset) else ok)
+                okset = set(ok)
+                ok_row += [fine and k in okset for k in range(len(aset))]
             avail.append(row)
+            reach.append(ok_row if self.bootstrap == "reachable" else [True] * len(ok_row))
             combos = [chosen + [a] for chosen in combos for a in aset]
+            prefix_ok = ok_row
         self._avail = avail
+        self._reach = reach
+        self._reach_np = [np.asarray(r, dtype=bool) for r in reach]
+        # Flat arrays for the kernels.
+        m = [self._m[robot] for robot in seq]
+        self._seq_robot = np.asarray(seq, dtype=np.int64)
+        self._seq_m = np.asarray(m, dtype=np.int64)
+        self._seq_off = np.asarray(self._offsets, dtype=np.int64)
+        self._seq_row = np.asarray([len(r) for r in reach], dtype=np.int64)
+        ptr, idx, code_off = [0], [], []
+        for pos, row in enumerate(avail):
+            code_off.append(len(ptr) - 1)
+            for ok in row:
+                idx += list(range(m[pos])) if ok is None else ok
+                ptr.append(len(idx))
+        self._code_off = np.asarray(code_off, dtype=np.int64)
+        self._avail_ptr = np.asarray(ptr, dtype=np.int64)
+        self._avail_idx = np.asarray(idx, dtype=np.int64)
+        self._reach_off = np.asarray([sum(len(r) for r in reach[:pos]) for pos in range(len(reach))],
+                                     dtype=np.int64)
+        self._reach_flat = np.asarray([v for r in reach for v in r], dtype=np.uint8)
         self._fast_seq = seq
+        self._dirty = True  # the maxima depend on the layout
 
     def _no_action(self, pos: int, robot: int, actions: list[int]) -> NoAvailableActionError:
         blocked = sorted({actions[r] for r in self.order.sequence[:pos]} - self._omega_set)
@@ -107,6 +180,10 @@ class SequentialQLearner(TabularQLearner):
             f"{list(self._action_sets[robot])} were taken by earlier robots ({blocked}) and are not in Omega"
         )
 
+    def _check_state(self, name: str, state: int) -> None:
+        if not 0 <= state < self.spec.n_states:
+            raise ConfigError(f"{name} must lie in [0, {self.spec.n_states}), got {state!r}")
+
     # ----------------------------------------------------------------------------------------------------
     @property
     def sequence(self) -> list[int]:
@@ -114,8 +191,20 @@ class SequentialQLearner(TabularQLearner):
         return list(self.order.sequence)
 
     def act(self, state: int) -> Decision:
+        self._check_state("state", state)
         if self._dirty or self.order.sequence is not self._fast_seq:
             self._sync()
+        if not self.compiled:
+            return self._act_reference(state)
+        out = self._out
+        bad = choose_sequential(state, self.temperature.tau, self.rng.random(self.n_robots), self._q,
+                                self._seq_robot, self._seq_m, self._seq_off, self._code_off, self._avail_ptr,
+                                self._avail_idx, self._action_ids, self._weights, out)
+        if bad >= 0:
+            raise self._no_action(bad, self.order.sequence[bad], out.tolist())
+        return Decision(tuple(out.tolist()), 0)
+
+    def _act_reference(self, state: int) -> Decision:
         tau = self.temperature.tau
         rand = self.rng.random
         exp = math.exp
@@ -146,31 +235,45 @@ class SequentialQLearner(TabularQLearner):
     def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
               terminal: bool) -> LearnInfo:
         ai = self._action_indices(actions)
+        self._check_state("state", state)
+        self._check_state("next_state", next_state)
         r = self.reward_model.local_rewards(state, ai, reward)
         if self._dirty or self.order.sequence is not self._fast_seq:
             self._sync()
+        if self.compiled:
+            self._ai[:] = ai
+            self._r[:] = r
+            update_sequential(state, next_state, bool(terminal), self._ai, self._r, self.epsilon, self.mu,
+                              self._q, self._mx, self._seq_robot, self._seq_m, self._seq_off, self._seq_row,
+                              self._reach_off, self._reach_flat)
+        else:
+            self._learn_reference(state, ai, r, next_state, terminal)
+        self.temperature.step()
+        self.steps += 1
+        self.order.observe(r)
+        return LearnInfo(np.asarray(r))
+
+    def _learn_reference(self, state: int, ai: list[int], r: list[float], next_state: int, terminal: bool) -> None:
         eps = self.epsilon
         keep = 1.0 - eps
         mu = self.mu
         e = state
-        for robot, m, fl, fl_np, mx, row in self._learn_plan:
+        for pos, (robot, m, fl, fl_np, mx, row, reach) in enumerate(self._learn_plan):
             e = e * m + ai[robot]
             boot = 0.0 if terminal else mu * mx[next_state]
             old = fl[e]
             new = keep * old + eps * (r[robot] + boot)
             fl[e] = new
             fl_np[e] = new
-            # Keep max Q_pos[s] over the whole index tuple up to date; it can fall only if the max entry fell.
-            cur = mx[state]
-            if new >= cur:
-                mx[state] = new
-            elif old == cur:
-                lo = state * row
-                mx[state] = max(fl[lo:lo + row])
-        self.temperature.step()
-        self.steps += 1
-        self.order.observe(r)
-        return LearnInfo(np.asarray(r))
+            lo = state * row
+            if reach[e - lo]:
+                # Keep the max over Q_pos[s] up to date; it can fall only if the max entry fell.
+                cur = mx[state]
+                if new >= cur:
+                    mx[state] = new
+                elif old == cur:
+                    mx[state] = max((v for v, ok in zip(fl[lo:lo + row], reach) if ok), default=0.0)
+            self._mx[pos, state] = mx[state]
 
     def q_tables(self) -> list[np.ndarray]:
         """The learner's own tables (not copies), world robot order.
@@ -196,9 +299,15 @@ class SequentialQLearner(TabularQLearner):
     def state_dict(self) -> dict[str, Any]:
         out = super().state_dict()
         out.update({f"order/{k}": v for k, v in self.order.state_dict().items()})
+        out["bootstrap"] = self.bootstrap
         return out
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        # States written before the option existed took the max over every tuple.
+        saved = str(state.get("bootstrap", "all_tuples"))
+        if saved != self.bootstrap:
+            raise ConfigError(f"the learner state was written with bootstrap {saved!r}; build the learner with "
+                              f"bootstrap={saved!r} to continue it (this one has {self.bootstrap!r})")
         super().load_state_dict(state)
         self.order.load_state_dict({k[len("order/"):]: v for k, v in state.items() if k.startswith("order/")})
         self._dirty = True

@@ -113,4 +113,5 @@ class KalmanMixin:
     def _build_reward_model(self) -> LocalRewardModel:
         params = dict(self._kalman)
         key_mode = params.pop("key_mode")
-        return KalmanLocalReward(self.spec.n_states, self._m, key_mode, **params)
+        return KalmanLocalReward(self.spec.n_states, self._m, key_mode, compiled=getattr(self, "compiled", True),
+                                 **params)

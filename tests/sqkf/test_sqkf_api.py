@@ -15,15 +15,19 @@ def test_all_names_resolve() -> None:
 
 
 def test_imports_stay_inside_numpy_scipy() -> None:
+    # numba compiles the per-step kernels, and only they import it.
     allowed = {"numpy", "scipy", "sqkf", "__future__"}
     stdlib = {"abc", "bisect", "collections", "contextlib", "ctypes", "dataclasses", "itertools", "json", "math", "os",
-              "pathlib", "tempfile", "typing", "zipfile"}
+              "pathlib", "stat", "tempfile", "typing", "zipfile"}
     for path in Path(sqkf.__file__).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import | ast.ImportFrom):
                 names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
                 for n in names:
                     top = n.split(".")[0]
+                    if top == "numba":
+                        assert path.name.endswith("_kernels.py"), path
+                        continue
                     if top == "filterpy":
                         assert path.name == "kalman_reference.py", path  # lazily, in the reference only
                         continue

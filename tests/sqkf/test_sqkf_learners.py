@@ -38,6 +38,50 @@ def test_sequential_eq2_by_hand() -> None:
     assert T1[0, 2] == pytest.approx(0.5 * 2.45 + 0.5 * 1.5)
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_eq2_max_ignores_unreachable_tuples(compiled: bool) -> None:
+    # Position 2's dense table holds tuples that sequential choice never produces (a location taken twice,
+    # Ω empty); they stay 0. Every reachable tuple of Q_2[s'] is negative here, so the max as printed (over
+    # the whole tuple) is 0, from an unreachable entry, and the reachable max is -0.5.
+    def learner(bootstrap: str, omega: frozenset[int] = frozenset()) -> tuple[SequentialQLearner, int]:
+        spec = TaskSpec(n_states=3, action_sets=((0, 1, 2),) * 2, omega=omega)
+        L = SequentialQLearner(spec, np.random.default_rng(0), epsilon=EPS, mu=MU, bootstrap=bootstrap,
+                               compiled=compiled)
+        second = L.sequence[1]
+        T2 = L.q_tables()[second]
+        T2[1] = -3.0
+        np.fill_diagonal(T2[1], 0.0)  # (k, k): unreachable with Ω empty
+        T2[1, 0, 2] = -0.5  # the best reachable tuple
+        return L, second
+
+    actions = (1, 2)
+    L, second = learner("reachable")
+    L.learn(0, actions, 1.0, 1, False)
+    new = L.q_tables()[second][(0, *(actions[r] for r in L.sequence))]
+    assert new == pytest.approx(0.5 * 0.0 + 0.5 * (1.0 + 0.8 * -0.5))
+    old_L, old_second = learner("all_tuples")
+    old_L.learn(0, actions, 1.0, 1, False)
+    old = old_L.q_tables()[old_second][(0, *(actions[r] for r in old_L.sequence))]
+    assert old == pytest.approx(0.5 * (1.0 + 0.8 * 0.0))  # the unreachable 0 won the max
+    assert new != old
+    # With Ω = {0, 1, 2} every tuple is reachable again, so the diagonal's 0 enters the max.
+    omega_L, omega_second = learner("reachable", frozenset({0, 1, 2}))
+    omega_L.learn(0, actions, 1.0, 1, False)
+    assert omega_L.q_tables()[omega_second][(0, *(actions[r] for r in omega_L.sequence))] == pytest.approx(old)
+    assert omega_L.params["bootstrap"] == "reachable" and old_L.params["bootstrap"] == "all_tuples"
+
+
+def test_bootstrap_is_checked_and_recorded() -> None:
+    with pytest.raises(ConfigError, match=r"bootstrap must be one of \['reachable', 'all_tuples'\], got 'dense'"):
+        SequentialQLearner(SPEC, np.random.default_rng(0), bootstrap="dense")
+    old = SequentialQLearner(SPEC, np.random.default_rng(0), bootstrap="all_tuples").state_dict()
+    del old["bootstrap"]  # a state written before the option existed
+    SequentialQLearner(SPEC, np.random.default_rng(0), bootstrap="all_tuples").load_state_dict(old)
+    with pytest.raises(ConfigError, match=r"written with bootstrap 'all_tuples'; build the learner with "
+                                          r"bootstrap='all_tuples' to continue it \(this one has 'reachable'\)"):
+        SequentialQLearner(SPEC, np.random.default_rng(0)).load_state_dict(old)
+
+
 def test_sqkf_eq2_uses_filter_estimate() -> None:
     L = SQKFLearner(SPEC, np.random.default_rng(0), epsilon=EPS, mu=MU)
     first, _ = L.sequence
@@ -220,11 +264,15 @@ def test_learn_rejects_foreign_actions() -> None:
         L.learn(0, (0, 7), 1.0, 0, False)
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("bootstrap", ["reachable", "all_tuples"])
 @pytest.mark.parametrize(("name", "order"), [("sequential_q", "fixed"), ("sqkf", "fixed"), ("sqkf", "adaptive")])
-def test_sequential_float_mirrors_match_tables(name: str, order: str) -> None:
-    # act/learn work on Python mirrors of the tables and a running max over each Q_i[s]; both must stay exact.
+def test_sequential_running_max_matches_tables(name: str, order: str, bootstrap: str, compiled: bool) -> None:
+    # Each step keeps a running max over each Q_i[s] (and the reference path Python mirrors of the tables);
+    # both must stay exact.
     spec = TaskSpec(n_states=6, action_sets=((0, 1, 2, 3),) * 3)
-    L = make_learner(name, spec, np.random.default_rng(5), order=order, reorder_every=100)
+    L = make_learner(name, spec, np.random.default_rng(5), order=order, reorder_every=100, bootstrap=bootstrap,
+                     compiled=compiled)
     rng = np.random.default_rng(6)
     s = 0
     for t in range(3000):
@@ -233,8 +281,12 @@ def test_sequential_float_mirrors_match_tables(name: str, order: str) -> None:
         L.learn(s, d.actions, float(rng.normal() - (t % 3)), s2, t % 40 == 39)
         s = s2
     for pos, table in enumerate(L._tables):
-        np.testing.assert_array_equal(np.asarray(L._flat[pos]), table.ravel())
-        np.testing.assert_array_equal(np.asarray(L._max[pos]), table.reshape(6, -1).max(axis=1))
+        mask = L._reach_np[pos]
+        assert mask.sum() == (24 if bootstrap == "reachable" else 64) or pos < 2
+        np.testing.assert_array_equal(L._mx[pos], table.reshape(6, -1)[:, mask].max(axis=1))
+        if not compiled:
+            np.testing.assert_array_equal(np.asarray(L._flat[pos]), table.ravel())
+            np.testing.assert_array_equal(np.asarray(L._max[pos]), L._mx[pos])
     # Edits through q_tables() are seen by the next step.
     first = L.sequence[0]
     L.q_tables()[first][1] = [-50.0, -50.0, 100.0, -50.0]

@@ -143,3 +143,20 @@ def test_unserialisable_metadata(tmp_path: Path) -> None:
     with pytest.raises(QTableFileError, match="metadata for .* is not JSON-serialisable"):
         save_q_tables(tmp_path / "q.npz", trained(), {"x": object()})
     assert not (tmp_path / "q.npz").exists()
+
+
+@pytest.mark.parametrize("bootstrap", ["reachable", "all_tuples"])
+def test_file_records_the_bootstrap(tmp_path: Path, bootstrap: str) -> None:
+    L = make_learner("sequential_q", SPEC, np.random.default_rng(0), bootstrap=bootstrap)
+    path = save_q_tables(tmp_path / "q.npz", L)
+    assert load_q_tables(path, expected=SPEC).header["parameters"]["bootstrap"] == bootstrap
+    # A file written before the option existed (no bootstrap in its parameters) still loads.
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["header_json"].tobytes())
+    del header["parameters"]["bootstrap"]
+    arrays["header_json"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "old.npz", **arrays)
+    old = load_q_tables(tmp_path / "old.npz", expected=SPEC, learner="sequential_q")
+    assert "bootstrap" not in old.header["parameters"]
+    np.testing.assert_array_equal(old.tables[0], L.q_tables()[0])

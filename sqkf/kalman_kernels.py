@@ -1,0 +1,139 @@
+"""The Kalman reward filter's per-step arithmetic, compiled (numba, cached next to the sources).
+
+`KalmanRewardEstimator.update` and `NoiseParameterEstimator.push` call these kernels unless they were built
+with ``compiled=False``; the un-compiled methods stay as the reference, and the kernels repeat their float
+operations one for one, so both give bit-identical results (`tests/sqkf/test_sqkf_compiled.py`):
+
+- elementwise sums, products, quotients and square roots are single IEEE operations in both (numba does not
+  contract a product and a sum into a fused multiply-add unless asked to, and it is not asked here);
+- the product W[:n, :t] c goes to the same BLAS ``dgemv`` that numpy's ``@`` reaches (scipy's table, through
+  numba's ``numba_xxgemv`` helper), with the same α and β: α = 1, β = 0 into scratch and then a subtraction
+  below `_GEMV_ONE_THREAD_BELOW` matrix entries, α = −1, β = 1 in place above it;
+- the one exception is the dot product W[key, :t]·W[b, :t] behind P̂(key, b), which numpy hands to a strided
+  BLAS ``ddot``; the kernel sums it in the order of OpenBLAS's strided loop (pairs of products in two partial
+  sums). It enters only the zero-innovation test S ≤ rtol·(S − 2 P̂(key, b)), so a last-bit difference could
+  only change whether an S within rounding of that threshold counts as zero.
+
+The fold of the pending updates (one BLAS-3 ``dsyrk`` every `FOLD_EVERY` updates) and the noise window's
+periodic re-summation stay in Python: they run once per 32 and once per `window` steps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, types
+
+#: numba's own wrapper of the BLAS dgemv in scipy's ``cython_blas`` table: y = α A x + β y, A column-major
+#: with leading dimension lda, unit strides. Pointers are passed as integers (``array.ctypes.data``).
+_xxgemv = types.ExternalFunction(
+    "numba_xxgemv",
+    types.intc(types.int8, types.int8, types.intp, types.intp, types.intp, types.intp, types.intp, types.intp,
+               types.intp, types.intp))
+
+_KIND_D = np.int8(ord("d"))
+_TRANS_N = np.int8(ord("n"))
+
+#: Kernel status codes.
+UPDATED = 0
+DEGENERATE = 1
+
+
+@njit(cache=True)
+def _strided_dot(W: np.ndarray, j: int, t: int) -> float:
+    """W[j, :t]·W[0, :t] summed as OpenBLAS's strided ``ddot`` loop sums it."""
+    temp1 = 0.0
+    temp2 = 0.0
+    i = 0
+    n1 = t & -4
+    while i < n1:
+        m1 = W[0, i] * W[j, i]
+        m2 = W[0, i + 1] * W[j, i + 1]
+        m3 = W[0, i + 2] * W[j, i + 2]
+        m4 = W[0, i + 3] * W[j, i + 3]
+        temp1 += m1 + m3
+        temp2 += m2 + m4
+        i += 4
+    while i < t:
+        temp1 += W[0, i] * W[j, i]
+        i += 1
+    return temp1 + temp2
+
+
+@njit(cache=True)
+def kalman_step(P: np.ndarray, W: np.ndarray, x: np.ndarray, v: np.ndarray, c: np.ndarray, tmp: np.ndarray,
+                scalars: np.ndarray, j: int, n: int, t: int, mu_b: float, sigma_w2: float, g: float,
+                rtol: float, in_place: bool) -> int:
+    """One predict and update of the filter in its compact layout (see `KalmanRewardEstimator`), in place.
+
+    Args:
+        P: (cap, cap) P_base, Fortran order; lower triangle of the active block.
+        W: (cap, fold_every) pending update vectors, Fortran order.
+        x: (cap,) state; slot 0 is b.
+        v: (cap,) scratch for P̂Cᵀ. c: (fold_every,) scratch. tmp: (cap,) scratch.
+        scalars: (2,) float64 holding the BLAS α and β (written here).
+        j: Slot of the observed key (≥ 1). n: Active block size. t: Pending updates (columns of W).
+        mu_b: μ_b [reward per step]. sigma_w2: σ_w² [reward² per step]. g: Global reward.
+        rtol: `DEGENERATE_S_RTOL`.
+        in_place: Use the in-place α = −1, β = 1 product (at or above the one-thread size).
+
+    Returns:
+        `UPDATED` (the new column is W[:n, t]) or `DEGENERATE` (S counted as zero; nothing but the predict
+        changed).
+    """
+    x[0] += mu_b
+    P[0, 0] += sigma_w2
+    for i in range(j):
+        v[i] = P[i, 0] + P[j, i]
+    for i in range(j, n):
+        v[i] = P[i, 0] + P[i, j]
+    pj0 = P[j, 0]
+    if t:
+        for k in range(t):
+            c[k] = W[j, k] + W[0, k]
+        if in_place:
+            scalars[0] = -1.0
+            scalars[1] = 1.0
+            _xxgemv(_KIND_D, _TRANS_N, n, t, scalars.ctypes.data, W.ctypes.data, W.shape[0], c.ctypes.data,
+                    scalars[1:].ctypes.data, v.ctypes.data)
+        else:
+            scalars[0] = 1.0
+            scalars[1] = 0.0
+            _xxgemv(_KIND_D, _TRANS_N, n, t, scalars.ctypes.data, W.ctypes.data, W.shape[0], c.ctypes.data,
+                    scalars[1:].ctypes.data, tmp.ctypes.data)
+            for i in range(n):
+                v[i] -= tmp[i]
+        pj0 -= _strided_dot(W, j, t)
+    S = v[j] + v[0]
+    if S <= rtol * (S - 2.0 * pj0):
+        return DEGENERATE
+    resid = g - x[j] - x[0]
+    gain = resid / S
+    for i in range(n):
+        x[i] += gain * v[i]
+    scale = 1.0 / np.sqrt(S)
+    for i in range(n):
+        W[i, t] = v[i] * scale
+    return UPDATED
+
+
+@njit(cache=True)
+def noise_push(buf: np.ndarray, sums: np.ndarray, count: int, b: float) -> None:
+    """Record b in the ring buffer and update Σd, Σd² (`sums`, shape (2,)) as `NoiseParameterEstimator.push`.
+
+    Args:
+        buf: (window,) ring buffer of b-estimates.
+        sums: (2,) running Σ d_k and Σ d_k² over the increments inside the window, updated in place.
+        count: b-estimates pushed before this one.
+        b: The new b-estimate.
+    """
+    n = buf.shape[0]
+    pos = count % n
+    if count >= 1:
+        d_new = b - buf[(count - 1) % n]
+        sums[0] += d_new
+        sums[1] += d_new * d_new
+    if count >= n:
+        d_old = buf[(count - n + 1) % n] - buf[pos]
+        sums[0] -= d_old
+        sums[1] -= d_old * d_old
+    buf[pos] = b
