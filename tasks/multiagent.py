@@ -142,6 +142,7 @@ class DecisionParallelEnv(ParallelEnv):
         return np.array([self._state], dtype=np.int64)
 
     def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        """Start a round (a new generator for `seed`; `options` are not used); return (observations, infos)."""
         self._r.reseed(seed)
         self._state = int(self._r.world.reset(self._r.rng))
         self.agents = list(self.possible_agents)
@@ -165,6 +166,8 @@ class DecisionParallelEnv(ParallelEnv):
         return executed, conflicts
 
     def step(self, actions: Mapping[str, Any]):
+        """One decision step from one location per live agent; return (obs, rewards, terminations, truncations,
+        infos). An action outside the agent's Λ_i raises ConfigError."""
         if not self.agents:
             raise RuntimeError("call reset() before step(): the round has not started or has ended")
         missing = [a for a in self.agents if a not in actions]
@@ -235,6 +238,7 @@ class DecisionAECEnv(AECEnv):
         return mask
 
     def observe(self, agent: str) -> dict[str, np.ndarray]:
+        """``observation`` [s, c_0, .., c_{n−1}] (int64, m = not chosen yet) and ``action_mask`` Δ_i (int8)."""
         m = self._r.m
         obs = np.array([self._state] + [m if c is None else c for c in self._choices], dtype=np.int64)
         return {"observation": obs, "action_mask": self.available_mask(agent)}
@@ -244,6 +248,7 @@ class DecisionAECEnv(AECEnv):
         return self.observe(self.possible_agents[0])["observation"]
 
     def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None) -> None:
+        """Start a round; a new generator (and, without a fixed order, a new order) for `seed`."""
         if self._r.reseed(seed) and self._fixed_order is None:
             self.order = [int(i) for i in self._r.rng.permutation(self._r.n)]
             self.possible_agents = [self._r.names[i] for i in self.order]
@@ -259,6 +264,8 @@ class DecisionAECEnv(AECEnv):
         self.agent_selection = self.agents[0]
 
     def step(self, action: Any) -> None:
+        """The selected agent takes location `action` (None once it is done); the last of the order steps the
+        world. A location outside Δ_i raises ConfigError."""
         agent = self.agent_selection
         if self.terminations.get(agent) or self.truncations.get(agent):
             self._was_dead_step(action)
