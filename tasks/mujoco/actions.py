@@ -53,7 +53,7 @@ class WheelCommands:
             raise ActionError(f"got {self._describe(action)}; {self._expected}") from None
         if flat.shape != self._zeros.shape:  # e.g. (2, 1) commands
             raise ActionError(f"got {self._describe(action)}; {self._expected}")
-        if not flat.dot(self._zeros) == 0.0:  # NaN for any NaN or infinite command
+        if not np.isfinite(flat).all():
             raise ActionError(f"got non-finite commands {flat.tolist()}; {self._expected}")
         ctrl = physics.data.ptr.ctrl
         if self._all_actuators:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from models import specs as model_specs
 from sqkf.errors import ConfigError
 from tasks.box_task import BoxPushingTask
 from tasks.mujoco.sensors.comms import CommsConfig
@@ -52,9 +53,13 @@ class Randomization:
         _check_range("motor_strength", self.motor_strength, 1e-3, unit=" (factor)")
 
     @classmethod
-    def nominal(cls, wheel_friction: float = 1.0, box_friction: float = 0.4, box_mass: float = 12.0,
-                motor_strength: float = 1.0) -> Randomization:
-        """No randomization: each range collapses to the given value (defaults: the models' values)."""
+    def nominal(cls, wheel_friction: float | None = None, box_friction: float | None = None,
+                box_mass: float | None = None, motor_strength: float = 1.0) -> Randomization:
+        """No randomization: each range collapses to the given value (None: the models' value, from
+        ``models.specs``: the 3-DX's wheel friction, the box's friction and mass)."""
+        wheel_friction = float(model_specs.PIONEER3DX.wheel_friction[0]) if wheel_friction is None else wheel_friction
+        box_friction = float(model_specs.BOX.friction[0]) if box_friction is None else box_friction
+        box_mass = float(model_specs.BOX.mass) if box_mass is None else box_mass
         return cls((wheel_friction, wheel_friction), (box_friction, box_friction), (box_mass, box_mass),
                    (motor_strength, motor_strength))
 

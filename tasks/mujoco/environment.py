@@ -304,8 +304,10 @@ def as_random_state(seed) -> np.random.RandomState:
         f"seed must be an integer >= 0, a numpy RandomState or a numpy Generator, got {seed!r}")
 
 
-def make_task(preset=None, config: MujocoTaskConfig | None = None, model_paths=None, **overrides) -> BoxPushing:
-    """The composer task; ``preset`` (a noise preset name) and ``overrides`` replace fields of ``config``."""
+def make_task(preset=None, config: MujocoTaskConfig | None = None, model_paths=None, layout_seed=None,
+              **overrides) -> BoxPushing:
+    """The composer task; ``preset`` (a noise preset name) and ``overrides`` replace fields of ``config``;
+    ``layout_seed`` (an int >= 0 or None) selects the layout stream (``BoxPushing``)."""
     config = config or MujocoTaskConfig()
     if preset is not None:
         overrides["noise"] = preset
@@ -315,7 +317,7 @@ def make_task(preset=None, config: MujocoTaskConfig | None = None, model_paths=N
         if unknown:
             raise ConfigError(f"unknown MuJoCo world option(s) {unknown}; accepted: {', '.join(sorted(names))}")
         config = dataclasses.replace(config, **overrides)
-    return BoxPushing(config, model_paths=model_paths)
+    return BoxPushing(config, model_paths=model_paths, layout_seed=layout_seed)
 
 
 def make_env(preset="realistic", seed=0, config: MujocoTaskConfig | None = None, model_paths=None,
@@ -326,12 +328,15 @@ def make_env(preset="realistic", seed=0, config: MujocoTaskConfig | None = None,
         preset: Sensor noise preset, one of ``tasks.mujoco.preset_names()`` ("perfect", "realistic", "noisy"),
             or a ``SensorNoise``.
         seed: Int seed, ``numpy.random.RandomState`` or ``numpy.random.Generator``: the only randomness source.
+            An int seed k also gives the layouts of the planar world's seed k (``tasks.layout.LayoutStream``);
+            with a random state or generator, the layout seed is drawn from it first.
         config: Base configuration (default ``MujocoTaskConfig()``).
         model_paths: Optional MJCF file per model name, replacing the files in ``models/``.
         **overrides: Fields of ``MujocoTaskConfig`` to replace (e.g. ``localization="ground_truth"``).
     """
     random_state = as_random_state(seed)
-    task = make_task(preset=preset, config=config, model_paths=model_paths, **overrides)
+    layout_seed = int(seed) if isinstance(seed, (int, np.integer)) else int(random_state.randint(2**31))
+    task = make_task(preset=preset, config=config, model_paths=model_paths, layout_seed=layout_seed, **overrides)
     return BoxPushingEnvironment(
         task,
         time_limit=task.config.time_limit,

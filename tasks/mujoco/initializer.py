@@ -7,12 +7,14 @@ Everything is written into the compiled model (no recompilation):
   After the masses change, ``mujoco.mj_setConst`` recomputes what the compiler derives from them
   (``body_subtreemass``, ``body_invweight0``, ``dof_invweight0``, ``actuator_acc0``), so a randomized model
   moves exactly as a model compiled with the drawn values would.
-- **Layout** (``sample_layout``, from the ``layout`` stream): box pose and goal, then the robots facing
-  distinct random pushing locations (from the ``robots`` stream), then a random number of the pre-built
-  obstacle slots placed clear of the box, the goal, the robots and each other; the others are parked
-  outside the walls (``PARK``).
+- **Layout** (``apply_layout``): the box pose, the goal and the obstacles of a ``tasks.layout.Layout``, the
+  sampler the planar world shares (the task takes it from its ``tasks.layout.LayoutStream``, so seed k gives
+  the same layouts in both worlds), and the robots facing distinct random pushing locations, drawn from the
+  MuJoCo world's own ``robots`` stream. Each obstacle takes a pre-built slot of its kind; the unused slots
+  are parked outside the walls (``PARK``). An obstacle with no free slot of its kind (only with
+  ``obstacle_slots`` below the largest obstacle count) is left out.
 
-The draws use ``dm_control.composer.variation`` distributions, each called with the stream it belongs to.
+The physics draws use ``dm_control.composer.variation`` distributions, each called with its stream.
 """
 
 from __future__ import annotations
@@ -32,14 +34,6 @@ __all__ = ["EpisodeInitializer", "PARK", "yaw_quat"]
 #: along x than slot k - 1.
 PARK = np.array([40.0, 40.0, 0.0])
 _PARK_STEP = np.array([3.0, 0.0, 0.0])
-_TRIES = 200  # rejection-sampling attempts per goal or obstacle
-_ROBOT_MARGIN = 0.6  # room for a robot (about 0.5 m long) behind every pushing location [m]
-_PATH_FRACTION = (0.35, 0.75)  # where on the start-goal line the on-path obstacle is centred
-_PATH_OFFSET = 0.5  # its largest sideways offset from that line [m]
-_ROBOT_ROOM = 0.7  # least gap between an obstacle's footprint and the box's circumscribed circle [m]
-_ROBOT_GAP = 0.45  # least distance from an obstacle's footprint to a robot's origin [m]
-
-
 def yaw_quat(yaw: float) -> np.ndarray:
     """The unit quaternion (w, x, y, z) of a rotation by ``yaw`` [rad] about z."""
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
@@ -54,19 +48,7 @@ class EpisodeInitializer:
 
     def __init__(self, task):
         self._task = task
-        cfg, d = task.config, task.config.definition
-        r = cfg.randomization
-        half = d.arena_size / 2
-        box_reach = half - d.box_radius - d.wall_clearance - _ROBOT_MARGIN
-        goal_reach = half - d.goal_radius - d.wall_clearance
-        self._box_xy = distributions.Uniform(-box_reach, box_reach)
-        self._yaw = distributions.Uniform(-math.pi, math.pi)
-        self._goal_xy = distributions.Uniform(-goal_reach, goal_reach)
-        self._obstacle_xy = distributions.Uniform(-(half - d.wall_clearance), half - d.wall_clearance)
-        lo, hi = d.obstacle_count_range
-        self._obstacle_count = distributions.UniformInteger(lo, min(hi, len(task.obstacles)) + 1)
-        self._obstacle_kind = distributions.UniformChoice(Obstacle.KINDS)
-        self._unit = distributions.Uniform(0.0, 1.0)
+        r = task.config.randomization
         self._wheel_friction = distributions.Uniform(*r.wheel_friction)
         self._box_friction = distributions.Uniform(*r.box_friction)
         self._box_mass = distributions.Uniform(*r.box_mass)
@@ -111,72 +93,24 @@ class EpisodeInitializer:
         m.stat.extent = extent  # the task's deliberate extent (near clip plane), not the compiler's
         return {"wheel_friction": mu, "box_friction": box_mu, "box_mass": mass, "motor_strength": strengths}
 
-    def sample_layout(self, physics, layout_state, robot_state) -> dict:
-        """Draw and write the box pose, the goal, the robots' start poses and the obstacles; return the
-        layout (goal, pushing_locations, obstacles) for ``episode_parameters``."""
+    def apply_layout(self, physics, layout, robot_state) -> dict:
+        """Write ``layout`` (a ``tasks.layout.Layout``) and the robots' start poses at distinct random pushing
+        locations (drawn from ``robot_state``); return the goal and the pushing locations for
+        ``episode_parameters``."""
         task = self._task
-        d = task.config.definition
-        box_xy = np.array([self._box_xy(random_state=layout_state) for _ in range(2)])
-        box_yaw = float(self._yaw(random_state=layout_state))
-        goal = box_xy
-        for _ in range(_TRIES):
-            goal = np.array([self._goal_xy(random_state=layout_state) for _ in range(2)])
-            if np.linalg.norm(goal - box_xy) >= d.min_start_goal_distance:
-                break
-        locations = robot_state.choice(len(d.pushing_locations), size=len(task.robots), replace=False)
-        poses = [task.pushing_pose((box_xy[0], box_xy[1], box_yaw), i, int(loc)) for i, loc in enumerate(locations)]
-        robot_xy = [np.array(p[:2]) for p in poses]
-        obstacles = self._sample_obstacles(layout_state, box_xy, goal, robot_xy)
-        self.place(physics, box=(box_xy[0], box_xy[1], box_yaw), robots=poses, obstacles=obstacles, goal=goal,
+        n_locations = len(task.config.definition.pushing_locations)
+        locations = robot_state.choice(n_locations, size=len(task.robots), replace=False)
+        poses = [task.pushing_pose(layout.box_pose, i, int(loc)) for i, loc in enumerate(locations)]
+        free = {kind: len(slots) for kind, slots in self._free_slots().items()}
+        obstacles = []
+        for o in layout.obstacles:
+            if free.get(o.kind, 0) > 0:
+                free[o.kind] -= 1
+                obstacles.append((o.kind, o.x, o.y, o.yaw))
+        self.place(physics, box=layout.box_pose, robots=poses, obstacles=obstacles, goal=layout.goal,
                    reset_wheels=True)
-        return {"pushing_locations": [int(x) for x in locations], "goal": (float(goal[0]), float(goal[1]))}
-
-    def _sample_obstacles(self, random_state, box_xy, goal, robot_xy) -> list:
-        """A random number of obstacles (kind, x, y, yaw) that fit the free slots, the box, goal and robots."""
-        d = self._task.config.definition
-        count = int(self._obstacle_count(random_state=random_state))
-        free = self._free_slots()
-        placed: list[tuple[str, float, float, float]] = []
-        radii: list[float] = []
-        half = d.arena_size / 2 - d.wall_clearance
-        for j in range(count):
-            kind = str(self._obstacle_kind(random_state=random_state))
-            if not free[kind]:
-                kind = next(k for k, v in free.items() if v)
-            radius = self._task.obstacles[free[kind][0]].footprint_radius
-            near_path = j == 0 and float(self._unit(random_state=random_state)) < d.path_obstacle_probability
-            for _ in range(_TRIES):
-                if near_path:
-                    lo, hi = _PATH_FRACTION
-                    t = lo + (hi - lo) * float(self._unit(random_state=random_state))
-                    lateral = _PATH_OFFSET * (2.0 * float(self._unit(random_state=random_state)) - 1.0)
-                    direction = (goal - box_xy) / max(np.linalg.norm(goal - box_xy), 1e-9)
-                    xy = box_xy + t * (goal - box_xy) + lateral * np.array([-direction[1], direction[0]])
-                else:
-                    xy = np.array([self._obstacle_xy(random_state=random_state) for _ in range(2)])
-                if self._obstacle_fits(xy, radius, box_xy, goal, robot_xy, placed, radii, half):
-                    break
-                near_path = False
-            else:
-                continue
-            yaw = float(self._yaw(random_state=random_state))
-            free[kind].pop(0)
-            placed.append((kind, float(xy[0]), float(xy[1]), yaw))
-            radii.append(radius)
-        return placed
-
-    def _obstacle_fits(self, xy, radius, box_xy, goal, robot_xy, placed, radii, half) -> bool:
-        d = self._task.config.definition
-        if np.any(np.abs(xy) > half - radius):
-            return False
-        if np.linalg.norm(xy - box_xy) < d.box_radius + radius + _ROBOT_ROOM:
-            return False
-        if np.linalg.norm(xy - goal) < d.goal_radius + radius + d.box_radius:
-            return False
-        if any(np.linalg.norm(xy - r) < radius + _ROBOT_GAP for r in robot_xy):
-            return False
-        return all(math.hypot(xy[0] - x, xy[1] - y) >= radius + r + d.wall_clearance
-                   for (_, x, y, _), r in zip(placed, radii))
+        return {"pushing_locations": [int(x) for x in locations],
+                "goal": (float(layout.goal[0]), float(layout.goal[1]))}
 
     def _free_slots(self) -> dict[str, list[int]]:
         return {kind: [i for i, o in enumerate(self._task.obstacles) if o.kind == kind] for kind in Obstacle.KINDS}

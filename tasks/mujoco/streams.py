@@ -6,9 +6,10 @@ same number of draws, whatever the configuration) and spawns one child per proce
 (an ideal instead of a lossy channel, a sensor switched off, no noise) changes nothing in the others: with
 one seed, every configuration meets the same layouts and the same physics in the same order.
 
-The layout and physics streams are ``numpy.random.RandomState`` objects (dm_control's ``variation``
+The physics and robots streams are ``numpy.random.RandomState`` objects (dm_control's ``variation``
 distributions call ``randint``); the others are ``numpy.random.Generator`` objects, which draw normals
-several times faster.
+several times faster. The ``layout`` stream serves only a task without a ``tasks.layout.LayoutStream`` (a
+task built without a layout seed); ``make_env`` gives every task one, derived from its integer seed.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ __all__ = ["STREAMS", "episode_streams"]
 
 #: The episode's random processes, in spawn order (append new ones at the end: the others keep their draws).
 STREAMS = ("layout", "physics", "robots", "proprioception", "laser", "sonar", "comms", "odometry")
-_LEGACY = frozenset({"layout", "physics", "robots"})  # called through dm_control's variation distributions
+_LEGACY = frozenset({"physics", "robots"})  # called through dm_control's variation distributions
 
 
 def episode_streams(random_state: np.random.RandomState) -> dict:

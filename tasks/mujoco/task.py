@@ -13,8 +13,9 @@ Observation            per robot, see ``entities.RobotObservables``; the ground-
                        observables are off unless ``config.privileged_observations``.
 Reward (per robot)     the team's progress: decrease of the box-centre distance to the goal this step [m].
 Discount               1; 0 on the step the box reaches the goal.
-Start state            random box pose and goal (at least ``min_start_goal_distance`` apart), robots facing
-                       distinct random pushing locations, random obstacles; random wheel and box friction,
+Start state            the next layout of ``tasks.layout`` (box pose, goal, obstacles; the planar world's
+                       sampler and, for one seed, its sequence), robots facing distinct random pushing
+                       locations; random wheel and box friction,
                        box mass and motor strength (``config.Randomization``); each robot's dead reckoning
                        starts from its surveyed pose (the true pose plus the noise preset's initial error).
 Episode end            the box centre within ``goal_radius`` of the goal, or the time limit.
@@ -40,6 +41,7 @@ import numpy as np
 from dm_control import composer
 from dm_env import specs
 
+from tasks.layout import LayoutStream, sample_layout
 from tasks.mujoco import entities
 from tasks.mujoco.actions import WheelCommands
 from tasks.mujoco.config import MujocoTaskConfig
@@ -61,10 +63,16 @@ class BoxPushing(composer.Task):
         config: The world's configuration (defaults: ``MujocoTaskConfig()``).
         model_paths: Optional MJCF file per model name ("arena", "box", "bin", "crate", "pioneer3dx",
             "pioneer3at") replacing the files in ``models/``.
+        layout_seed: The run seed of the episodes' layouts: episode j starts from layout j of
+            ``tasks.layout.LayoutStream(config.definition, layout_seed)``, as the planar world's round j does.
+            None: each episode's layout is drawn from the episode's own ``layout`` stream.
     """
 
-    def __init__(self, config: MujocoTaskConfig | None = None, model_paths: dict[str, str] | None = None):
+    def __init__(self, config: MujocoTaskConfig | None = None, model_paths: dict[str, str] | None = None,
+                 layout_seed: int | None = None):
         self.config = cfg = config or MujocoTaskConfig()
+        #: The episodes' layouts (None: drawn from each episode's ``layout`` stream).
+        self.layouts = None if layout_seed is None else LayoutStream(cfg.definition, layout_seed)
         paths = dict(model_paths or {})
         self._build_scene(paths)
         self.set_timesteps(control_timestep=cfg.control_timestep, physics_timestep=cfg.physics_timestep)
@@ -185,8 +193,9 @@ class BoxPushing(composer.Task):
                     check_options(robot.name, name, obs, n)
         self.streams = episode_streams(random_state)
         self.episode_parameters = self._initializer.randomize_physics(physics, self.streams["physics"])
-        self.episode_parameters.update(
-            self._initializer.sample_layout(physics, self.streams["layout"], self.streams["robots"]))
+        d = self.config.definition
+        layout = self.layouts.next() if self.layouts is not None else sample_layout(d, self.streams["layout"])
+        self.episode_parameters.update(self._initializer.apply_layout(physics, layout, self.streams["robots"]))
         physics.data.ptr.ctrl[:] = 0.0
         physics.forward()
         self.sensors.reset(physics, self.streams, n)

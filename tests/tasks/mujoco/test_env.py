@@ -189,7 +189,7 @@ def test_fast_environment_matches_plain_composer_environment():
         if fast:
             env = make_env("realistic", seed=11)
         else:
-            task = make_task(preset="realistic")
+            task = make_task(preset="realistic", layout_seed=11)
             env = composer.Environment(task, time_limit=task.config.time_limit, random_state=11,
                                        strip_singleton_obs_buffer_dim=True, recompile_mjcf_every_episode=False)
         steps = [env.reset()] + [env.step(a) for a in actions]
