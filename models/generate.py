@@ -694,6 +694,12 @@ ROBOT_DERIVED = [
     ("wheel_torque_max", "N m", "see the robot's README (the actuators' forcerange)"),
     ("chassis_mass", "kg", "mass less the wheels (and caster)"),
     ("camera_fovy", "deg", "2 atan(tan(hfov / 2) / aspect)"),
+    ("aria_track_width", "m", "2 / diff_conv_factor: the real robot's effective track"),
+    ("front_x", "m", "x of the front bumper face (where the robot pushes)"),
+]
+AT_DERIVED = [
+    *ROBOT_DERIVED,
+    ("coulomb_track_width", "m", "B + L^2 / B: a rigid Coulomb skid steer spinning in place (README, Skid steer)"),
 ]
 
 
@@ -704,7 +710,7 @@ def tables() -> dict[str, str]:
         "pioneer3dx": spec_table(S.PIONEER3DX),
         "pioneer3dx_derived": derived_table(S.PIONEER3DX, ROBOT_DERIVED),
         "pioneer3at": spec_table(S.PIONEER3AT),
-        "pioneer3at_derived": derived_table(S.PIONEER3AT, ROBOT_DERIVED),
+        "pioneer3at_derived": derived_table(S.PIONEER3AT, AT_DERIVED),
         "robot_colors": spec_table(S.ROBOT_COLORS),
         "box": spec_table(S.BOX),
         "box_derived": derived_table(S.BOX, [("sliding_force", "N", "friction[0] x mass x g")]),
