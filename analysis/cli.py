@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from dataclasses import MISSING, fields
 from pathlib import Path
 from typing import Any
 
@@ -24,40 +23,68 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(2)
 
 
-_TYPES = {"int": int, "float": float, "str": str}
+def _parse_bool(text: str) -> bool:
+    lowered = text.strip().lower()
+    if lowered in ("true", "1", "yes"):
+        return True
+    if lowered in ("false", "0", "no"):
+        return False
+    raise argparse.ArgumentTypeError(f"invalid bool value {text!r} (accepted: true, false)")
+
+
+def _flag_type(default: Any):
+    """The argparse type of a flag whose field defaults to `default`; lists are comma-separated."""
+    if isinstance(default, bool):
+        return _parse_bool
+    if isinstance(default, tuple):
+        element = _flag_type(default[0]) if default else str
+
+        def parse_list(text: str) -> tuple:
+            return tuple(element(v.strip()) for v in text.split(",") if v.strip())
+
+        parse_list.__name__ = f"comma-separated {getattr(element, '__name__', 'str')}"
+        return parse_list
+    return type(default)
+
+
+def _dest(name: str) -> str:
+    return "config__" + name.replace(".", "__")
 
 
 def _add_config_flags(parser: argparse.ArgumentParser, exclude: tuple[str, ...] = ()) -> None:
-    from analysis.config import TrainConfig, field_docs
+    from analysis.config import leaves
 
-    docs = field_docs(TrainConfig)
-    group = parser.add_argument_group("run configuration (TrainConfig; flags override --config)")
-    for f in fields(TrainConfig):
-        if f.name in exclude:
+    group = parser.add_argument_group(
+        "run configuration (TrainConfig; nested fields have dotted names, and TOML tables [task], "
+        "[task.reward_weights], [planar]; flags override --config)")
+    for leaf in leaves():
+        if leaf.name in exclude:
             continue
-        default = f.default if f.default is not MISSING else None
-        group.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=_TYPES[f.type], default=None,
-                           metavar=f.type.upper(), help=f"{docs.get(f.name, '')} (default: {default})")
+        default = leaf.default
+        shown = ",".join(str(v) for v in default) if isinstance(default, tuple) else default
+        metavar = "LIST" if isinstance(default, tuple) else type(default).__name__.upper()
+        group.add_argument(f"--{leaf.name.replace('_', '-')}", dest=_dest(leaf.name), type=_flag_type(default),
+                           default=None, metavar=metavar, help=f"{leaf.doc} (default: {shown})")
     group.add_argument("--config", type=str, default=None, metavar="FILE",
                        help="TOML or JSON file of TrainConfig fields; unknown keys are an error.")
 
 
 def _config_values(args: argparse.Namespace, exclude: tuple[str, ...] = ()) -> dict[str, Any]:
-    from analysis.config import TrainConfig
+    from analysis.config import leaves
 
-    return {f.name: getattr(args, f.name) for f in fields(TrainConfig)
-            if f.name not in exclude and getattr(args, f.name, None) is not None}
+    return {leaf.name: getattr(args, _dest(leaf.name)) for leaf in leaves()
+            if leaf.name not in exclude and getattr(args, _dest(leaf.name), None) is not None}
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from analysis.config import load_config_file, make_config
+    from analysis.config import load_config_file, make_config, merge
     from analysis.train import default_run_dir, load_run_config, train
 
     flags = _config_values(args)
     if args.resume:
         saved = load_run_config(args.resume)
         file_values = load_config_file(args.config) if args.config else {}
-        config = make_config({**saved.to_dict(), **file_values}, **flags)
+        config = make_config(merge(saved.to_dict(), file_values), **flags)
         run_dir = Path(args.resume)
     else:
         config = make_config(load_config_file(args.config) if args.config else {}, **flags)
@@ -168,7 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="play trained Q-tables greedily (and with the threshold-keep rule)")
     p.add_argument("qtables", help="a run directory or a qtables.npz file")
     p.add_argument("--rounds", type=int, default=200, help="rounds to play (default: 200)")
-    p.add_argument("--seed", type=int, default=10_000, help="layout seed (default: 10000, unseen in training)")
+    p.add_argument("--seed", type=int, default=10_000,
+                   help="seed of the evaluation layout stream, disjoint from every training stream (default: 10000)")
     p.add_argument("--threshold", type=float, default=0.0,
                    help="threshold-keep rule: choose anew when the last reward fell below this (default: 0)")
     p.set_defaults(func=_cmd_evaluate)

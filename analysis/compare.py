@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from analysis.config import TrainConfig
+from analysis.config import TrainConfig, differences
 from analysis.train import METRICS, load_run_config, train
 from sqkf.atomic import atomic_write_text
 from sqkf.errors import ConfigError
@@ -76,8 +76,11 @@ def compare(base: TrainConfig, seeds: int, out_dir: str | Path, *, jobs: int | N
             config = dataclasses.replace(base, seed=seed, **VARIANTS[name])
             tasks.append((name, seed, config, out_dir / "runs" / f"{base.world}__{name}__{seed}"))
     for _, _, cfg, rd in tasks:
-        if (rd / "config.json").is_file() and load_run_config(rd) != cfg:
-            raise ConfigError(f"{str(rd)!r} was made with another config; compare into another --out")
+        if (rd / "config.json").is_file():
+            saved = load_run_config(rd, action="compare into")
+            if saved != cfg:
+                raise ConfigError(f"{str(rd)!r} was made with another config (differs in "
+                                  f"{differences(saved, cfg)}); compare into another --out")
     jobs = jobs or os.cpu_count() or 1
     parallel = Parallel(n_jobs=jobs, return_as="generator")
     results_iter = parallel(delayed(_run_one)(cfg, rd) for _, _, cfg, rd in tasks)

@@ -1,7 +1,16 @@
-"""One dataclass holds a training run's whole configuration.
+"""One nested dataclass holds a training run's whole configuration.
 
-Each field's docstring (the string literal right below it) is its ``--help`` text, so the docs cannot drift
-from the code. Configs come from a TOML or JSON file (``--config``) and from flags; flags win. Unknown keys,
+:class:`TrainConfig` holds the run (world, learner, budget, learning parameters) and, nested, the task
+definition (:class:`~tasks.box_task.BoxPushingTask`, with its reward weights) and the planar world's
+physics and noise (:class:`~tasks.planar.config.PlanarConfig`): box mass and friction, push forces,
+obstacle counts, reward weights, noise. ``config.json`` records all of it, and ``--resume`` and
+``compare`` compare all of it.
+
+A field's ``--help`` text is its docstring: the string literal right below a TrainConfig field, and the
+``Attributes:`` entry of the nested classes' docstrings, so the docs cannot drift from the code. Nested
+fields have dotted names (``task.goal_radius``, ``task.reward_weights.time``, ``planar.box_mass``), which
+are the flags (``--task.goal-radius``) and the TOML tables (``[task]``, ``[task.reward_weights]``,
+``[planar]``). Configs come from a TOML or JSON file (``--config``) and from flags; flags win. Unknown keys,
 wrong types and out-of-range values raise `ConfigError` with one line saying what is accepted.
 """
 
@@ -14,11 +23,13 @@ import inspect
 import json
 import textwrap
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
 from sqkf.errors import ConfigError
+from tasks.box_task import BoxPushingTask
+from tasks.planar.config import PlanarConfig
 
 WORLDS = ("planar",)
 """Worlds that `sqkf train` can train in. The MuJoCo world is for deployment, not training."""
@@ -37,7 +48,7 @@ class TrainConfig:
     rounds: int = 10_000
     """Number of box-pushing rounds (the paper trained for 10,000)."""
     seed: int = 0
-    """Seed of the run's one random generator (robot order, layouts, exploration, noise)."""
+    """Run seed: robot order, exploration and noise from one generator; layouts from their own stream."""
     learning_rate: float = 0.2
     """Learning rate epsilon of paper eq. (2), in (0, 1)."""
     discount: float = 0.9
@@ -54,20 +65,14 @@ class TrainConfig:
     """Window n (> 200) of the online noise estimator (paper III.C)."""
     chang_sigma2: float = 0.1
     """Fixed noise variance sigma_w^2 of the Chang et al. (2003) filter (independent_q_chang), > 0."""
-    reward_noise_drift: float = 0.0
-    """Drift mu of the random walk b_t added to the planar world's global reward (paper eq. 4)."""
-    reward_noise_std: float = 0.0
-    """Per-step standard deviation sigma_w of that random walk, >= 0 (0 turns the noise off)."""
-    action_noise: float = 0.0
-    """Probability that a robot's chosen pushing location is replaced by a random one, in [0, 1]."""
-    reward_time: float = 0.1
-    """Per-step time penalty w_time of the global reward, >= 0 (0 with reward_stall 0: the design's terms)."""
-    reward_stall: float = 2.0
-    """Penalty w_stall on the step where a stall ends the round, >= 0."""
     checkpoint_every: int = 500
     """Rounds between atomic checkpoints (0 checkpoints only at the end)."""
     trace_steps: int = 2000
     """Decision steps at the end of the run whose global, estimated and difference rewards are kept."""
+    task: BoxPushingTask = field(default_factory=BoxPushingTask)
+    """The task definition shared by both worlds (arena, box, goal, obstacles, round rules, reward weights)."""
+    planar: PlanarConfig = field(default_factory=PlanarConfig)
+    """The planar world's physics and noise (box mass and friction, push forces, reward and action noise)."""
 
     def __post_init__(self) -> None:
         _check_types(self)
@@ -95,18 +100,16 @@ class TrainConfig:
             raise ConfigError(f"noise_window must be > 200 (paper III.C), got {self.noise_window}")
         if self.chang_sigma2 <= 0:
             raise ConfigError(f"chang_sigma2 must be > 0, got {self.chang_sigma2}")
-        if self.reward_noise_std < 0:
-            raise ConfigError(f"reward_noise_std must be >= 0, got {self.reward_noise_std}")
-        if not 0.0 <= self.action_noise <= 1.0:
-            raise ConfigError(f"action_noise must lie in [0, 1], got {self.action_noise}")
-        if self.reward_time < 0 or self.reward_stall < 0:
-            raise ConfigError(f"reward_time and reward_stall must be >= 0, got {self.reward_time} and "
-                              f"{self.reward_stall}")
         if self.checkpoint_every < 0 or self.trace_steps < 0:
             raise ConfigError("checkpoint_every and trace_steps must be >= 0")
 
     def to_dict(self) -> dict[str, Any]:
+        """The whole config as nested dicts (what ``config.json`` records)."""
         return dataclasses.asdict(self)
+
+    def flat(self) -> dict[str, Any]:
+        """Every leaf field by its dotted name, e.g. ``{"planar.box_mass": 12.0, ...}``."""
+        return flatten(self)
 
     @property
     def variant(self) -> str:
@@ -114,10 +117,19 @@ class TrainConfig:
         return f"{self.learner}[{self.key_mode}]" if self.learner == "sqkf" else self.learner
 
 
+
+_SCALARS = {"int": int, "float": float, "str": str, "bool": bool}
+
+
 def _check_types(config: Any) -> None:
     for f in fields(config):
         value = getattr(config, f.name)
-        expected = {"int": int, "float": float, "str": str, "bool": bool}[f.type]
+        if f.type not in _SCALARS:
+            default = _default(f)
+            if not isinstance(value, type(default)):
+                raise ConfigError(f"{f.name} must be a {type(default).__name__}, got {type(value).__name__}")
+            continue
+        expected = _SCALARS[f.type]
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             object.__setattr__(config, f.name, float(value))
             continue
@@ -125,12 +137,18 @@ def _check_types(config: Any) -> None:
             raise ConfigError(f"{f.name} must be of type {f.type}, got {value!r}")
 
 
+def _default(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    return f.default_factory()  # type: ignore[misc]
+
+
 @functools.cache
 def field_docs(cls: type = TrainConfig) -> dict[str, str]:
-    """The docstring below each field of a dataclass, parsed from its source."""
+    """The docs of a dataclass's fields: the string literal below each field, else its ``Attributes:`` entry."""
+    docs = _attribute_docs(cls)
     tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
     body = tree.body[0].body  # type: ignore[attr-defined]
-    docs: dict[str, str] = {}
     for node, nxt in zip(body, body[1:]):
         if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
                 and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
@@ -139,8 +157,121 @@ def field_docs(cls: type = TrainConfig) -> dict[str, str]:
     return docs
 
 
+def _attribute_docs(cls: type) -> dict[str, str]:
+    """The entries of the Google-style ``Attributes:`` section of a class docstring."""
+    lines = inspect.cleandoc(cls.__doc__ or "").splitlines()
+    docs: dict[str, str] = {}
+    if "Attributes:" not in lines:
+        return docs
+    names = {f.name for f in fields(cls)}
+    current = None
+    for line in lines[lines.index("Attributes:") + 1:]:
+        if line.strip() and not line.startswith(" "):
+            break  # the next section
+        head, _, rest = line.strip().partition(": ")
+        if line.startswith("    ") and not line.startswith("     ") and head in names:
+            current = head
+            docs[current] = rest.strip()
+        elif current and line.strip():
+            docs[current] += " " + line.strip()
+    return docs
+
+
+@dataclass(frozen=True)
+class Leaf:
+    """One leaf field of the nested config.
+
+    Attributes:
+        name: Dotted name, e.g. ``task.reward_weights.time``.
+        default: Its default value.
+        doc: Its docstring.
+    """
+
+    name: str
+    default: Any
+    doc: str
+
+
+def leaves(cls: type = TrainConfig, prefix: str = "") -> list[Leaf]:
+    """Every leaf field of the nested config, in field order (the flags of ``sqkf train``)."""
+    out: list[Leaf] = []
+    docs = field_docs(cls)
+    for f in fields(cls):
+        default = _default(f)
+        if is_dataclass(default):
+            out.extend(leaves(type(default), f"{prefix}{f.name}."))
+        else:
+            out.append(Leaf(prefix + f.name, default, docs.get(f.name, "")))
+    return out
+
+
+def flatten(config: Any, prefix: str = "") -> dict[str, Any]:
+    """Every leaf value of a nested dataclass by its dotted name."""
+    out: dict[str, Any] = {}
+    for f in fields(config):
+        value = getattr(config, f.name)
+        if is_dataclass(value):
+            out.update(flatten(value, f"{prefix}{f.name}."))
+        else:
+            out[prefix + f.name] = value
+    return out
+
+
+def differences(saved: TrainConfig, given: TrainConfig) -> str:
+    """The fields in which two configs differ, as ``name (saved a, given b), ...``; empty when equal."""
+    a, b = flatten(saved), flatten(given)
+    return ", ".join(f"{k} (saved {a[k]!r}, given {b[k]!r})" for k in a if a[k] != b[k])
+
+
+def _build(cls: type, data: Any, prefix: str, source: str) -> Any:
+    """An instance of dataclass `cls` from nested dicts, with every key and type checked."""
+    where = prefix.rstrip(".") or "the config"
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} in {source} must be a table of fields, got {data!r}")
+    by_name = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(by_name))
+    if unknown:
+        raise ConfigError(f"unknown config key(s) {', '.join(prefix + k for k in unknown)} in {source}; "
+                          "accepted: " + ", ".join(prefix + k for k in by_name))
+    kwargs = {}
+    for name, value in data.items():
+        default = _default(by_name[name])
+        kwargs[name] = _value(default, value, prefix + name, source)
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        if not prefix:
+            raise
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _value(default: Any, value: Any, name: str, source: str) -> Any:
+    """`value` converted to the type of `default`, or a ConfigError naming the field."""
+    if is_dataclass(default):
+        return value if isinstance(value, type(default)) else _build(type(default), value, name + ".", source)
+    if isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{name} must be a list, got {value!r}")
+        element = type(default[0]) if default else None
+        return tuple(_scalar(element, v, name) if element else v for v in value)
+    return _scalar(type(default), value, name)
+
+
+def _scalar(kind: type, value: Any, name: str) -> Any:
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if not isinstance(value, kind) or (kind in (int, float) and isinstance(value, bool)):
+        raise ConfigError(f"{name} must be of type {kind.__name__}, got {value!r}")
+    return value
+
+
+def config_from_dict(data: dict[str, Any], source: str = "the config") -> TrainConfig:
+    """A validated TrainConfig from nested dicts (a config file, ``config.json``)."""
+    return _build(TrainConfig, data, "", source)
+
+
 def load_config_file(path: str | Path) -> dict[str, Any]:
-    """Read a TOML or JSON config file into a dict of fields; unknown keys are an error."""
+    """Read a TOML or JSON config file into nested dicts of fields; unknown keys are an error."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} does not exist")
@@ -155,21 +286,33 @@ def load_config_file(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"config file {str(path)!r} is not valid: {exc}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"config file {str(path)!r} must hold a table of fields")
-    check_keys(data, TrainConfig, source=str(path))
+    config_from_dict(data, source=str(path))  # checks keys, types and values now, naming the file
     return data
 
 
-def check_keys(data: dict[str, Any], cls: type, source: str) -> None:
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ConfigError(f"unknown config key(s) {', '.join(unknown)} in {source}; accepted: "
-                          + ", ".join(sorted(known)))
+def merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+    """Nested dicts `base` with the values of `update` put in, table by table."""
+    out = dict(base)
+    for key, value in update.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def make_config(file_values: dict[str, Any] | None = None, **overrides: Any) -> TrainConfig:
-    """Build a validated config from file values, overridden by the flags that were given."""
+    """A validated config from nested file values, overridden by the flags that were given.
+
+    Flags may name nested fields with dotted names (``**{"planar.box_mass": 15.0}``); None means not given.
+    """
     values = dict(file_values or {})
-    values.update({k: v for k, v in overrides.items() if v is not None})
-    check_keys(values, TrainConfig, source="flags")
-    return TrainConfig(**values)
+    for name, value in overrides.items():
+        if value is None:
+            continue
+        *tables, leaf = name.split(".")
+        nested: dict[str, Any] = {leaf: value}
+        for table in reversed(tables):
+            nested = {table: nested}
+        values = merge(values, nested)
+    return config_from_dict(values, source="flags")

@@ -2,7 +2,9 @@
 
 `sqkf evaluate RUN_DIR` loads ``RUN_DIR/qtables.npz`` (checked against the world's spec), plays
 rounds with no exploration, with the greedy policy and with the paper's threshold-keep policy, and prints
-success rate and steps for both.
+success rate and steps for both. Both policies play the same layouts, the first `rounds` of the
+evaluation stream ``LayoutStream(task, seed, "evaluation")``, which is disjoint from every training stream:
+its layouts never occur in training.
 """
 
 from __future__ import annotations
@@ -27,9 +29,9 @@ class Rollout:
     success: bool
 
 
-def play_round(world: Any, policy: Any, rng: np.random.Generator) -> Rollout:
-    """One round of `policy` (greedy or threshold-keep) in `world`."""
-    state = world.reset(rng)
+def play_round(world: Any, policy: Any, rng: np.random.Generator, layout: Any = None) -> Rollout:
+    """One round of `policy` (greedy or threshold-keep) in `world`, from `layout` (drawn from `rng` if None)."""
+    state = world.reset(rng, layout)
     poses = [tuple(world.box_pose)]
     actions: list[tuple[int, ...]] = []
     rewards: list[float] = []
@@ -52,11 +54,13 @@ def evaluate(qtables: str | Path, rounds: int = 200, seed: int = 10_000, thresho
              config: Any = None) -> dict[str, dict[str, float]]:
     """Success rate and mean steps of the greedy and the threshold-keep policy over `rounds` rounds.
 
-    The evaluation seed differs from training seeds by default, so the layouts are new to the learner.
+    The layouts come from the evaluation stream of `seed`, which no training run draws from; the world's
+    own noise from ``numpy.random.default_rng(seed)``.
     """
-    from analysis.config import TrainConfig
+    from analysis.config import TrainConfig, config_from_dict
     from analysis.factory import build_world
     from sqkf import GreedyPolicy, ThresholdKeepPolicy
+    from tasks.layout import LayoutStream
 
     path = Path(qtables)
     if path.is_dir():
@@ -71,13 +75,14 @@ def evaluate(qtables: str | Path, rounds: int = 200, seed: int = 10_000, thresho
         from sqkf import load_q_tables
 
         saved = load_q_tables(path).header.get("metadata", {}).get("config")
-        config = TrainConfig(**saved) if isinstance(saved, dict) else TrainConfig()
+        config = config_from_dict(saved, source=str(path)) if isinstance(saved, dict) else TrainConfig()
     world = build_world(config)
     greedy = GreedyPolicy.from_file(str(path), world.spec)
+    layouts = LayoutStream(config.task, seed, "evaluation").take(rounds)
     out = {}
     for name, policy in (("greedy", greedy), ("threshold_keep", ThresholdKeepPolicy(greedy, threshold))):
         rng = np.random.default_rng(seed)
-        results = [play_round(world, policy, rng) for _ in range(rounds)]
+        results = [play_round(world, policy, rng, layout) for layout in layouts]
         out[name] = {"success_rate": float(np.mean([r.success for r in results])),
                      "mean_steps": float(np.mean([len(r.actions) for r in results])),
                      "action_changes_per_round": float(np.mean(

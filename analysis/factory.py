@@ -12,15 +12,11 @@ from tasks.interface import DecisionWorld
 
 
 def build_world(config: TrainConfig) -> DecisionWorld:
+    """The world of `config.world`, built from the config's task definition and world settings."""
     if config.world == "planar":
-        from tasks.box_task import BoxPushingTask
-        from tasks.planar import PlanarConfig, PlanarWorld
-        from tasks.reward import RewardWeights
+        from tasks.planar import PlanarWorld
 
-        task = BoxPushingTask(reward_weights=RewardWeights(time=config.reward_time, stall=config.reward_stall))
-        return PlanarWorld(task=task, config=PlanarConfig(reward_noise_drift=config.reward_noise_drift,
-                                               reward_noise_std=config.reward_noise_std,
-                                               action_noise_probability=config.action_noise))
+        return PlanarWorld(task=config.task, config=config.planar)
     raise AssertionError(f"TrainConfig validated an unknown world {config.world!r}")  # pragma: no cover
 
 

@@ -2,16 +2,18 @@
 
 A run directory holds::
 
-    config.json        the validated TrainConfig
+    config.json        the validated TrainConfig, whole and nested (run, task definition, planar world)
     checkpoint.npz     learner state, generator state, metrics so far (atomic; resumable)
     metrics.csv        one row per round: steps, success, return, conflicts, filter_error
     qtables.npz        the learned Q-tables with their metadata (sqkf.save_q_tables)
     trace.npz          the last decision steps: global reward, estimated and difference rewards
     learning_curve.png, filter_trace.png, summary.json
 
-Determinism: the run draws everything from one ``numpy.random.Generator(PCG64(seed))``. Checkpoints sit on
-round boundaries and hold the generator's state, so a resumed run replays exactly what the uninterrupted run
-would have done.
+Determinism and paired seeds: the run draws its robot order, exploration and noise from
+``numpy.random.default_rng(seed)``, and its layouts from their own stream,
+:class:`tasks.layout.LayoutStream` ``(config.task, seed)``, so every learner with seed k meets the same
+layouts in the same order. Checkpoints sit on round boundaries and hold both generators' states, so a
+resumed run replays exactly what the uninterrupted run would have done.
 """
 
 from __future__ import annotations
@@ -29,10 +31,11 @@ from typing import Any
 import numpy as np
 
 from analysis.checkpoint import flat, load_checkpoint, save_checkpoint
-from analysis.config import TrainConfig
+from analysis.config import TrainConfig, config_from_dict, differences
 from analysis.factory import build_learner, build_world
 from sqkf.atomic import atomic_open, atomic_write_text
 from sqkf.errors import ConfigError
+from tasks.layout import LayoutStream
 
 METRICS = ("steps", "success", "return", "conflicts", "filter_error")
 """Per-round metrics. filter_error is the mean |r_i - d_i| over the round's steps and robots, where r_i is
@@ -111,9 +114,11 @@ def load_run_config(run_dir: str | Path, action: str = "resume") -> TrainConfig:
     if not path.is_file():
         raise ConfigError(f"cannot {action} {str(run_dir)!r}: it holds no {CONFIG}, so it is not a run directory")
     try:
-        return TrainConfig(**json.loads(path.read_text()))
-    except (json.JSONDecodeError, TypeError) as exc:
+        return config_from_dict(json.loads(path.read_text()), source=str(path))
+    except json.JSONDecodeError as exc:
         raise ConfigError(f"cannot {action} {str(run_dir)!r}: {CONFIG} is invalid ({exc})") from None
+    except ConfigError as exc:
+        raise ConfigError(f"cannot {action} {str(run_dir)!r}: {exc}") from None
 
 
 def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True,
@@ -121,13 +126,14 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
     """Train `config.learner` in `config.world` for `config.rounds` rounds, writing into `run_dir`.
 
     Args:
-        resume: Continue from `run_dir`'s checkpoint. Its saved config must equal `config`.
+        resume: Continue from `run_dir`'s checkpoint. Its saved config must equal `config` in every field.
         progress: Show a progress bar on stderr.
         write_figures: Write the PNG figures at the end (off for large sweeps that plot their own).
     """
     run_dir = Path(run_dir)
     world = build_world(config)
     rng = np.random.default_rng(config.seed)
+    layouts = LayoutStream(config.task, config.seed)
     learner = build_learner(config, world.spec, rng)
     n = world.spec.n_robots
     metrics = {name: np.zeros(config.rounds, dtype=np.int64 if name in ("steps", "success", "conflicts")
@@ -138,13 +144,15 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
     if resume:
         saved = load_run_config(run_dir)
         if saved != config:
-            diff = {k: (v, getattr(config, k)) for k, v in saved.to_dict().items() if getattr(config, k) != v}
-            raise ConfigError(f"cannot resume {str(run_dir)!r}: its config differs in "
-                              + ", ".join(f"{k} (saved {a!r}, given {b!r})" for k, (a, b) in diff.items()))
+            raise ConfigError(f"cannot resume {str(run_dir)!r}: its config differs in {differences(saved, config)}")
         ckpt_path = run_dir / CHECKPOINT
         if ckpt_path.is_file():
             ckpt = load_checkpoint(ckpt_path)
+            if "layout_rng" not in ckpt or "rng" not in ckpt:
+                raise ConfigError(f"cannot resume {str(run_dir)!r}: its checkpoint holds no generator states "
+                                  "(rng, layout_rng); start a new run")
             rng.bit_generator.state = json.loads(ckpt["rng"])
+            layouts.rng.bit_generator.state = json.loads(ckpt["layout_rng"])
             learner.load_state_dict(flat(ckpt["learner"]))
             start_round = int(ckpt["round"])
             decision_steps = int(ckpt["decision_steps"])
@@ -159,6 +167,7 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
 
     def checkpoint(completed: int) -> None:
         tree = {"round": completed, "decision_steps": decision_steps, "rng": json.dumps(rng.bit_generator.state),
+                "layout_rng": json.dumps(layouts.rng.bit_generator.state),
                 "wall_time": wall_before + time.perf_counter() - t0, "learner": learner.state_dict(),
                 "metrics": {k: v[:completed] for k, v in metrics.items()}, "trace": trace.state()}
         save_checkpoint(run_dir / CHECKPOINT, tree)
@@ -173,7 +182,7 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
     conflicts_m, error_m = metrics["conflicts"], metrics["filter_error"]
     t0 = time.perf_counter()
     for rnd in range(start_round, config.rounds):
-        state = world.reset(rng)
+        state = world.reset(rng, layouts.next())
         conflicts = 0
         rewards: list[float] = []
         local: list[np.ndarray] = []  # the round's r_i and d_i, reduced once per round (cheaper than per step)

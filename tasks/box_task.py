@@ -93,8 +93,7 @@ class BoxPushingTask:
         robot_kinds: Kind of each robot, in the world's robot order. Robot 0 is the Pioneer 3-AT, which
             pushes harder; robots 1 and 2 are Pioneer 3-DX.
         max_decision_steps: Cap on decision steps per round; a round that reaches it is truncated.
-        stall_window: K, decision steps over which a stall is judged. 10 rather than fewer: with
-            48 of 120 joint actions standing still, a random policy would stall by chance with K = 5.
+        stall_window: K, decision steps over which a stall is judged (see :mod:`tasks.round_rules`).
         stall_distance: A stall is a box that moved less than this over the last K steps [m] ...
         stall_rotation: ... and turned less than this [rad].
         reward_weights: Weights of the global reward's terms.

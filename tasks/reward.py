@@ -38,8 +38,10 @@ class RewardWeights:
         time: w_time, penalty per decision step.
         stall: w_stall, penalty for the step on which a stall ends the round. With w_time = 0.1 and
             w_stall = 2, plain sequential Q-learning in the planar world reached the goal in about half the
-            rounds over 3,000 rounds, against a fifth with both at 0 (48 of the 120 conflict-free joint
-            actions leave the box still and earn g = 0 otherwise).
+            rounds over 3,000 rounds, against a fifth with both at 0. That was measured with the planar
+            world's earlier defaults (a 15 kg box, 70 N and 50 N pushes), under which 48 of the 120
+            conflict-free joint actions left the box still and earned g = 0 otherwise; with the defaults
+            calibrated to the MuJoCo models 8 of 120 do.
     """
 
     progress: float = 3.0

@@ -7,29 +7,35 @@ from dataclasses import dataclass
 
 from models.specs import BOX, PUSH
 from sqkf.errors import ConfigError
+from tasks.planar.physics import SUPPORTS
 
 
 @dataclass(frozen=True)
 class PlanarConfig:
-    """Physics, noise and stall settings of :class:`~tasks.planar.world.PlanarWorld`.
+    """Physics and noise settings of :class:`~tasks.planar.world.PlanarWorld`.
 
-    With the defaults, friction holds F_max = 0.5 · 15 kg · 9.81 m/s² = 73.6 N and τ_max = 28.5 N·m
-    (ρ̄ = 0.387 m). Per 1 s decision step (measured in ``tests/tasks/test_planar.py``):
+    The box's mass and friction default to the MuJoCo box model's (``models.specs.BOX``: 12 kg, μ = 0.4) and
+    each robot kind's push to the push measured on the MuJoCo models (``models.specs.PUSH``: 78.3 N for the
+    3-AT, 32.2 N for the 3-DX), read from there rather than copied. With these defaults friction holds
+    F_max = 0.4 · 12 kg · 9.81 m/s² = 47.1 N and, on the box's four corner contacts, τ_max = 34.0 N·m
+    (ρ̄ = 0.721 m, the half diagonal). Per 1 s decision step from rest (measured with
+    ``python -m analysis.tools.world_agreement``, whose table compares each case with the MuJoCo world):
 
-    - one robot alone barely moves the box: a Pioneer 3-DX (50 N) not at all, a Pioneer 3-AT (70 N) not
-      from a short face and 6 cm (turning 7°) from an off-centre long-face location;
-    - two robots move it well: the two 3-DX on one long face 0.14 m, the 3-AT with a 3-DX 0.26 m;
-    - all three up to 0.31 m.
+    - a Pioneer 3-DX alone does not move the box; the 3-AT alone does: 0.27 m from a short face, 0.30 m
+      (turning 10°) from an off-centre long-face location;
+    - the two 3-DX on one long face move it 0.15 m, the 3-AT with a 3-DX 0.32–0.54 m;
+    - all three up to 0.58 m.
 
-    48 of the 120 conflict-free joint actions leave the box still (pushes that cancel). The push forces
-    are traction estimates (wheel friction ≈ 0.6 times the weight on the driven wheels: 12 kg on four
-    driven wheels for the 3-AT, most of 9 kg on two for the 3-DX), not measured values.
+    8 of the 120 conflict-free joint actions leave the box still (pushes that cancel).
 
     Attributes:
         push_force_p3at: Push of a Pioneer 3-AT along the face normal [N].
         push_force_p3dx: Push of a Pioneer 3-DX along the face normal [N].
         box_mass: Box mass m [kg].
         box_friction: Coulomb coefficient μ between box and floor.
+        box_support: How the floor's pressure spreads under the box, which sets its friction moment
+            (:func:`~tasks.planar.physics.friction_limits`): "corners" (the default, as the MuJoCo box rests
+            on its four corner contacts) or "uniform".
         sliding_speed: v_ref, box sliding speed per unit of load in excess of the limit surface [m/s].
         step_duration: Duration of one decision step [s].
         substeps: Sub-steps per decision step for contact detection near obstacles and walls.
@@ -49,6 +55,7 @@ class PlanarConfig:
     push_force_p3dx: float = PUSH.push_force_3dx
     box_mass: float = BOX.mass
     box_friction: float = BOX.friction[0]
+    box_support: str = "corners"
     sliding_speed: float = 0.4
     step_duration: float = 1.0
     substeps: int = 8
@@ -75,6 +82,8 @@ class PlanarConfig:
             raise ConfigError(
                 f"action_noise_probability must lie in [0, 1], got {self.action_noise_probability!r}"
             )
+        if self.box_support not in SUPPORTS:
+            raise ConfigError(f"box_support must be one of {SUPPORTS}, got {self.box_support!r}")
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
             raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
 

@@ -1,8 +1,10 @@
 """Quasi-static planar box sliding: the ellipsoidal limit surface, closed-form motion and contact tests.
 
-**Friction.** The box rests on the floor with uniform pressure and Coulomb friction μ. The largest friction
-force it can hold is F_max = μ·m·g [N]; the largest friction moment about its centre is
-τ_max = μ·m·g·ρ̄ [N·m], where ρ̄ is the mean distance of the support area from the centre [m].
+**Friction.** The box rests on the floor with Coulomb friction μ. The largest friction force it can hold is
+F_max = μ·m·g [N]; the largest friction moment about its centre is τ_max = μ·m·g·ρ̄ [N·m], where ρ̄ is the
+mean distance of the supporting pressure from the centre [m]: the half diagonal when the box rests on its
+four bottom corners (``"corners"``, how MuJoCo's box–plane contact supports the MuJoCo world's box: four
+contact points), or the mean distance of the footprint's points for a uniform pressure (``"uniform"``).
 
 **Limit surface.** The pushers' net force F (box frame) and moment τ about the box centre form the load
 L = sqrt((|F|/F_max)² + (τ/τ_max)²). Inside the ellipsoid (L ≤ 1) friction holds the box still. Beyond it
@@ -35,11 +37,27 @@ def mean_support_radius(half_length: float, half_width: float) -> float:
     return (d + b * b / (2 * a) * math.log((a + d) / b) + a * a / (2 * b) * math.log((b + d) / a)) / 3.0
 
 
-def friction_limits(mass: float, friction: float, half_length: float,
-                    half_width: float) -> tuple[float, float]:
-    """(F_max [N], τ_max [N·m]) of a box of `mass` [kg] on a floor with Coulomb coefficient `friction`."""
+#: Pressure distributions under the box that :func:`friction_limits` accepts.
+SUPPORTS = ("corners", "uniform")
+
+
+def friction_limits(mass: float, friction: float, half_length: float, half_width: float,
+                    support: str = "corners") -> tuple[float, float]:
+    """(F_max [N], τ_max [N·m]) of a box of `mass` [kg] on a floor with Coulomb coefficient `friction`.
+
+    Args:
+        mass: Box mass [kg].
+        friction: Coulomb coefficient μ.
+        half_length: Half the box's extent along its x axis [m].
+        half_width: Half the box's extent along its y axis [m].
+        support: "corners" (ρ̄ = the half diagonal) or "uniform" (ρ̄ = :func:`mean_support_radius`).
+    """
     f_max = friction * mass * GRAVITY
-    return f_max, f_max * mean_support_radius(half_length, half_width)
+    if support == "corners":
+        return f_max, f_max * math.hypot(half_length, half_width)
+    if support == "uniform":
+        return f_max, f_max * mean_support_radius(half_length, half_width)
+    raise ValueError(f"unknown support {support!r}; accepted: {', '.join(SUPPORTS)}")
 
 
 def body_twist(fx: float, fy: float, tau: float, f_max: float, tau_max: float,

@@ -119,8 +119,8 @@ class PlanarWorld(DecisionWorld):
         self._half_length, self._half_width = task.half_extents  # [m]
         self._box_radius = task.box_radius
         self._half_arena = task.arena_size / 2
-        self._f_max, self._tau_max = physics.friction_limits(cfg.box_mass, cfg.box_friction,
-                                                             self._half_length, self._half_width)
+        self._f_max, self._tau_max = physics.friction_limits(cfg.box_mass, cfg.box_friction, self._half_length,
+                                                             self._half_width, cfg.box_support)
         # Box-frame wrench (fx [N], fy [N], τ [N·m]) of robot i at location a: _wrench[i][a].
         self._wrench = tuple(
             tuple((f * loc.normal[0], f * loc.normal[1], f * loc.torque_arm)

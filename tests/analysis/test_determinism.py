@@ -29,7 +29,7 @@ def test_same_seed_two_fresh_processes_bit_identical(tmp_path):
     runs = [tmp_path / "a", tmp_path / "b"]
     for run in runs:
         proc = sqkf("train", "--rounds", "150", "--seed", "7", "--run-dir", str(run), "--no-progress",
-                    "--reward-noise-std", "0.05", "--action-noise", "0.05", cwd=tmp_path)
+                    "--planar.reward-noise-std", "0.05", "--planar.action-noise-probability", "0.05", cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
     _assert_same_run(*runs)
     other = tmp_path / "c"

@@ -111,7 +111,7 @@ def test_pushes_follow_the_measured_forces_against_the_box_friction():
     assert moved(("p3at",), (0,)) > 0.2
     assert moved(("p3dx", "p3dx"), (1, 2)) > 0.12
     assert moved(("p3dx", "p3dx"), (0, 3)) == 0.0  # opposite pushes cancel
-    assert moved(("p3at", "p3dx"), (0, 3)) == 0.0  # 77 - 32 N is below the sliding force
+    assert moved(("p3at", "p3dx"), (0, 3)) == 0.0  # the 3-AT less a 3-DX is below the sliding force
     assert moved(("p3at", "p3dx", "p3dx"), (0, 1, 2)) > 0.4
 
 
@@ -283,23 +283,25 @@ def test_stall_truncates():
 
 def test_stall_penalty_and_its_difference_rewards():
     # With a stall penalty, the stalling step carries it; a robot whose removal would have moved the box
-    # (and so avoided the stall) gets the penalty in its difference reward.
+    # (and so avoided the stall) gets the penalty in its difference reward. (1, 2, 4): the two 3-DX on the
+    # right face push +y, the one at 4 holds them back (net 32 N, below the sliding force).
     world = _world_at((0.0, 0.0, 0.0), task=THREE_DX)
     window = world.task.stall_window
     for _ in range(window - 1):
-        result = world.step((0, 1, 5))
+        result = world.step((1, 2, 4))
         assert result.reward == pytest.approx(-0.1)
-    result = world.step((0, 1, 5))
+    result = world.step((1, 2, 4))
     assert result.info["stalled"]
     assert result.info["reward_terms"]["stall"] == -2.0
     assert result.reward == pytest.approx(-2.1)
-    # Without robot 1 the rear push and robot 2's side push together slide the box.
+    # Without robot 2 the two pushes on the right face slide the box.
     diffs = result.info["difference_rewards"]
     free = PlanarWorld(BoxPushingTask(obstacle_count_range=(0, 0), robot_kinds=("p3dx",) * 2))
     free.reset_to(Layout((0.0, 0.0, 0.0), (3.5, 3.5), ()), _rng())
-    without_1 = free.step((0, 5))
-    assert without_1.info["box_pose"][0] > 0.0
-    assert diffs[1] == pytest.approx(result.reward - without_1.reward)
+    without_2 = free.step((1, 2))
+    assert without_2.info["box_pose"][1] > 0.1
+    assert diffs[2] == pytest.approx(result.reward - without_2.reward)
+    assert diffs[0] == pytest.approx(0.0)  # without robot 0 the box stays still: stalled as well
 
 
 def test_layouts_respect_the_task():
@@ -379,6 +381,46 @@ def test_documented_defaults_match_the_code():
     assert f"{lo}–{hi} obstacles (bins and crates" in doc
     assert f"{footprint_radius('bin'):g} m for a bin, {footprint_radius('crate'):.2f} m for" in doc
     assert f"{task.arena_size:g} m × {task.arena_size:g} m walls" in doc
+
+
+def test_planar_config_docstring_quotes_the_current_numbers():
+    # The docstring quotes models.specs and measured motions: it must follow them when they change.
+    doc = " ".join(PlanarConfig.__doc__.split())
+    config = PlanarConfig()
+    f_max, tau_max = physics.friction_limits(config.box_mass, config.box_friction, 0.6, 0.4, config.box_support)
+    assert f"{BOX.mass:g} kg, μ = {BOX.friction[0]:g}" in doc
+    assert f"{PUSH.push_force_3at:.1f} N for the 3-AT, {PUSH.push_force_3dx:.1f} N for the 3-DX" in doc
+    assert f"= {f_max:.1f} N" in doc and f"τ_max = {tau_max:.1f} N·m" in doc
+
+    def moved(kinds, actions):
+        world = _world_at((0.0, 0.0, 0.0), task=BoxPushingTask(obstacle_count_range=(0, 0), robot_kinds=kinds))
+        x, y, yaw = world.step(actions).info["box_pose"]
+        return math.hypot(x, y), math.degrees(yaw)
+
+    assert f"{moved(('p3at',), (0,))[0]:.2f} m from a short face" in doc
+    distance, turn = moved(("p3at",), (2,))
+    assert f"{distance:.2f} m (turning {turn:.0f}°)" in doc
+    assert f"on one long face move it {moved(('p3dx', 'p3dx'), (1, 2))[0]:.2f} m" in doc
+    pairs = [moved(("p3at", "p3dx"), a)[0] for a in itertools.permutations(range(6), 2)]
+    assert f"the 3-AT with a 3-DX {min(d for d in pairs if d > 0.2):.2f}–{max(pairs):.2f} m" in doc
+    world = PlanarWorld(NO_OBSTACLES)
+    still, farthest = 0, 0.0
+    for actions in JOINT_ACTIONS:
+        world.reset_to(Layout((0.0, 0.0, 0.0), (3.5, 3.5), ()), _rng())
+        x, y, yaw = world.step(actions).info["box_pose"]
+        still += x == y == yaw == 0.0
+        farthest = max(farthest, math.hypot(x, y))
+    assert f"all three up to {farthest:.2f} m" in doc
+    assert f"{still} of the 120 conflict-free joint actions leave the box still" in doc
+
+
+def test_corner_support_sets_the_friction_moment():
+    f_max, tau_max = physics.friction_limits(12.0, 0.4, 0.6, 0.4, "corners")
+    assert f_max == pytest.approx(0.4 * 12.0 * 9.81)
+    assert tau_max == pytest.approx(f_max * math.hypot(0.6, 0.4))
+    assert physics.friction_limits(12.0, 0.4, 0.6, 0.4, "uniform")[1] == pytest.approx(f_max * 0.387, abs=0.1)
+    with pytest.raises(ConfigError, match=r"box_support must be one of \('corners', 'uniform'\), got 'sand'"):
+        PlanarConfig(box_support="sand")
 
 
 def test_every_exported_name_resolves():
