@@ -207,10 +207,11 @@ class SensorSuite:
 
     def restart_estimates(self, physics) -> None:
         """Restart each robot's dead reckoning from its start pose, as surveyed: the true pose plus the noise
-        preset's initial pose error (drawn from the ``odometry`` stream), and the slip statistics."""
+        preset's initial pose error (drawn from the ``odometry`` stream; none with ground-truth localization),
+        and the slip statistics."""
         data = physics.data.ptr
         noise = self.config.noise
-        rng = self._streams.get("odometry")
+        rng = self._streams.get("odometry") if self.config.localization != "ground_truth" else None
         for i, rb in enumerate(self.robots):
             left, right = rb.side_weights @ data.qpos[rb.wheel_qpos_adr]
             pose = rb.true_pose(physics)
