@@ -310,8 +310,8 @@ class Pioneer3AT:
     wheel_kv: float = p(
         20.0,
         "N m s/rad",
-        "chosen: stands in for the firmware's speed PID; a skid turn loads each wheel with about 1.8 N m of "
-        "scrub, which at 5 left 0.37 rad/s of speed error; stable with implicitfast",
+        "chosen: stands in for the firmware's speed PID; a skid turn loads each wheel with about 1.5 N m of "
+        "scrub, which at 5 left 0.29 rad/s of speed error; stable with implicitfast",
         "velocity actuator gain",
     )
     wheel_damping: float = p(0.01, "N m s/rad", "chosen: bearing and gearbox drag", "wheel joint damping")
