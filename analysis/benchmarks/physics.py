@@ -15,7 +15,7 @@ import time
 import mujoco
 import numpy as np
 
-from models import calibrate
+from analysis.tools import model_calibration as calibrate
 from models.compose import Placement, compose
 
 OPTION_NAMES = {
