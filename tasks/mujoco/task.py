@@ -10,7 +10,10 @@ Action (per robot)     (2,) wheel velocity commands [rad/s]: 3-DX (left, right);
                        Anything but one finite (2,) command per robot raises ``actions.ActionError`` before
                        the physics advances.
 Observation            per robot, see ``entities.RobotObservables``; the ground-truth ``privileged_*``
-                       observables are off unless ``config.privileged_observations``.
+                       observables are off unless ``config.privileged_observations``. dm_control's
+                       observable options are honoured where they can be and rejected otherwise
+                       (``entities.observables``); the laser's and sonar's update intervals are their
+                       scan periods.
 Reward (per robot)     the team's progress: decrease of the box-centre distance to the goal this step [m].
 Discount               1; 0 on the step the box reaches the goal.
 Start state            the next layout of ``tasks.layout`` (box pose, goal, obstacles; the planar world's

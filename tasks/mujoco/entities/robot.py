@@ -287,7 +287,7 @@ class Pioneer3DX(Robot):
     WHEELS = ("left_wheel", "right_wheel")
     LEFT = ("left_wheel",)
     RIGHT = ("right_wheel",)
-    N_SONAR = 8
+    N_SONAR = len(model_specs.PIONEER3DX.sonar)
 
 
 class Pioneer3AT(Robot):
@@ -299,7 +299,7 @@ class Pioneer3AT(Robot):
     WHEELS = ("front_left_wheel", "rear_left_wheel", "front_right_wheel", "rear_right_wheel")
     LEFT = ("front_left_wheel", "rear_left_wheel")
     RIGHT = ("front_right_wheel", "rear_right_wheel")
-    N_SONAR = 16
+    N_SONAR = len(model_specs.PIONEER3AT.sonar)
 
     @property
     def track_width(self) -> float:

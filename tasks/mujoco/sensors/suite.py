@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from models import specs as model_specs
 from sqkf.errors import ConfigError
 from tasks.mujoco.sensors import calibration, ranging
 from tasks.mujoco.sensors.comms import CommunicationChannel
@@ -36,8 +37,8 @@ from tasks.mujoco.sensors.slip import TeamSlipGauge, WheelSlipGauge, slip_into
 
 __all__ = ["SensorSuite", "sense_team", "MESSAGE_SONAR"]
 
-#: Sonar readings in a message: the 3-AT's ring; the 3-DX's 8 are padded with max range.
-MESSAGE_SONAR = 16
+#: Sonar readings in a message: the largest ring (the 3-AT's 16); a smaller ring is padded with max range.
+MESSAGE_SONAR = max(len(model_specs.PIONEER3DX.sonar), len(model_specs.PIONEER3AT.sonar))
 
 
 class SensorSuite:
