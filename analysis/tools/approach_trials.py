@@ -166,7 +166,7 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
         summary.touched_wall += int(monitor.wall.sum())
         if progress:
             print(f"trial {k}: from {current} to {targets} order {order}: docked {report.docked} "
-                  f"times {[round(x, 1) for x in report.approach_time]} waves {report.waves} "
+                  f"times {[round(x, 1) for x in report.approach_time]} launches {report.launches} "
                   f"box {monitor.box.tolist()} peer {monitor.peer.tolist()} obstacle {monitor.obstacle.tolist()}",
                   file=sys.stderr)
     summary.wall_time = time.perf_counter() - start

@@ -14,12 +14,13 @@ A moving robot's manoeuvre has three parts:
    the face's distance and direction (``docking``); its swept footprint along this leg was checked against
    the docked peers beside it and the obstacles.
 
-**Order (priority rule).** Moving robots never cross: they travel in *waves*. At each wave the remaining
-movers, in the team's decision order, plan with every other robot where it stands; a robot joins the wave if
-it has a plan and its path keeps ``pair_margin`` beyond the two discs from every path already in the wave.
-The wave runs until all its members have docked; then the next wave is formed. If no remaining mover has a
-plan (two robots swapping faces block each other's targets), the first one's blocker moves out of the way to
-the reachable place nearest it that is clear of the first one's path and of every mover's target, then
+**Order (priority rule).** Moving robots never cross. A waiting robot starts only when its whole route,
+docking leg included, keeps ``pair_margin`` beyond the two discs from what every moving robot still has to
+drive (its pose and the ends of its remaining legs); it plans with every other robot where it stands, so it
+also avoids the docked and the waiting ones. The waiting robots are tried in the team's decision order after
+the undocking, whenever a robot arrives, and every ``admit_every`` control steps. If nobody moves and nobody
+can start (robots swapping faces block each other's targets), a robot that blocks another's route moves out
+of the way, to the reachable place nearest it that is clear of that route and of every mover's target, and
 plans again later. Robots that keep their location do not move.
 """
 
@@ -31,10 +32,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sqkf.errors import ConfigError
-from tasks.mujoco.control.docking import LaserMount, fit_face
+from tasks.mujoco.control.docking import LaserMount, dock_target, face_ends, fit_face
 from tasks.mujoco.control.geometry import Footprint, Scene, rectangle
 from tasks.mujoco.control.maneuvers import Leg, MotionLimits, Turn, wrap
-from tasks.mujoco.control.planner import GridPlanner, polyline_distance
+from tasks.mujoco.control.planner import GridPlanner, points_polyline_distance, polyline_distance
 
 __all__ = ["ApproachConfig", "RobotPlan", "TeamApproach", "approach_point"]
 
@@ -57,6 +58,9 @@ class ApproachConfig:
         resolution: Cell size of the path search [m].
         laser_docking: Fix the face with the laser while docking.
         timeout: A robot that has not docked this long after the step began gives up [s].
+        lateral_fix_until: The laser corrects the sideways place only while more than this is left of the
+            docking leg [m].
+        admit_every: Control steps between attempts to start a waiting robot (also whenever one arrives).
     """
 
     approach_distances: tuple[float, ...] = (0.6, 0.45, 0.3, 0.2)
@@ -65,11 +69,13 @@ class ApproachConfig:
     pair_margin: float = 0.15
     dock_margin: float = 0.03
     max_undock: float = 1.2
-    dock_speed: float = 0.1
+    dock_speed: float = 0.15
     motion: MotionLimits = field(default_factory=MotionLimits)
     resolution: float = 0.05
     laser_docking: bool = True
     timeout: float = 120.0
+    lateral_fix_until: float = 0.25
+    admit_every: int = 5
 
     def __post_init__(self) -> None:
         if not self.approach_distances or not all(
@@ -77,10 +83,12 @@ class ApproachConfig:
             raise ConfigError(f"approach_distances must be a non-empty tuple of numbers > 0 [m], "
                               f"got {self.approach_distances!r}")
         for name in ("margin", "min_margin", "pair_margin", "dock_margin", "max_undock", "dock_speed",
-                     "resolution", "timeout"):
+                     "resolution", "timeout", "lateral_fix_until"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"ApproachConfig.{name} must be a finite number > 0, got {value!r}")
+        if not (isinstance(self.admit_every, int) and self.admit_every >= 1):
+            raise ConfigError(f"ApproachConfig.admit_every must be an integer >= 1, got {self.admit_every!r}")
 
 
 def approach_point(pushing_pose, distance: float) -> np.ndarray:
@@ -113,6 +121,7 @@ class _Mover:
     def __init__(self):
         self.queue: list = []
         self.dock: Leg | None = None
+        self.align: Turn | None = None  # the last turn onto the face, aimed by the laser
         self.state = "undock"  # undock, waiting, moving, parked, docked, failed
 
 
@@ -134,16 +143,17 @@ class TeamApproach:
         self.arena_half = float(arena_half)
         self.lasers = lasers
         self.standoff = float(standoff)
+        self.face_spans: dict = {}
         self.planner = GridPlanner(arena_half, self.config.resolution)
         self._movers: dict[int, _Mover] = {}
         self._order: list[int] = []
-        self._wave: list[int] = []
         self._undocking = False
-        self.waves = 0
+        self._steps = 0
+        self.launches = 0
 
     # --- set-up --------------------------------------------------------------------------------------------
 
-    def start(self, targets: dict[int, np.ndarray], order, box_rect, obstacles, views) -> None:
+    def start(self, targets: dict[int, np.ndarray], order, box_rect, obstacles, views, face_spans=None) -> None:
         """Begin the approach.
 
         Args:
@@ -152,14 +162,17 @@ class TeamApproach:
             box_rect: The box as an oriented rectangle (cx, cy, yaw, half_length, half_width) [m, rad].
             obstacles: (k, 3) discs (x, y, radius) [m] the robots know of.
             views: (n, n, 3) poses: row i holds what robot i believes of every robot's pose.
+            face_spans: Per moving robot, the (right, left) offsets of its face's ends from its contact point
+                along the face toward the robot's left [m] (``dock_target``); None: no sideways fix.
         """
+        self.face_spans = dict(face_spans or {})
         self.targets = {int(i): np.asarray(p, dtype=float) for i, p in targets.items()}
         self._order = [int(i) for i in order if int(i) in self.targets]
         self.box_rect = np.asarray(box_rect, dtype=float)
         self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
         self._movers = {i: _Mover() for i in self._order}
-        self._wave = []
-        self.waves = 0
+        self.launches = 0
+        self._steps = 0
         self._undocking = True
         for i in self._order:
             self._movers[i].queue = self._undock(i, views[i])
@@ -240,76 +253,93 @@ class TeamApproach:
                 return RobotPlan(path, target, approach)
         return None
 
-    def _maneuvers(self, plan: RobotPlan, mover: _Mover) -> list:
+    def _legs(self, path) -> list:
         lim = self.config.motion
         out: list = []
-        for a, b in zip(plan.path[:-1], plan.path[1:]):
-            if np.linalg.norm(b - a) > 0.01:
-                out += [Turn(math.atan2(b[1] - a[1], b[0] - a[0]), lim), Leg(a, b, lim)]
-        mover.dock = Leg(plan.approach, plan.target[:2], lim, speed=self.config.dock_speed)
-        return out + [Turn(plan.target[2], lim), mover.dock]
+        path = [p for k, p in enumerate(path) if k == 0 or np.linalg.norm(p - path[k - 1]) > 0.01]
+        for k in range(len(path) - 1):
+            a, b = path[k], path[k + 1]
+            exit_speed = 0.0
+            if k + 2 < len(path):  # a gentle corner ahead: hand over without stopping
+                turn = abs(wrap(math.atan2(*(path[k + 2] - b)[::-1]) - math.atan2(*(b - a)[::-1])))
+                if turn < math.radians(25.0):
+                    exit_speed = lim.speed * math.cos(turn)
+            out.append(Leg(a, b, lim, exit_speed=exit_speed))  # a leg turns in place first where needed
+        return out
 
-    def _form_wave(self, views) -> None:
+    def _launch(self, i: int, plan: RobotPlan) -> None:
+        mover = self._movers[i]
+        mover.dock = Leg(plan.approach, plan.target[:2], self.config.motion, speed=self.config.dock_speed)
+        mover.align = Turn(plan.target[2], self.config.motion)
+        mover.queue = self._legs(plan.path) + [Turn(plan.target[2], self.config.motion), mover.dock, mover.align]
+        mover.state = "moving"
+        self.launches += 1
+
+    def _remaining_route(self, j: int, view) -> np.ndarray:
+        """Where moving robot j will still go, as robot-of-``view`` sees it: its pose, then its legs' ends."""
+        ends = [m.end for m in self._movers[j].queue if isinstance(m, Leg)]
+        return np.vstack([np.asarray(view[j][:2], dtype=float)] + ends)
+
+    def _admit(self, views) -> None:
+        """Start every waiting robot, in priority order, whose plan keeps clear of the moving robots' routes;
+        break a deadlock when nobody moves and nobody can start."""
         cfg = self.config
-        remaining = [i for i in self._order if self._movers[i].state in ("undock", "waiting", "parked")]
-        wave: list[tuple[int, RobotPlan]] = []
-        for i in remaining:
+        waiting = [i for i in self._order if self._movers[i].state in ("undock", "waiting", "parked")]
+        for i in waiting:
+            moving = [j for j in self._order if self._movers[j].state == "moving"]
             plan = self.plan(i, views[i])
             if plan is None:
                 continue
             r = self.footprints[i].radius
-            if all(polyline_distance(plan.corridor, p.corridor) >= r + self.footprints[j].radius + cfg.pair_margin
-                   for j, p in wave):
-                wave.append((i, plan))
-        if not wave and remaining:
-            if not self._park(remaining, views):
-                for i in remaining:
+            if all(polyline_distance(plan.corridor, self._remaining_route(j, views[i]))
+                   >= r + self.footprints[j].radius + cfg.pair_margin for j in moving):
+                self._launch(i, plan)
+        if waiting and not any(self._movers[j].state == "moving" for j in self._order):
+            if not self._park([i for i in waiting if self._movers[i].state != "moving"], views):
+                for i in waiting:
                     self._movers[i].state = "failed"
-            return
-        for i, plan in wave:
-            mover = self._movers[i]
-            mover.queue, mover.state = self._maneuvers(plan, mover), "moving"
-        self._wave = [i for i, _ in wave]
-        self.waves += 1
 
     def _park(self, remaining: list[int], views) -> bool:
-        """Move the first blocker of the first remaining robot out of its way; False if there is none."""
+        """Move a robot that blocks another out of its way; False if there is none to move."""
         cfg = self.config
-        first = remaining[0]
-        for blocker in remaining[1:]:
-            plan = self.plan(first, views[first], skip=(blocker,))
+        for first in remaining:
+            others = [k for k in remaining if k != first]
+            plan = self.plan(first, views[first], skip=others)
             if plan is None:
                 continue
-            view = views[blocker]
-            fp = self.footprints[blocker]
-            scene = self._scene(blocker, view)
-            costs, pred = self.planner.reachable(scene, view[blocker][:2], fp.radius + cfg.margin)
-            cells = self.planner.cells
-            ok = np.isfinite(costs)
-            keep_out = [(plan.corridor, self.footprints[first].radius)]
-            keep_out += [(np.array([approach_point(self.targets[k], cfg.approach_distances[0]),
-                                    self.targets[k][:2]]), self.footprints[k].radius)
-                         for k in remaining if k != blocker]
-            for line, radius in keep_out:
-                far = fp.radius + radius + cfg.pair_margin
-                near_line = np.array([polyline_distance(line, c) < far for c in cells[ok]])
-                idx = np.flatnonzero(ok)
-                ok[idx[near_line]] = False
-            if not ok.any():
-                continue
-            cell = int(np.flatnonzero(ok)[np.argmin(costs[ok])])
-            path = self.planner.path_to_cell(scene, view[blocker][:2], cell, pred, fp.radius + cfg.margin)
-            lim = cfg.motion
-            queue: list = []
-            for a, b in zip(path[:-1], path[1:]):
-                if np.linalg.norm(b - a) > 0.01:
-                    queue += [Turn(math.atan2(b[1] - a[1], b[0] - a[0]), lim), Leg(a, b, lim)]
-            mover = self._movers[blocker]
-            mover.queue, mover.state, mover.dock = queue, "moving", None
-            self._wave = [blocker]
-            self.waves += 1
-            return True
+            r = self.footprints[first].radius
+            blockers = [k for k in others
+                        if polyline_distance(plan.corridor, views[first][k][:2]) < r + self.footprints[k].radius
+                        + cfg.pair_margin]
+            for blocker in blockers:
+                if self._send_away(blocker, views[blocker], first, plan, remaining):
+                    return True
         return False
+
+    def _send_away(self, blocker: int, view, first: int, plan: RobotPlan, remaining: list[int]) -> bool:
+        """Drive ``blocker`` to the reachable place nearest it that keeps clear of ``plan``'s route and of
+        every remaining robot's target."""
+        cfg = self.config
+        fp = self.footprints[blocker]
+        scene = self._scene(blocker, view)
+        costs, pred = self.planner.reachable(scene, view[blocker][:2], fp.radius + cfg.margin)
+        cells = self.planner.cells
+        ok = np.isfinite(costs)
+        routes = [(plan.corridor, self.footprints[first].radius)]
+        routes += [(np.array([approach_point(self.targets[k], cfg.approach_distances[0]), self.targets[k][:2]]),
+                    self.footprints[k].radius) for k in remaining if k != blocker]
+        for line, radius in routes:
+            idx = np.flatnonzero(ok)
+            far = points_polyline_distance(cells[idx], line) >= fp.radius + radius + cfg.pair_margin
+            ok[idx[~far]] = False
+        if not ok.any():
+            return False
+        cell = int(np.flatnonzero(ok)[np.argmin(costs[ok])])
+        path = self.planner.path_to_cell(scene, view[blocker][:2], cell, pred, fp.radius + cfg.margin)
+        mover = self._movers[blocker]
+        mover.queue, mover.state, mover.dock = self._legs(path), "moving", None
+        self.launches += 1
+        return True
 
     # --- running -------------------------------------------------------------------------------------------
 
@@ -321,18 +351,19 @@ class TeamApproach:
             lasers: Per robot, its latest laser scan (n_beams,) [m], or None.
             fresh: Per robot, whether its scan is new this control step.
         """
+        self._steps += 1
         if self._undocking:
             if all(not self._movers[i].queue for i in self._order):
                 self._undocking = False
-                self._form_wave(views)
-        elif self._wave and all(not self._movers[i].queue for i in self._wave):
-            for i in self._wave:
-                mover = self._movers[i]
-                if mover.state == "moving":
+                self._admit(views)
+        else:
+            arrived = False
+            for mover in self._movers.values():
+                if mover.state == "moving" and not mover.queue:
                     mover.state = "docked" if mover.dock is not None else "parked"
-            self._wave = []
-            if not self.finished:
-                self._form_wave(views)
+                    arrived = True
+            if not self.finished and (arrived or self._steps % self.config.admit_every == 0):
+                self._admit(views)
         out = {}
         for i, mover in self._movers.items():
             if not mover.queue:
@@ -342,21 +373,35 @@ class TeamApproach:
             maneuver = mover.queue[0]
             if (maneuver is mover.dock and self.lasers is not None and self.config.laser_docking
                     and lasers is not None and fresh is not None and fresh[i]):
-                self._fix_dock(i, mover.dock, pose, lasers[i])
+                self._fix_dock(i, mover, pose, lasers[i])
             out[i] = maneuver.step(pose)
             if maneuver.done:
                 mover.queue.pop(0)
         return out
 
-    def _fix_dock(self, i: int, dock: Leg, pose, ranges) -> None:
-        """Re-aim the docking leg on the face the laser sees (where the fix agrees with the plan)."""
+    def _fix_dock(self, i: int, mover: _Mover, pose, ranges) -> None:
+        """Re-aim the docking leg and the last turn on the face the laser sees, where the fix agrees with the
+        plan. The sideways place is taken from a corner only while more than ``lateral_fix_until`` is left, so
+        that the robot has room to steer onto the new line and meets the face square."""
+        dock = mover.dock
         fix = fit_face(ranges, self.lasers[i])
         if fix is None or abs(fix.normal) > math.radians(15.0):
             return
-        direction = wrap(float(pose[2]) + fix.normal)
+        stand_off = self.footprints[i].front + self.standoff
+        span = self.face_spans.get(i)
+        early = dock.remaining(pose) > self.config.lateral_fix_until
+        ends = face_ends(ranges, self.lasers[i], fix) if span is not None and early else (None, None)
+        target, normal, left = dock_target(fix, ends, span if span is not None else (0.0, 0.0), stand_off)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        direction = wrap(float(pose[2]) + normal)
         n = np.array([math.cos(direction), math.sin(direction)])
         planned = dock.end - pose[:2]
-        left = fix.distance - self.footprints[i].front - self.standoff
         if abs(left - float(planned @ n)) > 0.15:
             return
+        mover.align.heading = direction
+        if target is not None:
+            world = pose[:2] + np.array([c * target[0] - s * target[1], s * target[0] + c * target[1]])
+            if np.linalg.norm(world - dock.end) <= 0.15:
+                dock.retarget(world, direction)
+                return
         dock.retarget(pose[:2] + left * n + (planned - (planned @ n) * n), direction)

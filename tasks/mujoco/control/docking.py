@@ -4,9 +4,16 @@ The dead-reckoned pose drifts by about a centimetre per metre driven, and a comp
 sideways error; a robot that docked on dead reckoning alone could touch the face or stop short. So during the
 final, straight leg the robot measures the face it drives at: the laser beams within ``window`` of straight
 ahead that hit something closer than the maximum range are fitted with a line (least squares, twice, the
-second time without the points more than ``outlier`` from the first line: a peer's bumper beside the face).
+second time without the points more than ``outlier`` from the first line: a peer's bumper beside the face),
+then refitted with every beam of the scan within ``outlier`` of that line, for a long baseline.
 The line gives the perpendicular distance from the robot's origin to the face and the direction of the face's
-normal in the robot's frame. The docking leg is re-aimed on each fresh scan (``Leg.retarget``).
+normal in the robot's frame. The face's ends give the robot's place along the face: walking out from the
+straight-ahead beam over the beams on the line, the run of face points ends either at a corner (the next two
+beams read beyond the face's line, or nothing) or where something stands in front of the face (a peer docked
+beside it: the next beam reads short; no end is taken there). A corner, with the known offset of the pushing
+location from that end of the face, places the contact point in the robot's frame. The docking leg is
+re-aimed on each fresh scan (``Leg.retarget``): distance and direction from the line, the sideways place
+from a corner where one is seen.
 """
 
 from __future__ import annotations
@@ -16,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["FaceFix", "LaserMount", "fit_face", "laser_mount"]
+__all__ = ["FaceFix", "LaserMount", "dock_target", "face_ends", "fit_face", "laser_mount"]
 
 
 class LaserMount(NamedTuple):
@@ -43,11 +50,15 @@ class FaceFix(NamedTuple):
         normal: Direction of the face's inward normal (from the robot toward the face) in the robot's
             frame [rad]; 0 when the robot faces the face squarely.
         points: Beams the fit used.
+        offset: The line as x = offset + slope · y in the robot's frame [m].
+        slope: See ``offset`` [-].
     """
 
     distance: float
     normal: float
     points: int
+    offset: float = 0.0
+    slope: float = 0.0
 
 
 def laser_mount(physics, robot, max_range: float) -> LaserMount:
@@ -95,4 +106,80 @@ def fit_face(ranges, mount: LaserMount, window: float = math.radians(30.0), outl
     if len(x) < min_points:
         return None
     b, a = np.polyfit(y, x, 1)
-    return FaceFix(float(a / math.sqrt(1 + b * b)), float(-math.atan(b)), int(len(x)))
+    # Then every beam of the scan on that line, for a longer baseline (a better direction near the face).
+    hit = (r < mount.max_range - 1e-3) & np.isfinite(r)
+    x_all = mount.x + r[hit] * np.cos(angles[hit])
+    y_all = mount.y + r[hit] * np.sin(angles[hit])
+    for _ in range(2):
+        on = np.abs(x_all - (a + b * y_all)) / math.sqrt(1 + b * b) <= outlier
+        if on.sum() >= min_points:
+            b, a = np.polyfit(y_all[on], x_all[on], 1)
+    return FaceFix(float(a / math.sqrt(1 + b * b)), float(-math.atan(b)), int(len(x)), float(a), float(b))
+
+
+def face_ends(ranges, mount: LaserMount, fix: FaceFix, outlier: float = 0.025) -> tuple:
+    """The face's right and left ends (robot frame points (2,) [m] on the face's line, or None where the end
+    is not a corner or not seen), from the scan ``ranges`` and its face ``fix``."""
+    r = np.asarray(ranges, dtype=float)
+    angles = mount.yaw + np.linspace(-math.pi / 2, math.pi / 2, len(r))
+    x, y = mount.x + r * np.cos(angles), mount.y + r * np.sin(angles)
+    norm = math.sqrt(1 + fix.slope ** 2)
+    hit = r < mount.max_range - 1e-3
+    resid = (x - (fix.offset + fix.slope * y)) / norm  # > 0: beyond the face's line
+    on = hit & (np.abs(resid) <= outlier)
+    beyond = ~hit | (resid > outlier)
+    centre = int(np.argmin(np.abs(angles)))
+    ends = []
+    for step in (-1, 1):  # right (negative angles), then left
+        k, last = centre, None
+        while 0 <= k < len(r):
+            if on[k]:
+                last = k
+            elif not (k + step < len(r) and k + step >= 0 and on[k + step]):  # a gap of more than one beam
+                break
+            k += step
+        if last is None or not (0 <= last + step < len(r) and 0 <= last + 2 * step < len(r)):
+            ends.append(None)
+            continue
+        corner = beyond[last + step] and beyond[last + 2 * step]
+        if not corner:
+            ends.append(None)
+            continue
+        # The corner lies between the last beam on the face and the next one: take the middle, on the line.
+        d = np.array([math.cos(angles[last + step]), math.sin(angles[last + step])])
+        denom = d[0] - fix.slope * d[1]
+        p_last = np.array([x[last], y[last]])
+        if abs(denom) > 1e-6:
+            t = (fix.offset + fix.slope * mount.y - mount.x) / denom
+            p_next = np.array([mount.x, mount.y]) + t * d
+            p = 0.5 * (p_last + p_next) if np.linalg.norm(p_next - p_last) < 0.1 else p_last
+        else:
+            p = p_last
+        ends.append(p)
+    return ends[0], ends[1]
+
+
+def dock_target(fix: FaceFix, ends, face_span, stand_off: float):
+    """Where the robot should stop, in its own frame, from what its laser sees.
+
+    Args:
+        fix: The face's line.
+        ends: (right, left) ends of the face from ``face_ends``.
+        face_span: (right, left) offsets [m] of the face's ends from the pushing location's contact point,
+            along the face toward the robot's left (right < 0 < left).
+        stand_off: Distance from the robot's origin to the face at the pushing pose [m] (front + gap).
+
+    Returns:
+        (target (2,) robot frame [m] or None where no corner was seen, the push direction in the robot's
+        frame [rad], the distance left to the face line minus ``stand_off`` [m]).
+    """
+    n = np.array([math.cos(fix.normal), math.sin(fix.normal)])
+    tangent = np.array([-n[1], n[0]])  # toward the robot's left along the face
+    contacts = [end - span * tangent for end, span in zip(ends, face_span) if end is not None]
+    left = fix.distance - stand_off
+    if not contacts:
+        return None, fix.normal, left
+    contact = np.mean(contacts, axis=0)
+    # The contact point projected on the face's line, then back off along the normal.
+    contact = contact + (fix.distance - float(contact @ n)) * n
+    return contact - stand_off * n, fix.normal, left

@@ -62,7 +62,7 @@ class StepReport:
         pushed: Whether each robot pushed.
         duration: Simulated duration of the whole step [s].
         approach_duration: Simulated time until the last push began [s].
-        waves: Number of approach waves.
+        launches: Number of routes driven (to a face, or out of another robot's way).
         timestep: The environment's last time step.
     """
 
@@ -74,7 +74,7 @@ class StepReport:
     pushed: list[bool]
     duration: float
     approach_duration: float
-    waves: int
+    launches: int
     timestep: object = None
 
 
@@ -170,6 +170,19 @@ class DecisionStepExecutor:
         """
         return self._run(locations, box_pose, obstacles, order, push=True, on_step=on_step)
 
+    def face_span(self, location: int) -> tuple[float, float]:
+        """The (right, left) offsets [m] of the face's ends from pushing location ``location``'s contact point,
+        along the face toward the left of a robot that pushes there."""
+        p = self.env.task.config.definition.pushing_locations[int(location)]
+        (cx, cy), (nx, ny) = p.contact, p.normal
+        lx, ly = -ny, nx
+        hx, hy = self.box_half
+        if abs(lx) > abs(ly):
+            ends = ((-hx - cx) / lx, (hx - cx) / lx)
+        else:
+            ends = ((-hy - cy) / ly, (hy - cy) / ly)
+        return min(ends), max(ends)
+
     def _movers(self, locations, box, views) -> dict[int, np.ndarray]:
         task = self.env.task
         targets = {}
@@ -191,7 +204,8 @@ class DecisionStepExecutor:
         views = self.views(self._timestep.observation)
         targets = self._movers(locations, box, views)
         box_rect = np.array([box[0], box[1], box[2], *self.box_half])
-        self.approach.start(targets, order, box_rect, obstacles, views)
+        self.approach.start(targets, order, box_rect, obstacles, views,
+                            {i: self.face_span(locations[i]) for i in targets})
         self.sync.reset()
         pushes = [PushController(cfg.push_duration, cfg.push_speed) for _ in range(self.n)]
         for w in self.wheels:
@@ -250,7 +264,7 @@ class DecisionStepExecutor:
             path_length=[float(x) for x in path],
             synchronized=[bool(self.sync.started[i] and not self.sync.timed_out[i]) for i in range(self.n)],
             pushed=[bool(self.sync.started[i]) for i in range(self.n)], duration=t,
-            approach_duration=t if approach_end is None else approach_end, waves=self.approach.waves,
+            approach_duration=t if approach_end is None else approach_end, launches=self.approach.launches,
             timestep=self._timestep)
 
     def _settle(self) -> int:

@@ -35,9 +35,11 @@ class MotionLimits:
         heading_gain: Turn rate per radian of heading error [1/s].
         lateral_gain: Heading correction per metre of lateral offset from a leg [rad/m].
         distance_gain: Largest speed per metre left near a leg's end [1/s].
+        min_turn_rate: Least turn rate requested while a turn is unfinished (a skid steer does not turn at
+            all below some rate) [rad/s].
     """
 
-    speed: float = 0.4
+    speed: float = 0.5
     turn_rate: float = 1.2
     trans_decel: float = 0.3
     rot_decel: float = math.radians(100.0)
@@ -46,6 +48,7 @@ class MotionLimits:
     heading_gain: float = 2.5
     lateral_gain: float = 3.0
     distance_gain: float = 1.5
+    min_turn_rate: float = 0.15
 
 
 class Turn:
@@ -68,7 +71,7 @@ class Turn:
             self.done = True
             return 0.0, 0.0
         rate = min(lim.turn_rate, math.sqrt(lim.rot_decel * abs(err)), lim.heading_gain * abs(err))
-        return 0.0, math.copysign(max(rate, 0.05), err)
+        return 0.0, math.copysign(max(rate, lim.min_turn_rate), err)
 
 
 class Leg:
@@ -83,14 +86,18 @@ class Leg:
         limits: Motion limits.
         reverse: Drive backward (the robot's rear leads).
         speed: Cruise speed [m/s]; None: ``limits.speed``.
+        exit_speed: Speed at which the leg hands over to the next one at a gentle corner [m/s]; the leg is
+            then done as its end is reached, without stopping.
     """
 
-    def __init__(self, start, end, limits: MotionLimits, reverse: bool = False, speed: float | None = None):
+    def __init__(self, start, end, limits: MotionLimits, reverse: bool = False, speed: float | None = None,
+                 exit_speed: float = 0.0):
         self.start = np.asarray(start, dtype=float)[:2].copy()
         self.end = np.asarray(end, dtype=float)[:2].copy()
         self.limits = limits
         self.reverse = bool(reverse)
         self.speed = limits.speed if speed is None else float(speed)
+        self.exit_speed = min(float(exit_speed), self.speed)
         self.done = False
 
     def retarget(self, end, direction: float) -> None:
@@ -115,13 +122,15 @@ class Leg:
         rel = np.asarray(pose[:2], dtype=float) - self.start
         lateral = float(u[0] * rel[1] - u[1] * rel[0])  # left of the line positive
         left = float((self.end - np.asarray(pose[:2], dtype=float)) @ u)
-        if left < lim.position_tolerance:
+        exit_speed = self.exit_speed
+        if left < max(lim.position_tolerance, exit_speed * 0.1):
             self.done = True
-            return 0.0, 0.0
+            return (-exit_speed if self.reverse else exit_speed), 0.0
         facing = float(pose[2]) + (math.pi if self.reverse else 0.0)  # the heading the motion leads with
         line = math.atan2(u[1], u[0])
         err = wrap(line - math.atan(lim.lateral_gain * lateral) - facing)
         omega = max(-lim.turn_rate, min(lim.turn_rate, lim.heading_gain * err))
-        speed = min(self.speed, math.sqrt(lim.trans_decel * left), lim.distance_gain * left)
+        speed = min(self.speed, math.sqrt(exit_speed ** 2 + lim.trans_decel * left),
+                    max(exit_speed, lim.distance_gain * left))
         speed = max(speed, 0.02) * max(0.0, math.cos(err)) if abs(err) < math.radians(30.0) else 0.0
         return (-speed if self.reverse else speed), omega

@@ -19,9 +19,11 @@ from scipy.sparse.csgraph import dijkstra
 from sqkf.errors import ConfigError
 from tasks.mujoco.control.geometry import Scene
 
-__all__ = ["GridPlanner", "polyline_distance", "segment_clear"]
+__all__ = ["GridPlanner", "points_polyline_distance", "polyline_distance", "segment_clear"]
 
 _CHECK_STEP = 0.02  # spacing of the exact clearance checks along a segment [m]
+_SHORT_LEG = 0.15  # [m]
+_SHORT_SLACK = 0.02  # clearance a merged leg may give up [m]
 
 
 def segment_clear(scene: Scene, a, b, clearance: float) -> bool:
@@ -56,6 +58,20 @@ def polyline_distance(a, b) -> float:
     b = b if len(b) > 1 else np.repeat(b, 2, axis=0)
     return min(_segment_distance(a[i], a[i + 1], b[j], b[j + 1])
                for i in range(len(a) - 1) for j in range(len(b) - 1))
+
+
+def points_polyline_distance(points, polyline) -> np.ndarray:
+    """Distance (k,) from each point (k, 2) to a polyline (m, 2) [m]."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    line = np.asarray(polyline, dtype=float).reshape(-1, 2)
+    if len(line) == 1:
+        return np.linalg.norm(p - line[0], axis=1)
+    a, b = line[:-1], line[1:]  # (m-1, 2)
+    ab = b - a
+    denom = np.maximum((ab * ab).sum(axis=1), 1e-18)
+    t = np.clip(((p[:, None, :] - a[None]) * ab[None]).sum(axis=2) / denom, 0.0, 1.0)  # (k, m-1)
+    closest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(p[:, None, :] - closest, axis=2).min(axis=1)
 
 
 class GridPlanner:
@@ -163,4 +179,13 @@ class GridPlanner:
                 j -= 1
             out.append(path[j])
             i = j
+        # Drop corners that make legs shorter than _SHORT_LEG where the leg that replaces them stays clear
+        # (a robot turns in place at every corner, which costs more than the few centimetres).
+        k = 1
+        while k < len(out) - 1:
+            short = min(np.linalg.norm(out[k] - out[k - 1]), np.linalg.norm(out[k + 1] - out[k])) < _SHORT_LEG
+            if short and segment_clear(scene, out[k - 1], out[k + 1], clearance - _SHORT_SLACK):
+                out.pop(k)
+            else:
+                k += 1
         return np.array(out)

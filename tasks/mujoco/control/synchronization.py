@@ -60,6 +60,7 @@ class PushSynchronizer:
         everyone = bool(np.all(ready | gave_up))
         waited = ready & (time - np.nan_to_num(self._ready_since, nan=np.inf) >= self.timeout)
         start = ready & ~self.started & (everyone | waited)
-        self.timed_out |= start & ~everyone
+        if not everyone:
+            self.timed_out |= start
         self.started |= start
         return start
