@@ -26,9 +26,10 @@ from sqkf.errors import ConfigError
 class RewardWeights:
     """The weights of the global reward's terms; the one place they are set.
 
-    The scale is chosen so that an ordinary step is worth O(0.1–1): two or three robots move the box
-    about 0.15–0.3 m per decision step, which gives a progress term of 0.45–0.9 when pushed straight at
-    the goal, while the goal bonus (10) is worth a dozen good steps.
+    The scale is chosen so that an ordinary step is worth O(0.1–1): in the planar world two or three robots
+    move the box about 0.15–0.58 m per decision step (see :class:`~tasks.planar.config.PlanarConfig`), which
+    gives a progress term of 0.45–1.7 when pushed straight at the goal, while the goal bonus (10) is worth
+    several good steps.
 
     Attributes:
         progress: w_progress, reward per metre the box centre comes closer to the goal [1/m].

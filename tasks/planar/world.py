@@ -35,7 +35,7 @@ def _obstacle(obstacle) -> Obstacle:
 
 
 class PlanarWorld(DecisionWorld):
-    """Three robots push a box to a goal past disc obstacles, in quasi-static 2-D.
+    """Three robots push a box to a goal past obstacles (modelled as discs), in quasi-static 2-D.
 
     **Robots and actions.** Robot i (in ``task.robot_kinds`` order; by default robot 0 is the Pioneer
     3-AT, robots 1 and 2 the Pioneer 3-DX) picks one of the 6 pushing locations each decision step;
