@@ -28,12 +28,12 @@ from dm_control.composer.variation import distributions
 from sqkf.errors import ConfigError
 from tasks.mujoco.entities import Obstacle
 
-__all__ = ["EpisodeInitializer", "PARK", "yaw_quat"]
+__all__ = ["EpisodeInitializer", "PARK", "PARK_STEP", "yaw_quat"]
 
 #: Where unused obstacles wait: outside the walls, out of every sensor's reach [m]. Slot k sits 3 m further
 #: along x than slot k - 1.
 PARK = np.array([40.0, 40.0, 0.0])
-_PARK_STEP = np.array([3.0, 0.0, 0.0])
+PARK_STEP = (3.0, 0.0, 0.0)
 def yaw_quat(yaw: float) -> np.ndarray:
     """The unit quaternion (w, x, y, z) of a rotation by ``yaw`` [rad] about z."""
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
@@ -138,7 +138,7 @@ class EpisodeInitializer:
     def _place_obstacles(self, m, obstacles) -> list[tuple[str, float, float, float]]:
         frames = self._ids["obstacle_frame_bodies"]
         for k, frame_body in enumerate(frames):
-            m.body_pos[frame_body] = PARK + k * _PARK_STEP
+            m.body_pos[frame_body] = PARK + k * np.asarray(PARK_STEP)
         free = self._free_slots()
         placed = []
         for spec in obstacles:

@@ -32,8 +32,8 @@ checks and writes the wheel commands (``actions.WheelCommands``); ``after_step``
 (scans at their rates, proprioception, slip, dead reckoning, messages) and measures the reward. Nothing runs
 per physics substep.
 
-The cameras' clip planes are set deliberately (``entities.Arena.set_clip_planes``): the onboard cameras
-render from 1 cm, and the overhead and tracking cameras see the whole arena.
+The scene (``scene.build_scene``) sets the cameras' clip planes deliberately: the onboard cameras render from
+1 cm, and the overhead and tracking cameras see the whole arena.
 """
 
 from __future__ import annotations
@@ -49,14 +49,12 @@ from tasks.mujoco import entities
 from tasks.mujoco.actions import WheelCommands
 from tasks.mujoco.config import MujocoTaskConfig
 from tasks.mujoco.entities.observables import PRIVILEGED, check_options
-from tasks.mujoco.initializer import PARK, EpisodeInitializer
+from tasks.mujoco.initializer import EpisodeInitializer
+from tasks.mujoco.scene import build_scene
 from tasks.mujoco.sensors.suite import MESSAGE_SONAR, SensorSuite
 from tasks.mujoco.streams import episode_streams
 
 __all__ = ["BoxPushing"]
-
-_NEAR_CLIP = 0.01  # [m]: an onboard camera renders the box from 0.2 m
-_FAR_CLIP_ARENAS = 6.0  # far clip plane, in arena sides: the overhead camera (11 m up) sees the corners
 
 
 class BoxPushing(composer.Task):
@@ -77,7 +75,8 @@ class BoxPushing(composer.Task):
         #: The episodes' layouts (None: drawn from each episode's ``layout`` stream).
         self.layouts = None if layout_seed is None else LayoutStream(cfg.definition, layout_seed)
         paths = dict(model_paths or {})
-        self._build_scene(paths)
+        scene = build_scene(cfg, paths, MESSAGE_SONAR)
+        self._arena, self.box, self.robots, self.obstacles, self._obstacle_frames = scene
         self.set_timesteps(control_timestep=cfg.control_timestep, physics_timestep=cfg.physics_timestep)
         for robot in self.robots:
             robot.observables.enable_all()
@@ -102,38 +101,6 @@ class BoxPushing(composer.Task):
         self._box_distance = 0.0
         self._at_goal = False
         self._reward = 0.0
-
-    def _build_scene(self, paths: dict) -> None:
-        """The arena with the box, the robots (free joints) and the obstacle slots (parked, static)."""
-        cfg, d = self.config, self.config.definition
-        self._arena = entities.Arena(xml_path=paths.get("arena"))
-        extent = d.arena_size / math.sqrt(2.0)
-        self._arena.set_clip_planes(extent, _NEAR_CLIP, _FAR_CLIP_ARENAS * d.arena_size)
-        self.box = entities.Box(xml_path=paths.get("box"))
-        self._arena.add_free_entity(self.box)
-        # The arena's tracking camera follows the scene's centre of mass, which the parked obstacles pull
-        # away; in the task it follows the box instead.
-        tracking = self._arena.mjcf_model.find("camera", "tracking")
-        if tracking is not None:
-            tracking.mode = "targetbody"
-            tracking.target = self.box.body
-        n = len(d.robot_kinds)
-        self.robots: list[entities.Robot] = []
-        for kind, name in zip(d.robot_kinds, d.robot_names):
-            cls = entities.ROBOT_CLASSES[kind]
-            robot = cls(name=name, sensing=cfg.sensing, n_peers=n - 1, message_sonar=MESSAGE_SONAR,
-                        xml_path=paths.get(cls.MODEL))
-            self._arena.add_free_entity(robot)
-            self.robots.append(robot)
-        self.obstacles: list[entities.Obstacle] = []
-        self._obstacle_frames = []
-        for kind in entities.Obstacle.KINDS:
-            for k in range(cfg.n_obstacle_slots):
-                obstacle = entities.Obstacle(kind=kind, name=f"{kind}_{k}", xml_path=paths.get(kind))
-                frame = self._arena.attach(obstacle)
-                frame.pos = PARK + np.array([3.0 * len(self.obstacles), 0.0, 0.0])
-                self.obstacles.append(obstacle)
-                self._obstacle_frames.append(frame)
 
     # --- composer plumbing ---------------------------------------------------------------------------------
 
@@ -306,6 +273,11 @@ class BoxPushing(composer.Task):
     def slip_summary(self) -> list[dict[str, np.ndarray]]:
         """Per robot, the mean slip ratio and the mean |slip| per wheel over this episode's moving steps."""
         return self.sensors.slip_summary()
+
+    @property
+    def odometry_constants(self) -> list[tuple[float, float]]:
+        """Per robot, the (wheel radius [m], track width [m]) its dead reckoning uses (``sensors.suite``)."""
+        return self.sensors.odometry_constants
 
     def odometry_distance(self) -> np.ndarray:
         """Path length each robot has driven according to its own encoders this episode (n_robots,) [m]."""
