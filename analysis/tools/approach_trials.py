@@ -148,12 +148,14 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
         true_box = task.box_pose(physics)
         poses = task.true_poses(physics)
         summary.trials += 1
+        errors = []
         for i, moved in enumerate(report.moved):
             if not moved:
                 continue
             target = np.array(task.pushing_pose(true_box, i, targets[i]))
             err = float(np.hypot(*(poses[i, :2] - target[:2])))
             yaw = abs(math.remainder(poses[i, 2] - target[2], 2 * math.pi))
+            errors.append((i, round(err, 3), round(math.degrees(yaw), 1)))
             summary.manoeuvres += 1
             summary.reached += int(report.docked[i] and err <= _POSITION_TOLERANCE and yaw <= _HEADING_TOLERANCE)
             summary.position_errors.append(err)
@@ -167,7 +169,8 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
         if progress:
             print(f"trial {k}: from {current} to {targets} order {order}: docked {report.docked} "
                   f"times {[round(x, 1) for x in report.approach_time]} launches {report.launches} "
-                  f"box {monitor.box.tolist()} peer {monitor.peer.tolist()} obstacle {monitor.obstacle.tolist()}",
+                  f"box {monitor.box.tolist()} peer {monitor.peer.tolist()} obstacle {monitor.obstacle.tolist()} "
+                  f"errors (robot, m, deg) {errors}",
                   file=sys.stderr)
     summary.wall_time = time.perf_counter() - start
     return summary

@@ -58,6 +58,8 @@ class ApproachConfig:
         resolution: Cell size of the path search [m].
         laser_docking: Fix the face with the laser while docking.
         timeout: A robot that has not docked this long after the step began gives up [s].
+        realign_threshold: A robot more than this off its docking line at the approach pose, by the laser,
+            steps sideways onto it first [m].
         lateral_fix_until: The laser corrects the sideways place only while more than this is left of the
             docking leg [m].
         admit_every: Control steps between attempts to start a waiting robot (also whenever one arrives).
@@ -74,6 +76,7 @@ class ApproachConfig:
     resolution: float = 0.05
     laser_docking: bool = True
     timeout: float = 120.0
+    realign_threshold: float = 0.015
     lateral_fix_until: float = 0.25
     admit_every: int = 5
 
@@ -83,7 +86,7 @@ class ApproachConfig:
             raise ConfigError(f"approach_distances must be a non-empty tuple of numbers > 0 [m], "
                               f"got {self.approach_distances!r}")
         for name in ("margin", "min_margin", "pair_margin", "dock_margin", "max_undock", "dock_speed",
-                     "resolution", "timeout", "lateral_fix_until"):
+                     "resolution", "timeout", "lateral_fix_until", "realign_threshold"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"ApproachConfig.{name} must be a finite number > 0, got {value!r}")
@@ -117,11 +120,26 @@ class RobotPlan:
         return np.vstack([self.path, self.target[:2]])
 
 
+class _Observe:
+    """Stand still at the approach pose until the laser has looked at the face (a few control steps at most)."""
+
+    def __init__(self, patience: int = 5):
+        self.done = False
+        self.patience = patience
+
+    def step(self, pose) -> tuple[float, float]:
+        del pose
+        self.patience -= 1
+        self.done = self.done or self.patience <= 0
+        return 0.0, 0.0
+
+
 class _Mover:
     def __init__(self):
         self.queue: list = []
         self.dock: Leg | None = None
         self.align: Turn | None = None  # the last turn onto the face, aimed by the laser
+        self.observe: _Observe | None = None  # the look at the face from the approach pose
         self.state = "undock"  # undock, waiting, moving, parked, docked, failed
 
 
@@ -271,7 +289,9 @@ class TeamApproach:
         mover = self._movers[i]
         mover.dock = Leg(plan.approach, plan.target[:2], self.config.motion, speed=self.config.dock_speed)
         mover.align = Turn(plan.target[2], self.config.motion)
-        mover.queue = self._legs(plan.path) + [Turn(plan.target[2], self.config.motion), mover.dock, mover.align]
+        mover.observe = _Observe()
+        mover.queue = self._legs(plan.path) + [Turn(plan.target[2], self.config.motion), mover.observe, mover.dock,
+                                               mover.align]
         mover.state = "moving"
         self.launches += 1
 
@@ -371,13 +391,32 @@ class TeamApproach:
                 continue
             pose = np.asarray(views[i][i], dtype=float)
             maneuver = mover.queue[0]
-            if (maneuver is mover.dock and self.lasers is not None and self.config.laser_docking
-                    and lasers is not None and fresh is not None and fresh[i]):
-                self._fix_dock(i, mover, pose, lasers[i])
+            if (self.lasers is not None and self.config.laser_docking and lasers is not None
+                    and fresh is not None and fresh[i]):
+                if maneuver is mover.dock:
+                    self._fix_dock(i, mover, pose, lasers[i])
+                elif maneuver is mover.observe:
+                    self._realign(i, mover, pose, lasers[i])
+                    maneuver.done = True
             out[i] = maneuver.step(pose)
             if maneuver.done:
                 mover.queue.pop(0)
         return out
+
+    def _realign(self, i: int, mover: _Mover, pose, ranges) -> None:
+        """From the approach pose, step sideways onto the docking line the laser sees, where the robot stands
+        more than ``realign_threshold`` off it (the dead-reckoned pose drifts sideways on a long route)."""
+        self._fix_dock(i, mover, pose, ranges)
+        dock = mover.dock
+        direction = math.atan2(*(dock.end - dock.start)[::-1])
+        n = np.array([math.cos(direction), math.sin(direction)])
+        here = np.asarray(pose[:2], dtype=float)
+        on_line = dock.end - float((dock.end - here) @ n) * n  # the docking line's point abreast of the robot
+        offset = float(np.linalg.norm(on_line - here))
+        if self.config.realign_threshold < offset <= self.config.margin:
+            lim = self.config.motion
+            k = mover.queue.index(dock)
+            mover.queue[k:k] = [Leg(here, on_line, lim, speed=self.config.dock_speed), Turn(direction, lim)]
 
     def _fix_dock(self, i: int, mover: _Mover, pose, ranges) -> None:
         """Re-aim the docking leg and the last turn on the face the laser sees, where the fix agrees with the

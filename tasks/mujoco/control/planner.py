@@ -23,7 +23,6 @@ __all__ = ["GridPlanner", "points_polyline_distance", "polyline_distance", "segm
 
 _CHECK_STEP = 0.02  # spacing of the exact clearance checks along a segment [m]
 _SHORT_LEG = 0.15  # [m]
-_SHORT_SLACK = 0.02  # clearance a merged leg may give up [m]
 
 
 def segment_clear(scene: Scene, a, b, clearance: float) -> bool:
@@ -180,11 +179,13 @@ class GridPlanner:
             out.append(path[j])
             i = j
         # Drop corners that make legs shorter than _SHORT_LEG where the leg that replaces them stays clear
-        # (a robot turns in place at every corner, which costs more than the few centimetres).
+        # (a robot turns in place at every corner, which costs more than the few centimetres). The start may
+        # keep less than ``clearance`` (see ``plan``), so a first leg is merged at the start's own.
         k = 1
         while k < len(out) - 1:
             short = min(np.linalg.norm(out[k] - out[k - 1]), np.linalg.norm(out[k + 1] - out[k])) < _SHORT_LEG
-            if short and segment_clear(scene, out[k - 1], out[k + 1], clearance - _SHORT_SLACK):
+            need = clearance if k > 1 else min(clearance, float(scene.clearance(out[0][None])[0]) - 0.005)
+            if short and segment_clear(scene, out[k - 1], out[k + 1], need):
                 out.pop(k)
             else:
                 k += 1
