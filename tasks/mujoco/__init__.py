@@ -8,7 +8,7 @@
 
 See `tasks.mujoco.task` for the specification (actions, observations, reward, start state, episode end).
 
-Layout: ``environment`` (the dm_env environment and its fast stepping), ``task`` (the lifecycle),
+Layout: ``environment`` (the dm_env environment and its fast stepping), ``task`` (the lifecycle), ``scene``,
 ``initializer`` (episode set-up), ``streams`` (the random streams), ``actions`` (wheel commands),
 ``config`` and ``validation``; ``entities/`` (arena, box, obstacles, robots, observables), ``sensors/``
 (ranging, noise, proprioception, slip, odometry, comms, the suite), ``control/`` (drive controllers) and

@@ -71,7 +71,7 @@ class MujocoTaskConfig:
     Attributes:
         definition: The task shared with the planar world (arena, box, goal radius, sensing radius,
             obstacle counts, robot kinds).
-        noise: A noise preset name (``tasks.mujoco.noise.preset_names()``) or ``SensorNoise``.
+        noise: A noise preset name (``tasks.mujoco.sensors.noise.preset_names()``) or ``SensorNoise``.
         sensing: Range-finder geometry; the detection radius defaults to the definition's sensing radius.
         randomization: Per-episode physics randomization.
         comms: Delay and loss of the robots' communication (ideal by default).
@@ -80,7 +80,7 @@ class MujocoTaskConfig:
             pose; ground truth, for analysis only). Off by default.
         compass_gain: Complementary-filter gain of the compass in the dead reckoning, in [0, 1].
         calibrate_odometry: Dead-reckon with the rolling radius and track width measured by
-            ``tasks.mujoco.calibration`` (as ARIA's DistConvFactor/RevCount do on the real robots) instead of
+            ``tasks.mujoco.sensors.calibration`` (as ARIA's DistConvFactor/RevCount do on the real robots) instead of
             the nominal geometry.
         physics_timestep: MuJoCo timestep [s].
         control_timestep: Interval between wheel commands [s]; ARIA's 100 ms robot cycle by default.

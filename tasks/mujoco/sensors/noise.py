@@ -2,11 +2,13 @@
 
 Each corruptor has dm_control's corruptor signature ``corruptor(value, random_state) -> value`` and draws all
 of its randomness from the ``random_state`` it is given (never from the global numpy RNG): a
-``numpy.random.RandomState`` or a ``numpy.random.Generator`` (the task passes a generator seeded from the
-environment's random state at each episode). Per-episode quantities (compass and gyro biases) are drawn in
-``reset(random_state)``.
+``numpy.random.RandomState`` or a ``numpy.random.Generator`` (the task passes each sensor's own stream of the
+episode, ``tasks.mujoco.streams``). Per-episode quantities (compass and gyro biases) are drawn in
+``reset(random_state)``; the dead reckoning's initial pose error (``initial_position_std``,
+``initial_heading_std``: a surveyed but imperfect start pose) is drawn by the sensor suite.
 
-Sources of the ``realistic`` numbers:
+Sources of the ``realistic`` numbers (``noisy`` is three times each, ``perfect`` none):
+
 - encoders: 500 ticks per motor revolution (Pioneer 3 operations manual / Webots guide), times the gear ratio
   of ``models/specs.py``; a read jitter of 1 tick.
 - compass: the Pioneer TCM2 compass module is specified at about 1° heading accuracy; we use a per-episode
@@ -14,6 +16,7 @@ Sources of the ``realistic`` numbers:
 - laser: SICK LMS-2xx, 180° field, 1° resolution, ±15 mm typical range error (SICK datasheet); 1% dropouts.
 - sonar: Polaroid 6500-series transducers on Pioneer rings, beam about 30° wide, a few cm of range error;
   we quantize to 2 cm and add 3 cm noise and 2% missed echoes.
+- start pose: 2 cm per axis and 1° (chosen: a start pose measured by hand with a tape and a protractor).
 """
 
 from __future__ import annotations

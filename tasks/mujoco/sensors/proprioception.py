@@ -4,8 +4,8 @@ Wheel encoders (quantized to ticks, with read jitter), compass (per-episode bias
 with a per-episode bias and noise, accelerometer with noise) of all robots are read from the physics and
 corrupted in one compiled call (``corrupt_into``, numba): for a team of three robots (34 numbers) that is
 far cheaper than numpy calls, whose fixed cost dominates on arrays this small. The corruptors are
-``tasks.mujoco.noise``'s, with per-component settings; ``sample_reference`` applies them one call per kind,
-and gives the same values with the noise drawn in the same order, up to the last bit of ``atan2``.
+``tasks.mujoco.sensors.noise``'s, with per-component settings; ``sample_reference`` applies them one call per
+kind, and gives the same values with the noise drawn in the same order, up to the last bit of ``atan2``.
 """
 
 from __future__ import annotations
