@@ -32,7 +32,8 @@ class ExecutorConfig:
     Attributes:
         approach: Approach settings.
         acceleration: ARIA-like acceleration limits of every motion command.
-        sync_timeout: Longest wait of a docked robot for its peers [s].
+        sync_timeout: Time from the step's start after which a docked robot stops waiting for its peers [s]
+            (beyond the approach's own timeout, after which robots that have not docked give up).
         push_duration: How long each robot pushes [s].
         push_speed: Push speed [m/s].
         keep_tolerance: A robot that keeps its location but stands farther than this from its pushing pose
@@ -41,7 +42,7 @@ class ExecutorConfig:
 
     approach: ApproachConfig = field(default_factory=ApproachConfig)
     acceleration: AccelerationLimits = field(default_factory=AccelerationLimits)
-    sync_timeout: float = 30.0
+    sync_timeout: float = 150.0
     push_duration: float = 4.0
     push_speed: float = 0.3
     keep_tolerance: tuple[float, float] = (0.15, math.radians(10.0))

@@ -2,8 +2,11 @@
 
 This stands in for the paper's synchronization server, but each robot still decides for itself: robot i
 knows which robots are ready (docked at their faces, or keeping their place) and which have given up, as
-they announce it, and it starts its push when it is ready and every robot still expected is ready too, or
-when it has waited ``timeout`` seconds since it became ready.
+they announce it, and it starts its push when it is ready and every robot still expected is ready too, or,
+ready, when the decision step has lasted ``timeout`` seconds (a peer that neither docks nor says it gave up,
+e.g. whose messages are lost, is not waited for forever). The timeout counts from the step's start, not from
+the moment a robot is ready: a robot that keeps its place is ready at once and must not push alone while
+its peers still approach.
 """
 
 from __future__ import annotations
@@ -22,10 +25,10 @@ class PushSynchronizer:
 
     Args:
         n_robots: Team size.
-        timeout: Longest wait of a ready robot for its peers [s].
+        timeout: Time from the step's start after which a ready robot stops waiting for its peers [s].
     """
 
-    def __init__(self, n_robots: int, timeout: float = 30.0):
+    def __init__(self, n_robots: int, timeout: float = 150.0):
         if not (isinstance(n_robots, (int, np.integer)) and n_robots >= 1):
             raise ConfigError(f"n_robots must be an integer >= 1, got {n_robots!r}")
         if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout >= 0.0):
@@ -36,7 +39,6 @@ class PushSynchronizer:
 
     def reset(self) -> None:
         """A new decision step: nobody is ready or pushing."""
-        self._ready_since = np.full(self.n, np.nan)
         self.started = np.zeros(self.n, dtype=bool)
         #: Per robot, whether it started because it timed out (rather than with everyone in place).
         self.timed_out = np.zeros(self.n, dtype=bool)
@@ -55,11 +57,8 @@ class PushSynchronizer:
         ready, gave_up = np.asarray(ready, dtype=bool), np.asarray(gave_up, dtype=bool)
         if ready.shape != (self.n,) or gave_up.shape != (self.n,):
             raise ConfigError(f"ready and gave_up must have shape ({self.n},), got {ready.shape}, {gave_up.shape}")
-        newly = ready & np.isnan(self._ready_since)
-        self._ready_since[newly] = time
         everyone = bool(np.all(ready | gave_up))
-        waited = ready & (time - np.nan_to_num(self._ready_since, nan=np.inf) >= self.timeout)
-        start = ready & ~self.started & (everyone | waited)
+        start = ready & ~self.started & (everyone or time >= self.timeout)
         if not everyone:
             self.timed_out |= start
         self.started |= start

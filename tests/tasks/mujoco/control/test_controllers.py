@@ -140,11 +140,13 @@ def test_sync_waits_for_all_or_times_out():
     assert not sync.update(2.0, [True, True, False], [False] * 3).any()
     start = sync.update(3.0, [True, True, True], [False] * 3)
     assert start.tolist() == [True, True, True] and not sync.timed_out.any()
+    assert not sync.update(3.1, [True, True, True], [False] * 3).any()  # each push starts once
     sync.reset()
     assert not sync.update(0.0, [True, False, False], [False] * 3).any()
     assert sync.update(4.9, [True, False, False], [False] * 3).tolist() == [False] * 3
     assert sync.update(5.0, [True, False, False], [False] * 3).tolist() == [True, False, False]
     assert sync.timed_out.tolist() == [True, False, False]
+    assert sync.update(6.0, [True, True, False], [False] * 3).tolist() == [False, True, False]
     sync.reset()  # a robot that gave up is not waited for
     assert sync.update(0.0, [True, True, False], [False, False, True]).tolist() == [True, True, False]
     with pytest.raises(ConfigError, match="timeout"):

@@ -1,0 +1,85 @@
+"""The decision-step executor in the MuJoCo world: a whole step (approach, sync, push) and bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sqkf.errors import ConfigError
+from tasks.box_task import BoxPushingTask
+from tasks.mujoco import Randomization, make_env
+from tasks.mujoco.control.executor import DecisionStepExecutor, ExecutorConfig
+from tasks.mujoco.control.wheel_velocity import drive_geometry
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = make_env("realistic", seed=5, definition=BoxPushingTask(obstacle_count_range=(0, 0)), obstacle_slots=1,
+                   randomization=Randomization.nominal())
+    env.reset()
+    return env
+
+
+def _place(env):
+    """Box at the centre, robots docked at locations 0, 1, 2 (as after a push)."""
+    task = env.task
+    box = (0.0, 0.0, 0.3)
+    env.task.place(env.physics, box=box, robots=[task.pushing_pose(box, i, loc) for i, loc in enumerate((0, 1, 2))],
+                   obstacles=[("bin", 2.2, 1.8)], goal=(3.0, 0.0))
+    return np.array(box)
+
+
+def test_drive_geometry_is_the_calibrated_one_and_turns_as_commanded(env):
+    task = env.task
+    geometry = drive_geometry(task, 0)
+    assert (geometry.wheel_radius, geometry.track_width) == pytest.approx(task.odometry_constants[0])
+    executor = DecisionStepExecutor(env)
+    _place(env)
+    env.task.place(env.physics, robots=[(-2.5, -2.5, 0.0), None, None])
+    wheels = executor.wheels[0]
+    yaw0 = task.true_poses(env.physics)[0, 2]
+    turned, steps = 0.0, 30
+    for _ in range(steps):
+        command = wheels.command(0.0, 0.5)
+        ts = env.step([command, np.zeros(2), np.zeros(2)])
+        yaw = task.true_poses(env.physics)[0, 2]
+        turned += math.remainder(yaw - yaw0, 2 * math.pi)
+        yaw0 = yaw
+    del ts
+    # 30 steps at 0.5 rad/s after a 0.3 s ramp (100 deg/s^2): 1.5 - 0.5 * 0.5 * 0.29 rad commanded.
+    commanded = 0.5 * 3.0 - 0.5 * 0.5 * (0.5 / math.radians(100.0))
+    assert turned == pytest.approx(commanded, rel=0.15)
+
+
+def test_a_decision_step_approaches_synchronizes_and_pushes(env):
+    box = _place(env)
+    executor = DecisionStepExecutor(env, ExecutorConfig(push_duration=3.0))
+    executor.locations = [0, 1, 2]
+    report = executor.execute([0, 2, 5], box, [(2.2, 1.8, 0.25)], order=[1, 2, 0])
+    assert report.moved == [False, True, True]
+    assert report.docked == [True, True, True]
+    assert report.pushed == [True, True, True] and report.synchronized == [True, True, True]
+    assert report.approach_time[0] == 0.0 and min(report.approach_time[1:]) > 0.0
+    assert report.duration >= report.approach_duration + 3.0
+    # Robot 0 stands still: its path is only the jitter of its own pose estimate (encoder noise, compass).
+    assert report.path_length[1] > 1.0 and report.path_length[0] < 0.01
+    moved = env.task.box_pose(env.physics)[:2] - box[:2]
+    assert np.linalg.norm(moved) > 0.1  # three robots pushing for 3 s slide the 12 kg box
+    assert executor.locations == [0, 2, 5]
+
+
+@pytest.mark.parametrize("locations, box, message", [
+    ([0, 1, 7], (0.0, 0.0, 0.0), "unknown pushing location 7; accepted: 0..5"),
+    ([0, 1, 1], (0.0, 0.0, 0.0), "pushing locations must be distinct"),
+    ([0, 1], (0.0, 0.0, 0.0), "need one pushing location per robot"),
+    ([0, 1, 2], (0.0, float("nan"), 0.0), "box_pose must be a finite"),
+])
+def test_bad_input_is_one_config_error_before_anything_moves(env, locations, box, message):
+    executor = DecisionStepExecutor(env)
+    before = env.physics.data.time
+    with pytest.raises(ConfigError) as err:
+        executor.execute(locations, box)
+    assert message in str(err.value) and "\n" not in str(err.value)
+    assert env.physics.data.time == before
