@@ -88,9 +88,7 @@ class EpisodeInitializer:
             m.actuator_biasprm[rb.actuator_ids, 2] = nominal["bias"][i] * s
             m.actuator_forcerange[rb.actuator_ids] = nominal["forcerange"][i] * s
             strengths.append(s)
-        extent = float(m.stat.extent)
-        mujoco.mj_setConst(m, physics.data.ptr)
-        m.stat.extent = extent  # the task's deliberate extent (near clip plane), not the compiler's
+        mujoco.mj_setConst(m, physics.data.ptr)  # leaves the model's extent (the clip planes) as it is
         return {"wheel_friction": mu, "box_friction": box_mu, "box_mass": mass, "motor_strength": strengths}
 
     def apply_layout(self, physics, layout, robot_state) -> dict:
