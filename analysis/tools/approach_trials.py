@@ -23,7 +23,7 @@ import numpy as np
 
 from sqkf.errors import ConfigError
 
-__all__ = ["TrialSummary", "run_trials", "main"]
+__all__ = ["ContactMonitor", "TrialSummary", "run_trials", "main"]
 
 _POSITION_TOLERANCE = 0.05  # [m]
 _HEADING_TOLERANCE = math.radians(5.0)
@@ -65,7 +65,7 @@ class TrialSummary:
         ]
 
 
-class _ContactMonitor:
+class ContactMonitor:
     """Which robots touched what, from the contacts after every physics step."""
 
     def __init__(self, env):
@@ -97,21 +97,26 @@ class _ContactMonitor:
     def __call__(self, physics, random_state) -> None:
         del random_state
         d = physics.data.ptr
-        if d.ncon == 0:
+        n = d.ncon
+        if n == 0:
             return
-        for a, b in zip(d.contact.geom1[:d.ncon], d.contact.geom2[:d.ncon]):
-            for x, y in ((a, b), (b, a)):
-                i = self.owner[x]
-                if i < 0:
-                    continue
-                if self.owner[y] >= 0 and self.owner[y] != i:
-                    self.peer[i] = True
-                elif self.is_box[y]:
-                    self.box[i] = True
-                elif self.is_obstacle[y]:
-                    self.obstacle[i] = True
-                elif self.is_arena[y] and y != self.floor:
-                    self.wall[i] = True
+        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        o1, o2 = self.owner[g1], self.owner[g2]
+        involved = ((o1 >= 0) | (o2 >= 0)) & (g1 != self.floor) & (g2 != self.floor)
+        if not involved.any():
+            return
+        for a, b, i, j in zip(g1[involved], g2[involved], o1[involved], o2[involved]):
+            if i >= 0 and j >= 0:
+                if i != j:
+                    self.peer[i] = self.peer[j] = True
+                continue
+            robot, other = (i, b) if i >= 0 else (j, a)
+            if self.is_box[other]:
+                self.box[robot] = True
+            elif self.is_obstacle[other]:
+                self.obstacle[robot] = True
+            elif self.is_arena[other] and other != self.floor:
+                self.wall[robot] = True
 
 
 def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool = False) -> TrialSummary:
@@ -131,7 +136,7 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
     env = make_env(preset=preset, seed=int(seed))
-    monitor = _ContactMonitor(env)
+    monitor = ContactMonitor(env)
     summary = TrialSummary()
     n_locations = len(env.task.config.definition.pushing_locations)
     for k in range(trials):
