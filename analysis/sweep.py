@@ -60,11 +60,15 @@ AXES = ("learner", "seed")
 """Fields that are axes of every sweep, so a condition may not set them."""
 
 METRIC_COLUMNS = ("success_rate", "mean_return", "mean_reward_per_step", "mean_steps", "filter_error",
-                  "decision_steps", "wall_time_s")
-"""The result columns of a cell, from its run's metrics over the last `last` rounds (decision_steps and
-wall_time_s over the whole run): success rate, mean return per round, mean global reward per decision step,
-mean decision steps per round, mean |r_i - d_i| (see :data:`analysis.train.METRICS`), total decision steps,
-wall time [s]. Everything but wall_time_s is a pure function of the cell's config."""
+                  "decision_steps", "wall_time_s", "cpu_time_s")
+"""The result columns of a cell, from its run's metrics over the last `last` rounds (decision_steps and the
+times over the whole run): success rate, mean return per round, mean global reward per decision step, mean
+decision steps per round, mean |r_i - d_i| (see :data:`analysis.train.METRICS`), total decision steps, wall
+time [s] and CPU time of the thread that ran it [s] (less than the wall time when other work shares the
+cores). Everything but the two times is a pure function of the cell's config."""
+
+TIMES = ("wall_time_s", "cpu_time_s")
+"""The columns that depend on where and when a cell ran."""
 
 
 class SchedulerError(ConfigError):
@@ -375,7 +379,7 @@ def make_spec(learners: Iterable[str], seeds: Any, grid: Mapping[str, Iterable[A
 def run_cell(config: TrainConfig, run_dir: str | Path, last: int) -> dict[str, Any]:
     """Train one cell in `run_dir` and return its metric columns (:data:`METRIC_COLUMNS`).
 
-    A pure function of `config` and `last` apart from ``wall_time_s``. A run directory left by a killed
+    A pure function of `config` and `last` apart from the times (:data:`TIMES`). A run directory left by a killed
     cell is resumed from its last checkpoint, which gives the same result as an uninterrupted run.
 
     Args:
@@ -389,9 +393,9 @@ def run_cell(config: TrainConfig, run_dir: str | Path, last: int) -> dict[str, A
     if run_dir.is_dir() and not (run_dir / CONFIG).is_file():
         shutil.rmtree(run_dir)  # no config.json: nothing of the run was written yet
     resume = (run_dir / CONFIG).is_file()
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.thread_time()
     result = train(config, run_dir, resume=resume, progress=False, write_figures=False)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - cpu0
     m = result.metrics
     tail = slice(config.rounds - last, config.rounds)
     steps, returns = m["steps"][tail], m["return"][tail]
@@ -403,6 +407,7 @@ def run_cell(config: TrainConfig, run_dir: str | Path, last: int) -> dict[str, A
         "filter_error": float(m["filter_error"][tail].mean()),
         "decision_steps": int(result.decision_steps),
         "wall_time_s": wall,
+        "cpu_time_s": cpu,
     }
 
 

@@ -15,6 +15,7 @@ from analysis import sweep_cli
 from analysis.sweep import (
     RESULT,
     TABLE,
+    TIMES,
     SchedulerError,
     make_spec,
     parse_learner,
@@ -39,7 +40,7 @@ def spec():
 
 
 def without_wall(rows):
-    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+    return [{k: v for k, v in r.items() if k not in TIMES} for r in rows]
 
 
 @pytest.fixture(scope="module")
@@ -97,6 +98,7 @@ def test_grid_expands_to_every_cell():
 def test_serial_sweep_writes_table_figure_and_runs(serial):
     out, report = serial
     rows = read_table(out / TABLE)
+    assert set(TIMES) < set(rows[0]) and all(float(r["cpu_time_s"]) > 0 for r in rows)
     assert len(rows) == len(report.ran) == 8 and not report.skipped
     assert [(r["condition"], r["learner"], r["seed"]) for r in rows][:3] == [
         ("reward_noise_std=0.0", "sqkf", "0"), ("reward_noise_std=0.0", "sqkf", "1"),
