@@ -18,9 +18,9 @@ Reward (per robot)     the team's progress: decrease of the box-centre distance 
 Discount               1; 0 on the step the box reaches the goal.
 Start state            the next layout of ``tasks.layout`` (box pose, goal, obstacles; the planar world's
                        sampler and, for one seed, its sequence), robots facing distinct random pushing
-                       locations; random wheel and box friction,
-                       box mass and motor strength (``config.Randomization``); each robot's dead reckoning
-                       starts from its surveyed pose (the true pose plus the noise preset's initial error).
+                       locations; random wheel and box friction, box mass and motor strength
+                       (``config.Randomization``); each robot's dead reckoning starts from its surveyed pose
+                       (the true pose plus the noise preset's initial error).
 Episode end            the box centre within ``goal_radius`` of the goal, or the time limit.
 =====================  =========================================================================================
 
@@ -90,6 +90,7 @@ class BoxPushing(composer.Task):
         self.sensors = SensorSuite(self.robots, cfg, paths, entities.RAY_GROUP)
         self._commands: WheelCommands | None = None
         self._ids: dict = {}
+        self._box_body = -1  # set once the model is compiled
         self._front_extent: list[float] = []
         #: Per-episode draws, for analysis: wheel_friction, box_friction, box_mass, motor_strength (list),
         #: obstacles (list of (kind, x, y, radius)), goal (x, y), pushing_locations (one per robot).
