@@ -457,8 +457,6 @@ def _execute(jobs: list[tuple[int, TrainConfig, str, int]], workers: int, client
         with parallel_config(backend="loky", n_jobs=workers):
             yield from Parallel(return_as="generator_unordered", batch_size=1)(calls)
         return
-    import joblib._dask  # noqa: F401  (registers joblib's "dask" backend)
-
     with parallel_config(backend="dask", n_jobs=-1, wait_for_workers_timeout=60):
         yield from Parallel(return_as="generator_unordered", batch_size=1, pre_dispatch="all")(calls)
 
@@ -625,7 +623,7 @@ def summarize(rows: Sequence[Mapping[str, Any]], metric: str = "success_rate") -
 
 
 def success_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> None:
-    """Bars of the success rate per learner, grouped by condition, with 95% t-intervals over seeds."""
+    """Bars of the success rate per learner, grouped by condition, with 95% t-intervals over seeds (cut to [0, 1])."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -637,14 +635,15 @@ def success_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> None:
     width = 0.8 / max(len(learners), 1)
     fig, ax = plt.subplots(figsize=(max(5.0, 1.2 + 0.9 * len(conditions) * max(1, len(learners)) * 0.5), 3.6))
     for j, learner in enumerate(learners):
-        xs, means, halves = [], [], []
+        xs, means, below, above = [], [], [], []
         for i, condition in enumerate(conditions):
             if (condition, learner) in stats:
                 mean, half, _ = stats[(condition, learner)]
                 xs.append(i - 0.4 + width * (j + 0.5))
                 means.append(mean)
-                halves.append(half)
-        ax.bar(xs, means, width=width * 0.92, yerr=halves, capsize=3, label=learner)
+                below.append(min(half, mean))  # a rate's interval is cut to [0, 1]
+                above.append(min(half, 1.0 - mean))
+        ax.bar(xs, means, width=width * 0.92, yerr=[below, above], capsize=3, label=learner)
     seeds = max((n for _, _, n in stats.values()), default=0)
     last = rows[0]["last"] if rows else ""
     ax.set_xticks(range(len(conditions)), conditions, rotation=15 if len(conditions) > 3 else 0, fontsize=8)

@@ -18,11 +18,13 @@ from analysis.sweep import (
     TIMES,
     SchedulerError,
     make_spec,
+    mean_ci95,
     parse_learner,
     parse_seeds,
     read_table,
     resolve_key,
     run_sweep,
+    summarize,
 )
 from sqkf.errors import ConfigError
 
@@ -69,6 +71,15 @@ def test_seed_ranges():
             parse_seeds(bad)
 
 
+def test_mean_ci95_by_hand():
+    mean, half = mean_ci95([0.0, 1.0])
+    assert mean == 0.5 and half == pytest.approx(12.7062047 * 0.5)  # t(0.975, 1) * s / sqrt(2), s = 1/sqrt(2)
+    assert mean_ci95([0.25]) == (0.25, 0.0)
+    rows = [{"condition": "c", "learner": "a", "success_rate": v} for v in ("0.2", "0.4", "0.6")]
+    (m, h, n), = summarize(rows).values()
+    assert (m, n) == (pytest.approx(0.4), 3) and h == pytest.approx(4.30265273 * 0.2 / 3 ** 0.5)
+
+
 def test_keys_and_learners():
     assert resolve_key("reward_noise_std") == "planar.reward_noise_std"
     assert resolve_key("time") == "task.reward_weights.time"
@@ -112,12 +123,14 @@ def test_serial_sweep_writes_table_figure_and_runs(serial):
     assert rows[0]["mean_return"] != rows[4]["mean_return"]
 
 
-def test_dask_cluster_equals_serial_and_resumes_only_missing_cells(serial, cluster, tmp_path):
+def test_dask_cluster_equals_serial_and_resumes_only_missing_cells(serial, cluster, tmp_path, capsys):
     ref_dir, _ = serial
     reference = without_wall(read_table(ref_dir / TABLE))
     out = tmp_path / "dask"
-    report = run_sweep(spec(), out, scheduler=cluster.scheduler_address, progress=False)
-    assert sorted(report.ran) == sorted(r["cell"] for r in reference)
+    # The command line's path: `sqkf sweep ... --scheduler tcp://127.0.0.1:PORT`.
+    assert sweep_cli.main([*CLI_ARGS, "--scheduler", cluster.scheduler_address, "--no-progress", "--no-figure",
+                           "--out", str(out)]) == 0
+    assert "8 cells: 8 run, 0 already done" in capsys.readouterr().out
     assert without_wall(read_table(out / TABLE)) == reference
     # A kill leaves cells without results: one lost its run directory too, one keeps a mid-run checkpoint.
     lost, halfway = reference[1]["cell"], reference[6]["cell"]
