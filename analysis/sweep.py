@@ -487,15 +487,26 @@ def _config_json(config: TrainConfig) -> Any:
     return json.loads(json.dumps(dataclasses.asdict(config)))
 
 
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise ConfigError(f"{str(path)!r} is not valid JSON; accepted: an out directory of this sweep") from None
+
+
 def _read_done(cell: Cell, cell_dir: Path) -> dict[str, Any] | None:
     """The saved row of a finished cell, None if it has not finished; ConfigError if its config differs."""
     path = cell_dir / RESULT
     if not path.is_file():
+        run_config = cell_dir / "run" / "config.json"  # a cell killed halfway resumes only with its own config
+        if run_config.is_file() and _read_json(run_config) != _config_json(cell.config):
+            raise ConfigError(f"{str(cell_dir)!r} was made with another config; accepted: the same sweep, "
+                              "or another --out")
         return None
+    saved = _read_json(path)
     try:
-        saved = json.loads(path.read_text())
         row, config = saved["row"], saved["config"]
-    except (json.JSONDecodeError, KeyError, TypeError):
+    except (KeyError, TypeError):
         raise ConfigError(f"{str(path)!r} is not a sweep result; accepted: an out directory of this sweep") from None
     if config != _config_json(cell.config):
         raise ConfigError(f"{str(cell_dir)!r} was made with another config; accepted: the same sweep, "

@@ -180,6 +180,18 @@ def test_other_config_in_out_dir_is_an_error(serial):
     assert {p: p.stat().st_mtime_ns for p in ref_dir.rglob("*")} == before
 
 
+def test_half_done_cells_of_another_config_are_an_error(serial, tmp_path):
+    out = tmp_path / "copy"
+    shutil.copytree(serial[0], out)
+    for path in out.glob(f"cells/*/{RESULT}"):
+        path.unlink()  # every cell killed after writing its run's config.json
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    with pytest.raises(ConfigError, match="was made with another config"):
+        run_sweep(make_spec(["sqkf", "team_q"], "0-1", GRID, {**BASE, "rounds": "11"}), out, workers=1,
+                  progress=False)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
+
+
 def test_unreachable_scheduler_writes_nothing(tmp_path):
     with pytest.raises(SchedulerError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
         run_sweep(spec(), tmp_path / "out", scheduler="tcp://127.0.0.1:9", connect_timeout=0.5, progress=False)
