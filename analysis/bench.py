@@ -1,8 +1,11 @@
 """`sqkf bench`: the speed goals, each printed next to its baseline from the same run.
 
-- planar: SQKF decision steps per second in the planar world on one core, next to the world stepped alone
-  with random actions (the learner's share is the ratio);
-- train: the wall time of a 10,000-round SQKF training (goal: at most 60 s);
+- planar: SQKF decision steps per second in the planar world on one core, for the ``state`` and the
+  ``state_action`` key, next to the world stepped alone with random actions (the learner's share is the
+  ratio; world and training runs alternate and the best of each is kept, so a machine shared with other
+  work slows both alike); then each learner alone per step, compiled and reference
+  (`analysis.benchmarks.learners`);
+- train: the wall time of a 10,000-round SQKF training (goal: at most 30 s);
 - kalman: the fast Kalman reward filter against filterpy at |S| + 1 = 2049 (goal: at least 200x);
 - physics / mujoco: the MuJoCo models' and task's benchmarks.
 """
@@ -13,11 +16,16 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 STEPS_GOAL = 20_000
-TRAIN_GOAL_S = 60.0
+#: SQKF training at least this share of the world-alone rate.
+SHARE_GOAL = 0.5
+#: The state_action key's goal [decision steps/s].
+STATE_ACTION_GOAL = 10_000
+TRAIN_GOAL_S = 30.0
 
 
 def _one_core() -> str:
@@ -28,13 +36,10 @@ def _one_core() -> str:
     return "not pinned (no sched_setaffinity on this OS)"
 
 
-def bench_planar(rounds: int = 2000) -> dict[str, float]:
-    """Decision steps per second of SQKF training vs the bare world with random actions."""
-    from analysis.config import TrainConfig
+def _world_alone(config: Any, rounds: int) -> tuple[float, int]:
+    """Steps per second of the bare world with random conflict-free actions, and the steps taken."""
     from analysis.factory import build_world
-    from analysis.train import train
 
-    config = TrainConfig(rounds=rounds, checkpoint_every=0)
     world = build_world(config)
     rng = np.random.default_rng(0)
     sets = world.spec.action_sets
@@ -50,12 +55,42 @@ def bench_planar(rounds: int = 2000) -> dict[str, float]:
             n_steps += 1
             if res.terminated or res.truncated:
                 break
-    world_rate = n_steps / (time.perf_counter() - t0)
+    return n_steps / (time.perf_counter() - t0), n_steps
+
+
+def _training(config: Any) -> tuple[float, int]:
+    """Decision steps per second of one `sqkf train` run (its training loop), and its decision steps."""
+    from analysis.train import train
+
     with tempfile.TemporaryDirectory() as tmp:
         result = train(config, Path(tmp) / "run", progress=False, write_figures=False)
-    rate = result.decision_steps / result.wall_time
+    return result.decision_steps / result.wall_time, result.decision_steps
+
+
+def bench_planar(rounds: int = 2000, repeats: int = 3, key_mode: str = "state") -> dict[str, float]:
+    """Decision steps per second of SQKF training vs the bare world with random actions, best of `repeats`
+    alternating runs of each."""
+    from analysis.config import TrainConfig
+
+    config = TrainConfig(rounds=rounds, checkpoint_every=0, key_mode=key_mode)
+    world_rate, rate, steps = 0.0, 0.0, 0
+    for _ in range(repeats):
+        world_rate = max(world_rate, _world_alone(config, rounds)[0])
+        r, steps = _training(config)
+        rate = max(rate, r)
     return {"sqkf_steps_per_s": rate, "world_only_steps_per_s": world_rate, "rounds": rounds,
-            "sqkf_decision_steps": result.decision_steps}
+            "sqkf_decision_steps": steps, "repeats": repeats}
+
+
+def _print_planar(r: dict[str, float], key_mode: str, goal: float) -> None:
+    share = r["sqkf_steps_per_s"] / r["world_only_steps_per_s"]
+    print(f"\n[planar] key {key_mode}: {r['rounds']} rounds, {r['sqkf_decision_steps']} SQKF decision steps, "
+          f"best of {r['repeats']} alternating runs")
+    print(f"  world alone, random actions : {r['world_only_steps_per_s']:>10,.0f} steps/s")
+    print(f"  SQKF training (world+learner): {r['sqkf_steps_per_s']:>10,.0f} steps/s   "
+          f"(x{share:.2f} of the world alone, goal >= {SHARE_GOAL}: {'met' if share >= SHARE_GOAL else 'MISSED'}; "
+          f"goal >= {goal:,.0f}: {'met' if r['sqkf_steps_per_s'] >= goal else 'MISSED'}, "
+          f"x{r['sqkf_steps_per_s'] / goal:.2f} of goal)")
 
 
 def bench_train(rounds: int = 10_000) -> dict[str, float]:
@@ -72,13 +107,13 @@ def bench_train(rounds: int = 10_000) -> dict[str, float]:
 def main(which: str = "default", quick: bool = False) -> int:
     print(f"sqkf bench ({_one_core()})")
     if which in ("default", "planar", "all"):
-        r = bench_planar(rounds=200 if quick else 2000)
-        print(f"\n[planar] {r['rounds']} rounds, {r['sqkf_decision_steps']} SQKF decision steps")
-        print(f"  world alone, random actions : {r['world_only_steps_per_s']:>10,.0f} steps/s")
-        print(f"  SQKF training (world+learner): {r['sqkf_steps_per_s']:>10,.0f} steps/s   "
-              f"(x{r['sqkf_steps_per_s'] / r['world_only_steps_per_s']:.2f} of the world alone; "
-              f"goal >= {STEPS_GOAL:,}: {'met' if r['sqkf_steps_per_s'] >= STEPS_GOAL else 'MISSED'}, "
-              f"x{r['sqkf_steps_per_s'] / STEPS_GOAL:.2f} of goal)")
+        rounds, repeats = (200, 1) if quick else (2000, 3)
+        _print_planar(bench_planar(rounds, repeats, "state"), "state", STEPS_GOAL)
+        _print_planar(bench_planar(rounds, 1, "state_action"), "state_action", STATE_ACTION_GOAL)
+        from analysis.benchmarks import learners
+
+        print()
+        learners.main(["--rounds", "50" if quick else "300", "--repeats", "1" if quick else "3"])
     if which in ("default", "train", "all"):
         rounds = 1000 if quick else 10_000
         r = bench_train(rounds=rounds)

@@ -7,9 +7,10 @@ import math
 from typing import Any
 
 import numpy as np
-import scipy.linalg.cython_blas as _cython_blas
 
 from sqkf._validate import non_negative, positive_int
+from sqkf.blas import GEMV_ONE_THREAD_BELOW as _GEMV_ONE_THREAD_BELOW
+from sqkf.blas import blas_function, thread_limiter
 from sqkf.errors import ConfigError
 from sqkf.kalman_kernels import DEGENERATE, kalman_step
 from sqkf.noise import NoiseParameterEstimator
@@ -25,52 +26,9 @@ _INITIAL_CAPACITY = 8
 FOLD_EVERY = 32
 
 
-def _blas_function(name: str, n_args: int) -> Any:
-    """A BLAS routine from scipy's `cython_blas` table, callable through ctypes (it takes leading dimensions,
-    which scipy's Python wrappers do not, so a routine can work on the leading block of a larger array)."""
-    capsule = _cython_blas.__pyx_capi__[name]
-    api = ctypes.pythonapi
-    api.PyCapsule_GetName.restype = ctypes.c_char_p
-    api.PyCapsule_GetName.argtypes = [ctypes.py_object]
-    api.PyCapsule_GetPointer.restype = ctypes.c_void_p
-    api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
-    ptr = api.PyCapsule_GetPointer(capsule, api.PyCapsule_GetName(capsule))
-    return ctypes.CFUNCTYPE(None, *([ctypes.c_void_p] * n_args))(ptr)
-
-
-class _DlInfo(ctypes.Structure):
-    _fields_ = [("dli_fname", ctypes.c_char_p), ("dli_fbase", ctypes.c_void_p),
-                ("dli_sname", ctypes.c_char_p), ("dli_saddr", ctypes.c_void_p)]
-
-
-def _thread_limiter(fn: Any) -> Any:
-    """``openblas_set_num_threads_local`` of the BLAS library behind `fn` (found through the module that holds
-    it and that module's dependencies), or None where there is no such function.
-
-    The filter's BLAS calls run with one thread, set for the calling thread only and restored after each
-    call. OpenBLAS threads a gemv from ~9,000 matrix entries and a syrk from small sizes on; with 2 shared
-    cores, waking its threads cost far more than the work (measured in `sqkf train`, state key mode: the
-    filter step took 2–5× longer with the default thread count), and sweeps already run one process per core.
-    """
-    try:
-        libdl = ctypes.CDLL(None)
-        info = _DlInfo()
-        if not libdl.dladdr(ctypes.cast(fn, ctypes.c_void_p), ctypes.byref(info)) or not info.dli_fname:
-            return None
-        setter = ctypes.CDLL(info.dli_fname.decode()).openblas_set_num_threads_local
-    except (OSError, AttributeError):
-        return None
-    setter.restype = ctypes.c_int
-    setter.argtypes = [ctypes.c_int]
-    return setter
-
-
-_dsyrk = _blas_function("dsyrk", 10)
-#: OpenBLAS runs a gemv on one thread below 2304·4 matrix entries (interface/gemv.c); below this size the
-#: per-step gemv goes through numpy, which has less call overhead than ctypes plus the thread switch.
-_GEMV_ONE_THREAD_BELOW = 9216
-_dgemv = _blas_function("dgemv", 11)
-_set_threads_local = _thread_limiter(_dgemv)
+_dsyrk = blas_function("dsyrk", 10)
+_dgemv = blas_function("dgemv", 11)
+_set_threads_local = thread_limiter(_dgemv)
 
 
 def _syrk_lower_minus(c: np.ndarray, a: np.ndarray, n: int, k: int) -> None:
@@ -215,8 +173,11 @@ class KalmanRewardEstimator:
         n = len(self._keys) + 1
         if self.compiled:
             self._step_compiled(j, n, float(g))
-        else:
-            self._step_reference(j, n, g)
+            self.n_steps += 1
+            if self.noise is not None:  # the kernel has put x(b) into the window
+                self.mu_b, self.sigma_w2 = self.noise.advance()
+            return self._x.item(j)
+        self._step_reference(j, n, g)
         self.n_steps += 1
         x = self._x
         if self.noise is not None:
@@ -269,14 +230,17 @@ class KalmanRewardEstimator:
                 self._fold()
 
     def _step_compiled(self, j: int, n: int, g: float) -> None:
-        """Predict and update in the compiled kernel; the fold of the pending updates stays here."""
+        """Predict and update in the compiled kernel, which also puts x(b) into the noise window; the fold of
+        the pending updates stays here."""
         t = self._t
-        in_place = bool(t) and n * t >= _GEMV_ONE_THREAD_BELOW
-        threads = _set_threads_local(1) if in_place and _set_threads_local is not None else None
-        status = kalman_step(self._P, self._W, self._x, self._v, self._c, self._tmp, self._blas_scalars, j, n, t,
-                             self.mu_b, self.sigma_w2, g, DEGENERATE_S_RTOL, in_place)
-        if threads is not None:
-            _set_threads_local(threads)
+        noise = self.noise
+        if noise is None:
+            status = kalman_step(self._P, self._W, self._x, self._v, self._c, self._tmp, self._blas_scalars, j, n,
+                                 t, self.mu_b, self.sigma_w2, g, DEGENERATE_S_RTOL, self._c, self._c, -1)
+        else:
+            status = kalman_step(self._P, self._W, self._x, self._v, self._c, self._tmp, self._blas_scalars, j, n,
+                                 t, self.mu_b, self.sigma_w2, g, DEGENERATE_S_RTOL, noise.buffer, noise.sums,
+                                 noise.count)
         if status == DEGENERATE:
             self.n_degenerate += 1
             return

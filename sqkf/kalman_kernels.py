@@ -20,8 +20,14 @@ periodic re-summation stay in Python: they run once per 32 and once per `window`
 
 from __future__ import annotations
 
+import ctypes
+import math
+
+import llvmlite.binding as llvm
 import numpy as np
-from numba import njit, types
+from numba import cfunc, njit, types
+
+from sqkf.blas import GEMV_ONE_THREAD_BELOW, blas_function, thread_limiter
 
 #: numba's own wrapper of the BLAS dgemv in scipy's ``cython_blas`` table: y = α A x + β y, A column-major
 #: with leading dimension lda, unit strides. Pointers are passed as integers (``array.ctypes.data``).
@@ -29,6 +35,20 @@ _xxgemv = types.ExternalFunction(
     "numba_xxgemv",
     types.intc(types.int8, types.int8, types.intp, types.intp, types.intp, types.intp, types.intp, types.intp,
                types.intp, types.intp))
+
+
+
+@cfunc(types.intc(types.intc))
+def _keep_threads(n: int) -> int:  # pragma: no cover - runs only where OpenBLAS has no per-thread setting
+    return 1
+
+
+#: OpenBLAS's ``openblas_set_num_threads_local`` (returns the previous count), or a no-op where there is none,
+#: registered under a fixed symbol name so that the cached kernels find it in every process.
+_setter = thread_limiter(blas_function("dgemv", 11))
+llvm.add_symbol("sqkf_blas_set_threads_local",
+                ctypes.cast(_setter, ctypes.c_void_p).value if _setter is not None else _keep_threads.address)
+_set_threads_local = types.ExternalFunction("sqkf_blas_set_threads_local", types.intc(types.intc))
 
 _KIND_D = np.int8(ord("d"))
 _TRANS_N = np.int8(ord("n"))
@@ -62,8 +82,9 @@ def _strided_dot(W: np.ndarray, j: int, t: int) -> float:
 @njit(cache=True)
 def kalman_step(P: np.ndarray, W: np.ndarray, x: np.ndarray, v: np.ndarray, c: np.ndarray, tmp: np.ndarray,
                 scalars: np.ndarray, j: int, n: int, t: int, mu_b: float, sigma_w2: float, g: float,
-                rtol: float, in_place: bool) -> int:
-    """One predict and update of the filter in its compact layout (see `KalmanRewardEstimator`), in place.
+                rtol: float, noise_buf: np.ndarray, noise_sums: np.ndarray, noise_count: int) -> int:
+    """One predict and update of the filter in its compact layout (see `KalmanRewardEstimator`), in place;
+    then the new b-estimate x[0] goes to the noise window (`noise_push`) unless `noise_count` is −1.
 
     Args:
         P: (cap, cap) P_base, Fortran order; lower triangle of the active block.
@@ -74,7 +95,7 @@ def kalman_step(P: np.ndarray, W: np.ndarray, x: np.ndarray, v: np.ndarray, c: n
         j: Slot of the observed key (≥ 1). n: Active block size. t: Pending updates (columns of W).
         mu_b: μ_b [reward per step]. sigma_w2: σ_w² [reward² per step]. g: Global reward.
         rtol: `DEGENERATE_S_RTOL`.
-        in_place: Use the in-place α = −1, β = 1 product (at or above the one-thread size).
+        noise_buf, noise_sums, noise_count: See `noise_push`; `noise_count` −1 when there is no noise window.
 
     Returns:
         `UPDATED` (the new column is W[:n, t]) or `DEGENERATE` (S counted as zero; nothing but the predict
@@ -90,11 +111,13 @@ def kalman_step(P: np.ndarray, W: np.ndarray, x: np.ndarray, v: np.ndarray, c: n
     if t:
         for k in range(t):
             c[k] = W[j, k] + W[0, k]
-        if in_place:
+        if n * t >= GEMV_ONE_THREAD_BELOW:  # in place, on one thread (see `sqkf.blas.thread_limiter`)
             scalars[0] = -1.0
             scalars[1] = 1.0
+            threads = _set_threads_local(1)
             _xxgemv(_KIND_D, _TRANS_N, n, t, scalars.ctypes.data, W.ctypes.data, W.shape[0], c.ctypes.data,
                     scalars[1:].ctypes.data, v.ctypes.data)
+            _set_threads_local(threads)
         else:
             scalars[0] = 1.0
             scalars[1] = 0.0
@@ -104,16 +127,19 @@ def kalman_step(P: np.ndarray, W: np.ndarray, x: np.ndarray, v: np.ndarray, c: n
                 v[i] -= tmp[i]
         pj0 -= _strided_dot(W, j, t)
     S = v[j] + v[0]
-    if S <= rtol * (S - 2.0 * pj0):
-        return DEGENERATE
-    resid = g - x[j] - x[0]
-    gain = resid / S
-    for i in range(n):
-        x[i] += gain * v[i]
-    scale = 1.0 / np.sqrt(S)
-    for i in range(n):
-        W[i, t] = v[i] * scale
-    return UPDATED
+    status = DEGENERATE
+    if not S <= rtol * (S - 2.0 * pj0):
+        status = UPDATED
+        resid = g - x[j] - x[0]
+        gain = resid / S
+        for i in range(n):
+            x[i] += gain * v[i]
+        scale = 1.0 / math.sqrt(S)
+        for i in range(n):
+            W[i, t] = v[i] * scale
+    if noise_count >= 0:
+        noise_push(noise_buf, noise_sums, noise_count, x[0])
+    return status
 
 
 @njit(cache=True)

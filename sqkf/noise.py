@@ -77,12 +77,34 @@ class NoiseParameterEstimator:
     def _sum_d2(self, value: float) -> None:
         self._sums[1] = value
 
+    @property
+    def count(self) -> int:
+        """b-estimates pushed so far."""
+        return self._count
+
+    @property
+    def buffer(self) -> np.ndarray:
+        """The compiled path's ring buffer (window,), for a kernel that calls `noise_push` itself."""
+        if not self.compiled:
+            raise ConfigError("only a compiled NoiseParameterEstimator exposes its buffer to kernels")
+        return self._buf  # type: ignore[return-value]
+
+    @property
+    def sums(self) -> np.ndarray:
+        """The running Σ d_k and Σ d_k², shape (2,), for a kernel that calls `noise_push` itself."""
+        return self._sums
+
+    def advance(self) -> tuple[float, float]:
+        """Count one b-estimate that a kernel already recorded with `noise_push` on `buffer` and `sums` at
+        `count`; return the parameters (μ_b, σ_w²) for the next step (as `push` does)."""
+        self._count += 1
+        return self._estimate(self._count)
+
     def push(self, b: float) -> tuple[float, float]:
         """Record one b-estimate and return the parameters (μ_b, σ_w²) for the next step."""
         if self.compiled:
-            noise_push(self._buf, self._sums, self._count, float(b))
-            self._count += 1
-            return self._estimate(self._count)
+            noise_push(self._buf, self._sums, self._count, float(b))  # type: ignore[arg-type]
+            return self.advance()
         n = self.window
         buf = self._buf
         c = self._count

@@ -12,7 +12,7 @@ import numpy as np
 from sqkf.errors import ConfigError, NoAvailableActionError
 from sqkf.learner import Decision, LearnInfo
 from sqkf.order import RobotOrder
-from sqkf.sequential_kernels import choose_sequential, update_sequential
+from sqkf.sequential_kernels import choose_sequential, layout, update_sequential
 from sqkf.spec import TaskSpec
 from sqkf.tabular import DEFAULT_EPSILON, DEFAULT_MU, KalmanMixin, TabularQLearner
 
@@ -86,9 +86,7 @@ class SequentialQLearner(TabularQLearner):
         self._r = np.zeros(self.n_robots)
         self._out = np.zeros(self.n_robots, dtype=np.int64)
         self._weights = np.zeros(max(self._m))
-        self._action_ids = np.zeros((self.n_robots, max(self._m)), dtype=np.int64)
-        for robot, aset in enumerate(self._action_sets):
-            self._action_ids[robot, :len(aset)] = aset
+        self._n_states = spec.n_states
         self._fast_seq: list[int] | None = None  # the sequence the per-position layout below was built for
         self._dirty = True  # the running maxima (and the reference's mirrors) must be rebuilt from the tables
 
@@ -128,7 +126,7 @@ class SequentialQLearner(TabularQLearner):
         none is), where c = ((k1·m2 + k2)·m3 + …) codes the action indices chosen at positions 1..pos−1.
         `_reach[pos][code]` is True where the index tuple with code ((k1·m2 + k2)·m3 + …)·m_pos + k_pos enters
         the max of eq. (2): every tuple for ``all_tuples``; for ``reachable``, those whose every index lies in
-        Δ given the earlier ones. The compiled kernels read the same in flat arrays (`sequential_kernels`).
+        Δ given the earlier ones. The compiled kernels read the same from one int64 array (`sequential_kernels`).
         """
         omega = self._omega_set
         avail: list[list[list[int] | None]] = []
@@ -152,24 +150,9 @@ class SequentialQLearner(TabularQLearner):
         self._avail = avail
         self._reach = reach
         self._reach_np = [np.asarray(r, dtype=bool) for r in reach]
-        # Flat arrays for the kernels.
         m = [self._m[robot] for robot in seq]
-        self._seq_robot = np.asarray(seq, dtype=np.int64)
-        self._seq_m = np.asarray(m, dtype=np.int64)
-        self._seq_off = np.asarray(self._offsets, dtype=np.int64)
-        self._seq_row = np.asarray([len(r) for r in reach], dtype=np.int64)
-        ptr, idx, code_off = [0], [], []
-        for pos, row in enumerate(avail):
-            code_off.append(len(ptr) - 1)
-            for ok in row:
-                idx += list(range(m[pos])) if ok is None else ok
-                ptr.append(len(idx))
-        self._code_off = np.asarray(code_off, dtype=np.int64)
-        self._avail_ptr = np.asarray(ptr, dtype=np.int64)
-        self._avail_idx = np.asarray(idx, dtype=np.int64)
-        self._reach_off = np.asarray([sum(len(r) for r in reach[:pos]) for pos in range(len(reach))],
-                                     dtype=np.int64)
-        self._reach_flat = np.asarray([v for r in reach for v in r], dtype=np.uint8)
+        flat_avail = [[list(range(m[pos])) if ok is None else ok for ok in row] for pos, row in enumerate(avail)]
+        self._lay = layout(seq, m, self._offsets, flat_avail, reach, list(self._action_sets))
         self._fast_seq = seq
         self._dirty = True  # the maxima depend on the layout
 
@@ -191,15 +174,15 @@ class SequentialQLearner(TabularQLearner):
         return list(self.order.sequence)
 
     def act(self, state: int) -> Decision:
-        self._check_state("state", state)
+        if not 0 <= state < self._n_states:
+            self._check_state("state", state)
         if self._dirty or self.order.sequence is not self._fast_seq:
             self._sync()
         if not self.compiled:
             return self._act_reference(state)
         out = self._out
-        bad = choose_sequential(state, self.temperature.tau, self.rng.random(self.n_robots), self._q,
-                                self._seq_robot, self._seq_m, self._seq_off, self._code_off, self._avail_ptr,
-                                self._avail_idx, self._action_ids, self._weights, out)
+        bad = choose_sequential(state, self.temperature.tau, self.rng.random(self.n_robots), self._q, self._lay,
+                                self._weights, out)
         if bad >= 0:
             raise self._no_action(bad, self.order.sequence[bad], out.tolist())
         return Decision(tuple(out.tolist()), 0)
@@ -235,17 +218,19 @@ class SequentialQLearner(TabularQLearner):
     def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
               terminal: bool) -> LearnInfo:
         ai = self._action_indices(actions)
-        self._check_state("state", state)
-        self._check_state("next_state", next_state)
+        if not (0 <= state < self._n_states and 0 <= next_state < self._n_states):
+            self._check_state("state", state)
+            self._check_state("next_state", next_state)
         r = self.reward_model.local_rewards(state, ai, reward)
         if self._dirty or self.order.sequence is not self._fast_seq:
             self._sync()
         if self.compiled:
-            self._ai[:] = ai
-            self._r[:] = r
-            update_sequential(state, next_state, bool(terminal), self._ai, self._r, self.epsilon, self.mu,
-                              self._q, self._mx, self._seq_robot, self._seq_m, self._seq_off, self._seq_row,
-                              self._reach_off, self._reach_flat)
+            a, rr = self._ai, self._r
+            for i in range(self.n_robots):
+                a[i] = ai[i]
+                rr[i] = r[i]
+            update_sequential(state, next_state, bool(terminal), a, rr, self.epsilon, self.mu, self._q, self._mx,
+                              self._lay)
         else:
             self._learn_reference(state, ai, r, next_state, terminal)
         self.temperature.step()

@@ -5,12 +5,15 @@ the reference. The kernels repeat the reference's float operations one for one (
 exp((Q − max Q)/τ), their running sum, the CDF inversion at one uniform draw, eq. (2) and the running max),
 so both paths give bit-identical tables and choices (`tests/sqkf/test_sqkf_compiled.py`).
 
-Layout, shared with `SequentialQLearner`: all positions' tables lie in one flat float64 buffer `q`; position
-p's table starts at ``seq_off[p]`` and holds its entry for state s and index tuple (k1..kp) at
-``((s·m1 + k1)·m2 + k2)…``. Δ for each combination of earlier choices is a CSR list: for position p and the
-code c = ((k1·m2 + k2)·m3 + …) of the indices chosen before it, the available indices into Λ are
-``avail_idx[avail_ptr[code_off[p] + c] : avail_ptr[code_off[p] + c + 1]]``. ``reach[reach_off[p] + code]`` is
-1 where position p's index tuple may enter the max of eq. (2) (see `SequentialQLearner`'s ``bootstrap``).
+Layout, shared with `SequentialQLearner` (`layout`): all positions' tables lie in one flat float64 buffer
+`q`; position p's table starts at its offset and holds the entry for state s and index tuple (k1..kp) at
+``((s·m1 + k1)·m2 + k2)…``. Everything else the kernels read is one int64 array `lay` (one array, because
+each array argument costs a numba call about 0.1 µs): ``lay[0]`` is the number of positions, and position
+p's fields are ``lay[1 + FIELDS·p + f]`` for f in robot, m, table offset, entries per state, Δ start, reach
+start and action-ids start. Δ for the code c = ((k1·m2 + k2)·m3 + …) of the indices chosen before p is
+``lay[lay[d + c] : lay[d + c + 1]]`` with d the Δ start (a CSR list of indices into Λ, addressed inside
+`lay`); ``lay[r + code]`` is 1 where p's index tuple with that code may enter the max of eq. (2) (see
+`SequentialQLearner`'s ``bootstrap``), r the reach start; ``lay[a + k]`` is the action id of index k.
 """
 
 from __future__ import annotations
@@ -20,20 +23,49 @@ import math
 import numpy as np
 from numba import njit
 
+FIELDS = 7
+ROBOT, M, OFFSET, ROW, AVAIL, REACH, IDS = range(FIELDS)
+
+
+def layout(seq_robot: list[int], m: list[int], offsets: list[int], avail: list[list[list[int]]],
+           reach: list[list[bool]], action_sets: list[tuple[int, ...]]) -> np.ndarray:
+    """The int64 `lay` array of the module docstring.
+
+    Args:
+        seq_robot: Robot at each position. m: Its action count. offsets: Its table's start in `q`.
+        avail: Per position and code of earlier indices, the available indices into Λ.
+        reach: Per position, per code of the position's whole index tuple, whether it enters the max.
+        action_sets: Λ per robot (world order).
+    """
+    npos = len(seq_robot)
+    lay: list[int] = [npos] + [0] * (FIELDS * npos)
+    for p, robot in enumerate(seq_robot):
+        f = 1 + FIELDS * p
+        lay[f + ROBOT], lay[f + M], lay[f + OFFSET], lay[f + ROW] = robot, m[p], offsets[p], len(reach[p])
+        lay[f + AVAIL] = len(lay)
+        ptr_at = len(lay)
+        lay += [0] * (len(avail[p]) + 1)
+        for c, ok in enumerate(avail[p]):
+            lay[ptr_at + c] = len(lay)
+            lay += ok
+        lay[ptr_at + len(avail[p])] = len(lay)
+        lay[f + REACH] = len(lay)
+        lay += [int(v) for v in reach[p]]
+        lay[f + IDS] = len(lay)
+        lay += list(action_sets[robot])
+    return np.asarray(lay, dtype=np.int64)
+
 
 @njit(cache=True)
-def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, seq_robot: np.ndarray,
-                      seq_m: np.ndarray, seq_off: np.ndarray, code_off: np.ndarray, avail_ptr: np.ndarray,
-                      avail_idx: np.ndarray, action_ids: np.ndarray, weights: np.ndarray,
-                      out: np.ndarray) -> int:
+def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, lay: np.ndarray,
+                      weights: np.ndarray, out: np.ndarray) -> int:
     """Boltzmann choice over Δ_i for every sequence position in turn (paper eq. (1) with τ).
 
     Args:
         state: s.
         tau: τ (> 0).
         u: (n_positions,) uniform draws in [0, 1), one per position.
-        q, seq_robot, seq_m, seq_off, code_off, avail_ptr, avail_idx: The layout (module docstring).
-        action_ids: (n_robots, max m) action id of each index into Λ_i.
+        q, lay: The tables and the layout (module docstring).
         weights: (max m,) scratch.
         out: (n_robots,) the chosen actions (ids), world robot order, written here.
 
@@ -42,23 +74,23 @@ def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, seq_
     """
     e = state
     c = 0
-    for pos in range(seq_robot.shape[0]):
-        robot = seq_robot[pos]
-        m = seq_m[pos]
-        base = seq_off[pos] + e * m
-        lo = avail_ptr[code_off[pos] + c]
-        hi = avail_ptr[code_off[pos] + c + 1]
+    for pos in range(lay[0]):
+        f = 1 + FIELDS * pos
+        m = lay[f + M]
+        base = lay[f + OFFSET] + e * m
+        lo = lay[lay[f + AVAIL] + c]
+        hi = lay[lay[f + AVAIL] + c + 1]
         k_n = hi - lo
         if k_n == 0:
             return pos
-        top = q[base + avail_idx[lo]]
+        top = q[base + lay[lo]]
         for k in range(1, k_n):
-            val = q[base + avail_idx[lo + k]]
+            val = q[base + lay[lo + k]]
             if val > top:
                 top = val
         acc = 0.0
         for k in range(k_n):
-            acc += math.exp((q[base + avail_idx[lo + k]] - top) / tau)
+            acc += math.exp((q[base + lay[lo + k]] - top) / tau)
             weights[k] = acc
         target = u[pos] * acc
         k = 0
@@ -66,17 +98,16 @@ def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, seq_
             k += 1
         if k == k_n:
             k -= 1
-        idx = avail_idx[lo + k]
+        idx = lay[lo + k]
         e = e * m + idx
         c = c * m + idx
-        out[robot] = action_ids[robot, idx]
+        out[lay[f + ROBOT]] = lay[lay[f + IDS] + idx]
     return -1
 
 
 @njit(cache=True)
 def update_sequential(state: int, next_state: int, terminal: bool, ai: np.ndarray, r: np.ndarray, eps: float,
-                      mu: float, q: np.ndarray, mx: np.ndarray, seq_robot: np.ndarray, seq_m: np.ndarray,
-                      seq_off: np.ndarray, seq_row: np.ndarray, reach_off: np.ndarray, reach: np.ndarray) -> None:
+                      mu: float, q: np.ndarray, mx: np.ndarray, lay: np.ndarray) -> None:
     """Eq. (2) at every position, Q ← (1−ε)Q + ε(r_i + μ·max Q_i[s']), with the max kept up to date.
 
     Args:
@@ -85,37 +116,37 @@ def update_sequential(state: int, next_state: int, terminal: bool, ai: np.ndarra
         ai: (n_robots,) executed action indices into Λ_i, world robot order.
         r: (n_robots,) local rewards r_i, world robot order.
         eps, mu: ε, μ.
-        q, seq_robot, seq_m, seq_off, reach_off, reach: The layout (module docstring).
+        q, lay: The tables and the layout (module docstring).
         mx: (n_positions, |S|) max over the tuples that enter the max, per position and state; updated here.
-        seq_row: (n_positions,) entries per state of each position's table.
     """
     keep = 1.0 - eps
     e = state
-    for pos in range(seq_robot.shape[0]):
-        robot = seq_robot[pos]
-        row = seq_row[pos]
-        e = e * seq_m[pos] + ai[robot]
+    for pos in range(lay[0]):
+        f = 1 + FIELDS * pos
+        robot = lay[f + ROBOT]
+        row = lay[f + ROW]
+        e = e * lay[f + M] + ai[robot]
         boot = 0.0 if terminal else mu * mx[pos, next_state]
-        at = seq_off[pos] + e
+        at = lay[f + OFFSET] + e
         old = q[at]
         new = keep * old + eps * (r[robot] + boot)
         q[at] = new
-        code = e - state * row
-        if reach[reach_off[pos] + code]:
+        reach = lay[f + REACH]
+        if lay[reach + e - state * row]:
             cur = mx[pos, state]
             if new >= cur:
                 mx[pos, state] = new
             elif old == cur:  # the max entry fell: rescan the state's row
-                mx[pos, state] = row_max(q, seq_off[pos] + state * row, row, reach, reach_off[pos])
+                mx[pos, state] = row_max(q, lay[f + OFFSET] + state * row, row, lay, reach)
 
 
 @njit(cache=True)
-def row_max(q: np.ndarray, start: int, row: int, reach: np.ndarray, reach_at: int) -> float:
-    """Max of q[start + code] over the codes with reach[reach_at + code] set (0.0 when there is none)."""
+def row_max(q: np.ndarray, start: int, row: int, lay: np.ndarray, reach: int) -> float:
+    """Max of q[start + code] over the codes with lay[reach + code] set (0.0 when there is none)."""
     best = 0.0
     found = False
     for code in range(row):
-        if reach[reach_at + code]:
+        if lay[reach + code]:
             val = q[start + code]
             if not found or val > best:
                 best = val

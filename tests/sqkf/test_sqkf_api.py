@@ -15,7 +15,7 @@ def test_all_names_resolve() -> None:
 
 
 def test_imports_stay_inside_numpy_scipy() -> None:
-    # numba compiles the per-step kernels, and only they import it.
+    # numba (and its llvmlite) compile the per-step kernels, and only they import it.
     allowed = {"numpy", "scipy", "sqkf", "__future__"}
     stdlib = {"abc", "bisect", "collections", "contextlib", "ctypes", "dataclasses", "itertools", "json", "math", "os",
               "pathlib", "stat", "tempfile", "typing", "zipfile"}
@@ -25,7 +25,7 @@ def test_imports_stay_inside_numpy_scipy() -> None:
                 names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
                 for n in names:
                     top = n.split(".")[0]
-                    if top == "numba":
+                    if top in ("numba", "llvmlite"):
                         assert path.name.endswith("_kernels.py"), path
                         continue
                     if top == "filterpy":

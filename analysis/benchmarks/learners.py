@@ -1,0 +1,102 @@
+"""Benchmark: where a planar decision step's time goes, learner by learner, compiled against reference.
+
+Run with ``python -m analysis.benchmarks.learners``. It records the transitions of `rounds` planar rounds
+under random conflict-free actions once, then replays them into each learner (``act`` on the recorded state,
+``learn`` on the recorded transition), so every learner sees the same states and rewards and the world's
+cost is left out. Each learner is timed with its compiled per-step path and with the un-compiled reference
+(``compiled=False``; only the sequential learners have both), interleaved, best of `repeats`, and the world
+step is timed on the same machine in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+import numpy as np
+
+from analysis.config import TrainConfig
+from analysis.factory import build_world, learner_params
+from sqkf import make_learner
+
+#: (learner, key mode) pairs timed; the key mode matters for sqkf only.
+VARIANTS = (("sqkf", "state"), ("sqkf", "state_action"), ("sequential_q", "state"), ("independent_q", "state"),
+            ("independent_q_chang", "state"), ("team_q", "state"))
+COMPILED = ("sqkf", "sequential_q")
+
+
+def record(rounds: int, seed: int = 0) -> tuple[Any, list[tuple[int, tuple[int, ...], float, int, bool]], float]:
+    """The world, `rounds` rounds of transitions under random conflict-free actions, and the world's
+    seconds per step (random action choice included)."""
+    world = build_world(TrainConfig(rounds=1))
+    rng = np.random.default_rng(seed)
+    sets = world.spec.action_sets
+    out = []
+    t0 = time.perf_counter()
+    for _ in range(rounds):
+        s = world.reset(rng)
+        while True:
+            taken: list[int] = []
+            for aset in sets:
+                free = [a for a in aset if a not in taken]
+                taken.append(free[int(rng.integers(len(free)))])
+            res = world.step(tuple(taken))
+            out.append((s, tuple(taken), res.reward, res.state, res.terminated))
+            s = res.state
+            if res.terminated or res.truncated:
+                break
+    return world, out, (time.perf_counter() - t0) / len(out)
+
+
+def time_learner(world: Any, transitions: list[Any], learner: str, key_mode: str, compiled: bool) -> float:
+    """Seconds per step of one fresh learner's act + learn over `transitions`."""
+    params = learner_params(TrainConfig(rounds=1, learner=learner, key_mode=key_mode))
+    if learner in COMPILED:
+        params["compiled"] = compiled
+    agent = make_learner(learner, world.spec, np.random.default_rng(1), **params)
+    act, learn = agent.act, agent.learn
+    t0 = time.perf_counter()
+    for s, a, g, s2, term in transitions:
+        act(s)
+        learn(s, a, g, s2, term)
+    return (time.perf_counter() - t0) / len(transitions)
+
+
+def run(rounds: int = 300, repeats: int = 3) -> dict[str, Any]:
+    """Per-step times [s]: ``world`` and, per ``learner[key]``, ``compiled`` and ``reference`` (None where the
+    learner has one path only)."""
+    world, transitions, world_s = record(rounds)
+    out: dict[str, Any] = {"steps": len(transitions), "world": world_s, "learners": {}}
+    for learner, key_mode in VARIANTS:
+        best: dict[bool, float] = {}
+        paths = (True, False) if learner in COMPILED else (True,)
+        for _ in range(repeats):
+            for compiled in paths:
+                dt = time_learner(world, transitions, learner, key_mode, compiled)
+                best[compiled] = min(best.get(compiled, dt), dt)
+        label = f"{learner}[{key_mode}]" if learner == "sqkf" else learner
+        out["learners"][label] = {"compiled": best[True], "reference": best.get(False)}
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=300, help="planar rounds recorded (default: 300)")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs per learner and path; best is kept")
+    args = parser.parse_args(argv)
+    if args.rounds < 1 or args.repeats < 1:
+        parser.error(f"--rounds and --repeats must be integers >= 1, got {args.rounds} and {args.repeats}")
+    r = run(args.rounds, args.repeats)
+    print(f"learner alone on {r['steps']:,} recorded planar steps, best of {args.repeats} "
+          f"(world step {r['world'] * 1e6:.1f} us, random actions included)")
+    for label, t in r["learners"].items():
+        ref = t["reference"]
+        extra = (f"   reference {ref * 1e6:7.1f} us/step (x{ref / t['compiled']:.1f})" if ref is not None
+                 else "   (one path)")
+        print(f"  {label:22s} compiled {t['compiled'] * 1e6:7.1f} us/step{extra}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
