@@ -119,7 +119,8 @@ class ContactMonitor:
                 self.wall[robot] = True
 
 
-def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool = False) -> TrialSummary:
+def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool = False,
+               first: int = 0) -> TrialSummary:
     """Run ``trials`` randomized approach manoeuvres and count what happened.
 
     Args:
@@ -127,9 +128,13 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
         seed: Seed of the environment and of the target draws.
         preset: Sensor noise preset.
         progress: Print one line per trial to stderr.
+        first: Index of the first trial run; the earlier ones are drawn (layout and targets) but not run, so
+            that one trial of a long series can be looked at alone.
     """
     if not (isinstance(trials, int) and trials >= 1):
         raise ConfigError(f"--trials must be an integer >= 1, got {trials!r}")
+    if not (isinstance(first, int) and 0 <= first < trials):
+        raise ConfigError(f"--first must be an integer in [0, trials), got {first!r}")
     from tasks.mujoco import make_env
     from tasks.mujoco.control.executor import DecisionStepExecutor
 
@@ -146,6 +151,8 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
         current = list(executor.locations)
         targets = [int(x) for x in rng.choice(n_locations, size=len(current), replace=False)]
         order = [int(x) for x in rng.permutation(len(current))]
+        if k < first:
+            continue
         box = task.box_pose(physics)
         obstacles = np.array([(x, y, r) for _, x, y, r in task.episode_parameters.get("obstacles", [])])
         monitor.reset()
@@ -187,9 +194,11 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the layouts and targets")
     parser.add_argument("--preset", default="realistic", help="sensor noise preset")
     parser.add_argument("--progress", action="store_true", help="one line per trial on stderr")
+    parser.add_argument("--first", type=int, default=0,
+                        help="index of the first trial run (earlier ones are drawn, not run)")
     args = parser.parse_args(argv)
     try:
-        summary = run_trials(args.trials, args.seed, args.preset, args.progress)
+        summary = run_trials(args.trials, args.seed, args.preset, args.progress, args.first)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

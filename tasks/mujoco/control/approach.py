@@ -8,11 +8,20 @@ A moving robot's manoeuvre has three parts:
    its peers and the obstacles) until the disc that holds its footprint is clear of everything by the safety
    margin, so it may turn. All movers undock together: at distinct faces they back away from each other.
 2. **Travel.** A collision-free path (``planner.GridPlanner``) for that disc to the *approach pose*, which lies
-   ``approach_distances[0]`` out along the face normal from the pushing pose (shorter where an obstacle, a
-   wall or a docked peer leaves no room). The robot turns in place at each corner and follows the legs.
-3. **Dock.** It turns to the face and drives straight in, slowly, to the pushing pose, with the laser fixing
-   the face's distance and direction (``docking``); its swept footprint along this leg was checked against
-   the docked peers beside it and the obstacles.
+   ``approach_distances[0]`` out along the face normal from the pushing pose (farther or shorter, in the
+   order of ``approach_distances``, where an obstacle, a wall or a docked peer leaves no room). The robot
+   follows the legs, turning in place at sharp corners and rolling through gentle ones.
+3. **Dock.** It turns to the face and looks at it with the laser (``docking``); if the face's corners show
+   it stands more than ``realign_threshold`` off its docking line, it first steps sideways onto it. Then it
+   drives straight in, slowly, to the pushing pose, the laser re-aiming the leg at every scan, and turns
+   square to the face. Its swept footprint along this leg was checked against the docked peers beside it and
+   the obstacles.
+
+Why not mink's differential IK with ``CollisionAvoidanceLimit``: its velocity solution has a sideways part
+that a differential drive cannot follow, so once projected onto (v, ω) its collision guarantee is gone, and
+the limit acts only within its detection distance, so a robot can be led into a dead end behind the box.
+A path planned for the turning disc, followed with turns in place, keeps the guarantee exactly, and the
+margins absorb the pose estimates' error.
 
 **Order (priority rule).** Moving robots never cross. A waiting robot starts only when its whole route,
 docking leg included, keeps ``pair_margin`` beyond the two discs from what every moving robot still has to
@@ -65,7 +74,7 @@ class ApproachConfig:
         admit_every: Control steps between attempts to start a waiting robot (also whenever one arrives).
     """
 
-    approach_distances: tuple[float, ...] = (0.6, 0.45, 0.3, 0.2)
+    approach_distances: tuple[float, ...] = (0.6, 0.8, 1.0, 0.45, 0.3, 0.2)
     margin: float = 0.12
     min_margin: float = 0.06
     pair_margin: float = 0.15
@@ -108,11 +117,14 @@ class RobotPlan:
         path: Corners (k, 2) from the robot's position to the approach pose [m].
         target: The pushing pose (x, y, yaw) [m, rad].
         approach: The approach pose's position (x, y) [m].
+        tight: The approach pose has no room to turn freely: the robot reaches it on a straight leg and turns
+            there only through the angle that was checked (no sideways step).
     """
 
     path: np.ndarray
     target: np.ndarray
     approach: np.ndarray
+    tight: bool = False
 
     @property
     def corridor(self) -> np.ndarray:
@@ -140,6 +152,7 @@ class _Mover:
         self.dock: Leg | None = None
         self.align: Turn | None = None  # the last turn onto the face, aimed by the laser
         self.observe: _Observe | None = None  # the look at the face from the approach pose
+        self.tight = False  # no sideways step at the approach pose
         self.state = "undock"  # undock, waiting, moving, parked, docked, failed
 
 
@@ -245,30 +258,65 @@ class TeamApproach:
 
     # --- planning ------------------------------------------------------------------------------------------
 
-    def plan(self, i: int, view, skip=()) -> RobotPlan | None:
+    def plan(self, i: int, view, skip=(), tight: bool = False) -> RobotPlan | None:
         """Robot ``i``'s approach to its target as it sees the scene in ``view`` (n, 3), ignoring the robots in
-        ``skip``; None where it has none."""
+        ``skip``; None where it has none. ``tight``: where no approach pose has room to turn freely, try one
+        reached on a straight leg (``_tight_plan``; costlier, so only when nothing else moves)."""
         cfg, fp = self.config, self.footprints[i]
         target = self.targets[i]
         scene = self._scene(i, view, skip=skip)
         free_of_box = self._scene(i, view, box=False, skip=skip)
-        approach = None
-        for d in cfg.approach_distances:
-            a = approach_point(target, d)
-            if scene.clearance(a[None])[0] < fp.radius + cfg.margin:
-                continue
-            steps = np.linspace(0.0, 1.0, max(2, int(d / 0.02) + 1))
-            if all(free_of_box.rectangle_clearance(rectangle((*(a + t * (target[:2] - a)), target[2]), fp))
-                   >= cfg.dock_margin for t in steps):
-                approach = a
-                break
-        if approach is None:
-            return None
         start = np.asarray(view[i][:2], dtype=float)
-        for margin in (cfg.margin, cfg.min_margin):
-            path = self.planner.plan(scene, start, approach, fp.radius + margin)
+        swept_ok: dict[float, bool] = {}
+
+        def dock_clear(d: float) -> bool:  # the docking leg from distance d, footprint swept (cached)
+            if d not in swept_ok:
+                a = approach_point(target, d)
+                steps = np.linspace(0.0, 1.0, max(2, int(d / 0.02) + 1))
+                swept_ok[d] = all(
+                    free_of_box.rectangle_clearance(rectangle((*(a + t * (target[:2] - a)), target[2]), fp))
+                    >= cfg.dock_margin for t in steps)
+            return swept_ok[d]
+
+        for margin in (cfg.margin, cfg.min_margin):  # the full margin where there is room, else the smaller
+            for d in cfg.approach_distances:
+                a = approach_point(target, d)
+                if scene.clearance(a[None])[0] < fp.radius + margin or not dock_clear(d):
+                    continue
+                path = self.planner.plan(scene, start, a, fp.radius + margin)
+                if path is not None:
+                    return RobotPlan(path, target, a)
+        if not tight:
+            return None
+        return self._tight_plan(i, scene, start, target, [d for d in sorted(cfg.approach_distances) if dock_clear(d)])
+
+    def _tight_plan(self, i: int, scene: Scene, start, target, distances) -> RobotPlan | None:
+        """Where no approach pose leaves room to turn freely (a docked peer beside it and an obstacle behind),
+        reach one on a straight leg from a free pre-approach point and turn there only through the angle
+        between that leg and the face normal, every footprint on the way checked against the shapes."""
+        cfg, fp = self.config, self.footprints[i]
+        need = fp.radius + cfg.min_margin
+        for d in distances:
+            a = approach_point(target, d)
+            best = None
+            for bearing in np.radians(np.arange(-80.0, 81.0, 10.0)):  # from the face's normal, pointing out
+                for reach in (0.3, 0.45, 0.6):
+                    heading = target[2] + bearing  # the leg's heading, arriving at a
+                    pre = a - reach * np.array([math.cos(heading), math.sin(heading)])
+                    if scene.clearance(pre[None])[0] < need:
+                        continue
+                    poses = [(*(pre + t * (a - pre)), heading) for t in np.linspace(0.0, 1.0, int(reach / 0.02) + 1)]
+                    poses += [(*a, heading - t * bearing) for t in np.linspace(0.0, 1.0, max(2, int(abs(bearing)
+                                                                                         / 0.05) + 1))]
+                    if all(scene.rectangle_clearance(rectangle(q, fp)) >= cfg.dock_margin for q in poses):
+                        if best is None or abs(bearing) < best[0]:
+                            best = (abs(bearing), pre)
+                        break
+            if best is None:
+                continue
+            path = self.planner.plan(scene, start, best[1], need)
             if path is not None:
-                return RobotPlan(path, target, approach)
+                return RobotPlan(np.vstack([path, a]), target, a, tight=True)
         return None
 
     def _legs(self, path) -> list:
@@ -289,7 +337,8 @@ class TeamApproach:
         mover = self._movers[i]
         mover.dock = Leg(plan.approach, plan.target[:2], self.config.motion, speed=self.config.dock_speed)
         mover.align = Turn(plan.target[2], self.config.motion)
-        mover.observe = _Observe()
+        mover.observe = _Observe(patience=0 if plan.tight else 5)
+        mover.tight = plan.tight
         mover.queue = self._legs(plan.path) + [Turn(plan.target[2], self.config.motion), mover.observe, mover.dock,
                                                mover.align]
         mover.state = "moving"
@@ -305,16 +354,21 @@ class TeamApproach:
         break a deadlock when nobody moves and nobody can start."""
         cfg = self.config
         waiting = [i for i in self._order if self._movers[i].state in ("undock", "waiting", "parked")]
-        for i in waiting:
-            moving = [j for j in self._order if self._movers[j].state == "moving"]
-            plan = self.plan(i, views[i])
-            if plan is None:
-                continue
-            r = self.footprints[i].radius
-            if all(polyline_distance(plan.corridor, self._remaining_route(j, views[i]))
-                   >= r + self.footprints[j].radius + cfg.pair_margin for j in moving):
-                self._launch(i, plan)
-        if waiting and not any(self._movers[j].state == "moving" for j in self._order):
+        for tight in (False, True):  # a tight approach only where nobody moves and nobody starts otherwise
+            for i in waiting:
+                if self._movers[i].state == "moving":
+                    continue
+                moving = [j for j in self._order if self._movers[j].state == "moving"]
+                plan = self.plan(i, views[i], tight=tight)
+                if plan is None:
+                    continue
+                r = self.footprints[i].radius
+                if all(polyline_distance(plan.corridor, self._remaining_route(j, views[i]))
+                       >= r + self.footprints[j].radius + cfg.pair_margin for j in moving):
+                    self._launch(i, plan)
+            if any(self._movers[j].state == "moving" for j in self._order):
+                return
+        if waiting:
             if not self._park([i for i in waiting if self._movers[i].state != "moving"], views):
                 for i in waiting:
                     self._movers[i].state = "failed"
@@ -413,7 +467,7 @@ class TeamApproach:
         here = np.asarray(pose[:2], dtype=float)
         on_line = dock.end - float((dock.end - here) @ n) * n  # the docking line's point abreast of the robot
         offset = float(np.linalg.norm(on_line - here))
-        if self.config.realign_threshold < offset <= self.config.margin:
+        if self.config.realign_threshold < offset <= self.config.margin and not mover.tight:
             lim = self.config.motion
             k = mover.queue.index(dock)
             mover.queue[k:k] = [Leg(here, on_line, lim, speed=self.config.dock_speed), Turn(direction, lim)]
