@@ -145,9 +145,9 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
     summary = TrialSummary()
     n_locations = len(env.task.config.definition.pushing_locations)
     for k in range(trials):
-        env.reset()
+        timestep = env.reset()
         task, physics = env.task, env.physics
-        executor = DecisionStepExecutor(env)
+        executor = DecisionStepExecutor(env, timestep=timestep)
         current = list(executor.locations)
         targets = [int(x) for x in rng.choice(n_locations, size=len(current), replace=False)]
         order = [int(x) for x in rng.permutation(len(current))]

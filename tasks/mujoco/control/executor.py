@@ -85,9 +85,11 @@ class DecisionStepExecutor:
     Args:
         env: The MuJoCo world's environment (``tasks.mujoco.make_env``), already reset.
         config: Settings.
+        timestep: The time step ``env.reset()`` returned (None: the first step begins with one idle control
+            step to read the robots' observations).
     """
 
-    def __init__(self, env, config: ExecutorConfig | None = None):
+    def __init__(self, env, config: ExecutorConfig | None = None, timestep=None):
         self.env = env
         self.config = config or ExecutorConfig()
         task, physics = env.task, env.physics
@@ -111,17 +113,20 @@ class DecisionStepExecutor:
         self.approach = TeamApproach(self.footprints, self.arena_half, self.config.approach, self.lasers, standoff)
         self.sync = PushSynchronizer(self.n, self.config.sync_timeout)
         self.locations: list[int] | None = None
-        params = getattr(task, "episode_parameters", {}) or {}
-        if "pushing_locations" in params:
-            self.locations = [int(x) for x in params["pushing_locations"]]
         self._timestep = None
+        self.reset(timestep)
+
+    def reset(self, timestep=None) -> None:
+        """Start over after ``env.reset()``: the robots stand at the episode's start locations again.
+
+        Args:
+            timestep: The time step ``env.reset()`` returned, or None.
+        """
+        params = getattr(self.env.task, "episode_parameters", {}) or {}
+        self.locations = [int(x) for x in params["pushing_locations"]] if "pushing_locations" in params else None
+        self._timestep = timestep
 
     # --- observations --------------------------------------------------------------------------------------
-
-    def _observation(self):
-        if self._timestep is None:
-            return None
-        return self._timestep.observation
 
     def views(self, observation) -> np.ndarray:
         """(n, n, 3): row i is robot i's belief of every robot's pose (its own estimate and its peers' shared
