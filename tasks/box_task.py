@@ -33,7 +33,7 @@ from typing import NamedTuple
 from models.specs import ARENA, BOX
 from sqkf.errors import ConfigError
 from sqkf.spec import TaskSpec
-from tasks import state_encoding
+from tasks import state_encoding as encodings
 from tasks.layout import OBSTACLE_KINDS
 from tasks.reward import RewardWeights
 from tasks.round_rules import RoundRules
@@ -97,6 +97,9 @@ class BoxPushingTask:
         stall_distance: A stall is a box that moved less than this over the last K steps [m] ...
         stall_rotation: ... and turned less than this [rad].
         reward_weights: Weights of the global reward's terms.
+        state_encoding: Name of the state encoding both worlds hand to the learners, one of
+            ``tasks.state_encoding.ENCODINGS``: goal8_obstacle8_near1 (default, |S| = 4096: the paper-like
+            goal8_obstacle8 plus a bit for an obstacle within 0.4 m of the box) or goal8_obstacle8 (|S| = 2048).
     """
 
     arena_size: float = ARENA.size
@@ -105,7 +108,7 @@ class BoxPushingTask:
     box_height: float = BOX.size[2]
     long_face_offset: float = 0.3
     goal_radius: float = ARENA.goal_radius
-    sensing_radius: float = state_encoding.SENSING_RADIUS
+    sensing_radius: float = encodings.SENSING_RADIUS
     min_start_goal_distance: float = 3.0
     wall_clearance: float = 0.3
     robot_clearance: float = 0.7
@@ -118,8 +121,10 @@ class BoxPushingTask:
     stall_distance: float = 0.01
     stall_rotation: float = 0.02
     reward_weights: RewardWeights = field(default_factory=RewardWeights)
+    state_encoding: str = encodings.DEFAULT
 
     def __post_init__(self) -> None:
+        _ = self.encoding  # validates the encoding's name first: it is the cheapest check
         for name in ("arena_size", "box_length", "box_width", "box_height", "goal_radius",
                      "sensing_radius"):
             value = getattr(self, name)
@@ -185,6 +190,11 @@ class BoxPushingTask:
             raise ConfigError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
 
     @property
+    def encoding(self) -> encodings.StateEncoding:
+        """The selected state encoding (name, version, |S|, per-step encoder)."""
+        return encodings.get_encoding(self.state_encoding)
+
+    @property
     def round_rules(self) -> RoundRules:
         """The goal radius, step cap and stall thresholds, as both worlds apply them."""
         return RoundRules(self.goal_radius, self.max_decision_steps, self.stall_window, self.stall_distance,
@@ -228,13 +238,14 @@ class BoxPushingTask:
 
     @property
     def spec(self) -> TaskSpec:
-        """|S| = 2048, Λ_i = {0..5} for each robot, Ω empty, and the state encoding's name and version."""
+        """|S| of the selected encoding, Λ_i = {0..5} for each robot, Ω empty, and the encoding's name and version."""
         actions = tuple(range(N_PUSHING_LOCATIONS))
+        encoding = self.encoding
         return TaskSpec(
-            n_states=state_encoding.N_STATES,
+            n_states=encoding.n_states,
             action_sets=tuple(actions for _ in self.robot_kinds),
             omega=frozenset(),
             robot_names=self.robot_names,
-            state_encoding=state_encoding.NAME,
-            state_encoding_version=state_encoding.VERSION,
+            state_encoding=encoding.name,
+            state_encoding_version=encoding.version,
         )

@@ -1,6 +1,21 @@
-"""The world state s that both worlds hand to the learners: goal sector × obstacle occupancy.
+"""The world state s that both worlds hand to the learners: goal sector × obstacle occupancy (× a near bit).
 
-s = 256 · goal_sector + occupancy_bits, so |S| = 8 × 256 = 2048.
+Two named, versioned encodings (:data:`ENCODINGS`); a task selects one by name
+(``BoxPushingTask.state_encoding``) and Q-table files record its name, version and |S|:
+
+==========================  =======  ======  ================================================================
+name                        version  |S|     s
+==========================  =======  ======  ================================================================
+``goal8_obstacle8``         1        2048    256 · goal_sector + occupancy_bits (the paper-like encoding)
+``goal8_obstacle8_near1``   1        4096    the above + 2048 · near, near = 1 when an obstacle's disc lies
+                                             within :data:`NEAR_RADIUS` (0.4 m) of the box (the default)
+==========================  =======  ======  ================================================================
+
+Why the near bit (beyond the paper). With ``goal8_obstacle8`` the state cannot tell an obstacle 1.5 m away
+from one touching the box, so the same push sometimes pays and sometimes collides, and sequential Q locks
+into joint actions whose pushes cancel in obstacle states (issue 12). One bit that says "an obstacle is
+within 0.4 m of the box" doubles |S| and separates the two cases; 0.4 m is about the distance the box moves
+in one or two decision steps.
 
 **Sectors.** Directions are measured in the box frame, counter-clockwise from the box's +x axis (its long
 axis). Sector k (k = 0..7) covers the half-open interval [k·45° − 22.5°, k·45° + 22.5°): sector 0 is
@@ -22,12 +37,13 @@ Everything here is plain Python on floats: the planar world calls it on every de
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 from models.specs import BOX
 from sqkf.errors import ConfigError
 
-#: Name recorded in Q-table files.
+#: Name of the paper-like encoding (version 1), recorded in Q-table files.
 NAME = "goal8_obstacle8"
 #: Version recorded in Q-table files; bump it when the meaning of a state changes.
 VERSION = 1
@@ -42,7 +58,43 @@ HALF_EXTENTS = (BOX.size[0] / 2, BOX.size[1] / 2)
 #: Default sensing radius [m] (paper Section IV: the robots sense within 1.5 m).
 SENSING_RADIUS = 1.5
 
+#: Obstacles whose disc is this close to the box's rectangle set the near bit of ``goal8_obstacle8_near1`` [m].
+NEAR_RADIUS = 0.4
+#: Name of the encoding with the near bit.
+NEAR_NAME = "goal8_obstacle8_near1"
+#: |S| of the encoding with the near bit: 2 × 2048.
+NEAR_N_STATES = 2 * N_STATES
+#: The encoding a task uses unless it names another.
+DEFAULT = NEAR_NAME
+
 _INV_SECTOR = N_SECTORS / (2.0 * math.pi)  # sectors per radian
+
+
+class StateEncoding(NamedTuple):
+    """A named, versioned state encoding.
+
+    Attributes:
+        name: Recorded in Q-table files (with `version` and `n_states`); loading across names is an error.
+        version: Bump it when the meaning of a state changes.
+        n_states: |S|.
+        encode_pose: ``encode_pose(x, y, yaw, goal_x, goal_y, obstacles, half_length, half_width,
+            sensing_radius) -> s``, the worlds' per-step path (arguments as :func:`encode_pose`).
+        description: One line for docs and error messages.
+    """
+
+    name: str
+    version: int
+    n_states: int
+    encode_pose: Callable[..., int]
+    description: str
+
+    def encode_world(self, box_pose: Sequence[float], goal_xy: Sequence[float],
+                     obstacles: Sequence[Sequence[float]], half_extents: Sequence[float] = HALF_EXTENTS,
+                     sensing_radius: float = SENSING_RADIUS) -> int:
+        """The state s of a world (arguments as :func:`encode_world`)."""
+        x, y, yaw = box_pose
+        return self.encode_pose(x, y, yaw, goal_xy[0], goal_xy[1], obstacles, half_extents[0], half_extents[1],
+                                sensing_radius)
 
 
 def sector(x: float, y: float) -> int:
@@ -143,3 +195,89 @@ def _occupancy(x: float, y: float, c: float, s: float, obstacles: Sequence[Seque
         if gap - r <= sensing_radius:
             bits |= 1 << (int(math.floor(math.atan2(by, bx) * _INV_SECTOR + 0.5)) % N_SECTORS)
     return bits
+
+
+def near_obstacle(box_pose: Sequence[float], obstacles: Sequence[Sequence[float]],
+                  half_extents: Sequence[float] = HALF_EXTENTS, near_radius: float = NEAR_RADIUS) -> bool:
+    """Whether some obstacle's disc lies within `near_radius` of the box's rectangle.
+
+    Args:
+        box_pose: (x [m], y [m], yaw [rad]) of the box in the world frame.
+        obstacles: Discs (x [m], y [m], radius [m]) in the world frame.
+        half_extents: (half length, half width) of the box [m].
+        near_radius: Largest disc-to-box distance that counts [m].
+    """
+    x, y, yaw = box_pose
+    return _near(x, y, math.cos(yaw), math.sin(yaw), obstacles, half_extents[0], half_extents[1], near_radius)
+
+
+def encode_near(v1_state: int, near: bool) -> int:
+    """s of ``goal8_obstacle8_near1``: the ``goal8_obstacle8`` state plus 2048 when `near`.
+
+    Raises:
+        ConfigError: v1_state outside 0..2047.
+    """
+    if not 0 <= v1_state < N_STATES:
+        raise ConfigError(f"v1_state must lie in 0..{N_STATES - 1}, got {v1_state}")
+    return int(v1_state) + (N_STATES if near else 0)
+
+
+def decode_near(state: int) -> tuple[int, int, bool]:
+    """(goal_sector, occupancy_bits, near) of a ``goal8_obstacle8_near1`` state.
+
+    Raises:
+        ConfigError: state outside 0..4095.
+    """
+    if not 0 <= state < NEAR_N_STATES:
+        raise ConfigError(f"state must lie in 0..{NEAR_N_STATES - 1}, got {state}")
+    near, v1 = divmod(int(state), N_STATES)
+    return (*divmod(v1, N_OCCUPANCY), bool(near))
+
+
+def encode_pose_near(x: float, y: float, yaw: float, goal_x: float, goal_y: float,
+                     obstacles: Sequence[Sequence[float]], half_length: float = HALF_EXTENTS[0],
+                     half_width: float = HALF_EXTENTS[1], sensing_radius: float = SENSING_RADIUS) -> int:
+    """:func:`encode_pose` plus 2048 when an obstacle lies within :data:`NEAR_RADIUS` of the box."""
+    state = encode_pose(x, y, yaw, goal_x, goal_y, obstacles, half_length, half_width, sensing_radius)
+    if state % N_OCCUPANCY == 0:  # no obstacle within the sensing radius, so none within the near radius
+        return state
+    near = _near(x, y, math.cos(yaw), math.sin(yaw), obstacles, half_length, half_width, NEAR_RADIUS)
+    return state + N_STATES if near else state
+
+
+def _near(x: float, y: float, c: float, s: float, obstacles: Sequence[Sequence[float]], a: float, b: float,
+          near_radius: float) -> bool:
+    for ox, oy, r in obstacles:
+        dx, dy = ox - x, oy - y
+        ex = abs(c * dx + s * dy) - a
+        ey = abs(c * dy - s * dx) - b
+        if ex > 0.0:
+            gap = math.sqrt(ex * ex + ey * ey) if ey > 0.0 else ex
+        else:
+            gap = ey if ey > 0.0 else 0.0
+        if gap - r <= near_radius:
+            return True
+    return False
+
+
+#: The encodings a task may select, by name.
+ENCODINGS: dict[str, StateEncoding] = {
+    e.name: e for e in (
+        StateEncoding(NAME, VERSION, N_STATES, encode_pose,
+                      "goal sector (8) x obstacle occupancy of 8 sectors within the sensing radius"),
+        StateEncoding(NEAR_NAME, 1, NEAR_N_STATES, encode_pose_near,
+                      f"goal8_obstacle8 x one bit: an obstacle within {NEAR_RADIUS} m of the box"),
+    )
+}
+
+
+def get_encoding(name: str) -> StateEncoding:
+    """The encoding registered under `name`.
+
+    Raises:
+        ConfigError: `name` is not in :data:`ENCODINGS`.
+    """
+    try:
+        return ENCODINGS[name]
+    except (KeyError, TypeError):
+        raise ConfigError(f"unknown state_encoding {name!r}; accepted: {', '.join(ENCODINGS)}") from None

@@ -9,7 +9,6 @@ import numpy as np
 
 from sqkf.errors import ConfigError
 from sqkf.spec import TaskSpec
-from tasks import state_encoding
 from tasks.box_task import N_PUSHING_LOCATIONS, BoxPushingTask
 from tasks.interface import DecisionWorld, StepResult
 from tasks.layout import Layout, Obstacle, sample_layout
@@ -60,9 +59,10 @@ class PlanarWorld(DecisionWorld):
     step, the arc is followed in ``config.substeps`` sub-steps and the box stops at the last sub-step
     that does not overlap anything: it never penetrates, and the step is flagged as a collision.
 
-    **State.** s = 256 · goal_sector + obstacle_bits (|S| = 2048), from :mod:`tasks.state_encoding`:
-    the goal's direction in the box frame in 8 sectors of 45°, and which of 8 box-centred sectors hold
-    an obstacle within 1.5 m of the box.
+    **State.** The encoding that ``task.state_encoding`` selects, from :mod:`tasks.state_encoding`: by default
+    ``goal8_obstacle8_near1`` (|S| = 4096), the goal's direction in the box frame in 8 sectors of 45°, which
+    of 8 box-centred sectors hold an obstacle within 1.5 m of the box, and whether an obstacle lies within
+    0.4 m of it; ``goal8_obstacle8`` (|S| = 2048) drops the last bit.
 
     **Reward.** The global reward g of :mod:`tasks.reward`, with terms (``info["reward_terms"]``):
 
@@ -135,6 +135,7 @@ class PlanarWorld(DecisionWorld):
         self._substeps = cfg.substeps
         self._goal_radius = task.goal_radius
         self._sensing_radius = task.sensing_radius
+        self._encode = task.encoding.encode_pose
         self._rules = task.round_rules
         self._stall = self._rules.stall_detector()
         self._difference_rewards = cfg.difference_rewards
@@ -152,7 +153,7 @@ class PlanarWorld(DecisionWorld):
 
     @property
     def spec(self) -> TaskSpec:
-        """|S| = 2048, Λ_i = {0..5} per robot, Ω empty, encoding ``goal8_obstacle8`` version 1."""
+        """|S| of the task's state encoding, Λ_i = {0..5} per robot, Ω empty, the encoding's name and version."""
         return self._spec
 
     def reset(self, rng: np.random.Generator, layout: Layout | None = None) -> int:
@@ -251,8 +252,8 @@ class PlanarWorld(DecisionWorld):
             "step": t,
             "goal_distance": d1,
         }
-        state = state_encoding.encode_pose(nx, ny, nyaw, self._gx, self._gy, self._obstacles, self._half_length,
-                                           self._half_width, self._sensing_radius)
+        state = self._encode(nx, ny, nyaw, self._gx, self._gy, self._obstacles, self._half_length,
+                             self._half_width, self._sensing_radius)
         return StepResult(state, g, terminated, truncated, info)
 
     def _difference(self, g_true: float, counterfactuals: tuple, near, sweep: float, reference) -> np.ndarray:
@@ -326,8 +327,8 @@ class PlanarWorld(DecisionWorld):
     # ------------------------------------------------------------------ internals
 
     def _state(self) -> int:
-        return state_encoding.encode_pose(self._x, self._y, self._yaw, self._gx, self._gy, self._obstacles,
-                                          self._half_length, self._half_width, self.task.sensing_radius)
+        return self._encode(self._x, self._y, self._yaw, self._gx, self._gy, self._obstacles, self._half_length,
+                            self._half_width, self._sensing_radius)
 
     def _check_actions(self, key: tuple[int, ...]) -> None:
         if len(key) != self._n:
