@@ -194,3 +194,25 @@ def test_approach_config_rejects_bad_values():
         ApproachConfig(approach_distances=())
     with pytest.raises(ConfigError, match="margin"):
         ApproachConfig(margin=-0.1)
+
+
+def test_tight_approach_beside_a_docked_peer_with_an_obstacle_behind():
+    p3at = Footprint(-0.254, 0.254, 0.2485)
+    team = TeamApproach([p3at, P3DX], 4.0, ApproachConfig())
+    box = np.array([0.0, 0.0, 0.0, 0.6, 0.4])
+    target = np.array([0.3, 0.4 + 0.2475, -math.pi / 2])  # location 4, beside the 3-AT docked at location 5
+    views = np.array([[[-0.3, 0.4 + 0.304, -math.pi / 2], [2.0, 2.0, 0.0]]] * 2)
+    team.start({1: target}, [1], box, np.zeros((0, 3)), views)
+    assert team.plan(1, views[1]) is not None  # room to turn 0.6 m out, beyond the 3-AT's rear
+    obstacle = np.array([[0.3, 1.7, 0.25]])
+    team.start({1: target}, [1], box, obstacle, views)
+    assert team.plan(1, views[1]) is None  # now nowhere on the normal to turn freely
+    plan = team.plan(1, views[1], tight=True)
+    assert plan is not None and plan.tight
+    scene = team._scene(1, views[1])
+    pre, a = plan.path[-2], plan.path[-1]
+    heading = math.atan2(*(a - pre)[::-1])
+    poses = [(*(pre + t * (a - pre)), heading) for t in np.linspace(0, 1, 30)]
+    poses += [(*a, heading + t * math.remainder(target[2] - heading, 2 * math.pi)) for t in np.linspace(0, 1, 30)]
+    assert min(scene.rectangle_clearance(rectangle(q, P3DX)) for q in poses) >= team.config.dock_margin - 1e-3
+    assert scene.clearance(pre[None])[0] >= P3DX.radius + team.config.min_margin
