@@ -418,6 +418,14 @@ def _run_indexed(index: int, config: TrainConfig, run_dir: str, last: int) -> tu
 # -------------------------------------------------------------------------------------------- backends
 
 
+def cpu_count() -> int:
+    """The CPUs this process may run on (its affinity mask where the OS has one, else the CPU count)."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:  # not on every OS
+        return os.cpu_count() or 1
+
+
 def check_scheduler_address(address: str) -> str:
     """`address` if it reads ``tcp://HOST:PORT`` (or tls://, ucx://, inproc://); else SchedulerError."""
     if not isinstance(address, str) or not re.fullmatch(r"(tcp|tls|ucx)://[^\s:/]+:\d{1,5}|inproc://\S+", address):
@@ -533,7 +541,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
     Args:
         spec: The sweep.
         out_dir: Out directory (created).
-        workers: Local worker processes (default: the CPU count); ignored with `scheduler`.
+        workers: Local worker processes (default: :func:`cpu_count`); ignored with `scheduler`.
         scheduler: Address of a Dask scheduler, ``tcp://HOST:PORT``; None runs locally.
         connect_timeout: How long to wait for the scheduler to answer [s].
         progress: Show a progress bar on stderr.
@@ -545,7 +553,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     if workers is None:
-        workers = os.cpu_count() or 1
+        workers = cpu_count()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be an integer >= 1, got {workers!r}")
     if out_dir.exists() and not out_dir.is_dir():
@@ -566,7 +574,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
     ran: list[str] = []
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        jobs = [(i, cells[i].config, str(cell_dirs[i] / "run"), spec.last) for i in todo]
+        # Absolute, so that workers with another working directory write where this process reads.
+        jobs = [(i, cells[i].config, str((cell_dirs[i] / "run").resolve()), spec.last) for i in todo]
         where = scheduler if client is not None else f"{min(workers, max(len(todo), 1))} workers"
         bar = None
         if progress:
