@@ -8,6 +8,8 @@ by MuJoCo to the actuators' ``ctrlrange`` (the spec's bounds).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sqkf.errors import ConfigError
@@ -53,11 +55,11 @@ class WheelCommands:
             raise ActionError(f"got {self._describe(action)}; {self._expected}") from None
         if flat.shape != self._zeros.shape:  # e.g. (2, 1) commands
             raise ActionError(f"got {self._describe(action)}; {self._expected}")
-        if not np.isfinite(flat).all():
+        if not all(map(math.isfinite, flat.tolist())):  # cheaper than numpy's on 6 numbers
             raise ActionError(f"got non-finite commands {flat.tolist()}; {self._expected}")
         ctrl = physics.data.ptr.ctrl
         if self._all_actuators:
-            np.take(flat, self._ctrl_map, out=ctrl)
+            ctrl[:] = flat[self._ctrl_map]
         else:
             ctrl[self._ctrl_ids] = flat[self._ctrl_map]
 
