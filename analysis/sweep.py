@@ -428,7 +428,8 @@ def cpu_count() -> int:
 
 def check_scheduler_address(address: str) -> str:
     """`address` if it reads ``tcp://HOST:PORT`` (or tls://, ucx://, inproc://); else SchedulerError."""
-    if not isinstance(address, str) or not re.fullmatch(r"(tcp|tls|ucx)://[^\s:/]+:\d{1,5}|inproc://\S+", address):
+    host = r"(\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]]+)"  # a name, an IPv4 address or a bracketed IPv6 address
+    if not isinstance(address, str) or not re.fullmatch(rf"(tcp|tls|ucx)://{host}:\d{{1,5}}|inproc://\S+", address):
         raise SchedulerError(f"bad scheduler address {address!r}; accepted: tcp://HOST:PORT")
     return address
 
@@ -556,6 +557,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
         workers = cpu_count()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be an integer >= 1, got {workers!r}")
+    if not (isinstance(connect_timeout, (int, float)) and math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise ConfigError(f"connect_timeout must be a finite number > 0 [s], got {connect_timeout!r}")
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"out {str(out_dir)!r} exists and is not a directory; accepted: a directory")
     cells = spec.cells

@@ -208,6 +208,8 @@ def test_unreachable_scheduler_writes_nothing(tmp_path):
     (["--scheduler", "localhost"], "bad scheduler address 'localhost'; accepted: tcp://HOST:PORT"),
     (["--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "0.5"], "cannot reach the Dask scheduler"),
     (["--workers", "0"], "workers must be an integer >= 1"),
+    (["--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "-1"], "connect_timeout must be a finite number > 0"),
+    (["--scheduler", "http://127.0.0.1:8786"], "bad scheduler address 'http://127.0.0.1:8786'"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(args, needle, tmp_path, capsys):
     out = tmp_path / "out"
