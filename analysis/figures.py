@@ -32,6 +32,13 @@ def _save(fig: plt.Figure, path: str | Path) -> None:
     plt.close(fig)
 
 
+def save_exact(fig: plt.Figure, path: str | Path) -> None:
+    """Write `fig` as a PNG of exactly its size in pixels (figsize × dpi; no tight cropping), atomically."""
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=fig.dpi)
+    plt.close(fig)
+
+
 def learning_curve(metrics: Mapping[str, np.ndarray], path: str | Path, title: str = "", window: int = 100) -> None:
     """Steps per round, success rate and filter error against round, each a trailing mean."""
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
@@ -47,11 +54,14 @@ def learning_curve(metrics: Mapping[str, np.ndarray], path: str | Path, title: s
 
 
 def compare_curves(curves: Mapping[str, np.ndarray], path: str | Path, window: int = 200,
-                   keys: Sequence[str] = ("steps", "success")) -> None:
+                   keys: Sequence[str] = ("steps", "success")) -> plt.Figure:
     """Mean over seeds with a 95% t-interval, per learner variant.
 
     Args:
         curves: variant -> array (n_metrics, n_seeds, n_rounds) ordered as `keys`.
+
+    Returns:
+        The (closed) figure; each mean line carries its variant as label.
     """
     from scipy import stats
 
@@ -77,6 +87,7 @@ def compare_curves(curves: Mapping[str, np.ndarray], path: str | Path, window: i
     n_seeds = next(iter(curves.values())).shape[1]
     fig.suptitle(f"mean over {n_seeds} seeds with 95% interval (trailing mean over {window} rounds)")
     _save(fig, path)
+    return fig
 
 
 def filter_trace(trace: Mapping[str, np.ndarray], path: str | Path, robot_names: Sequence[str] = (),
