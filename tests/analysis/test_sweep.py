@@ -232,3 +232,13 @@ def test_sweep_file_with_nested_tables_and_flag_overrides(tmp_path):
     path.write_text('learners = ["sqkf"]\ncolour = "red"\n')
     with pytest.raises(ConfigError, match="unknown key.*colour.*accepted: learners, seeds, last, base, grid"):
         sweep_cli.spec_from_args(parser.parse_args(["sweep", "--file", str(path)]))
+
+
+def test_benchmark_runs_both_pool_sizes_on_the_same_cells(capsys):
+    from analysis.benchmarks import sweep as bench
+
+    assert bench.main(["--cells", "2", "--rounds", "2", "--repeats", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "1 worker process (this one)" in out and "2 worker processes (loky pool)" in out
+    assert "ratio 2/1: x" in out and "results identical: yes" in out
+    assert bench.main(["--cells", "1"]) == 2
