@@ -120,12 +120,46 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from analysis.evaluate import evaluate
     from analysis.train import load_run_config
 
+    if args.world == "mujoco":
+        return _evaluate_mujoco(args)
+
     run = Path(args.qtables)
     config = load_run_config(run) if run.is_dir() and (run / "config.json").is_file() else None
     result = evaluate(args.qtables, rounds=args.rounds, seed=args.seed, threshold=args.threshold, config=config)
     for name, r in result.items():
         print(f"{name:>15}: success rate {r['success_rate']:.3f}, {r['mean_steps']:.1f} steps per round, "
               f"{r['action_changes_per_round']:.1f} formation changes per round")
+    return 0
+
+
+def _evaluate_mujoco(args: argparse.Namespace) -> int:
+    from datetime import UTC, datetime
+
+    from analysis.evaluate import evaluate_mujoco
+
+    out = args.out or f"runs/evaluate__mujoco__{args.seed}__{datetime.now(UTC).strftime('%Y%m%dT%H%M%S')}"
+    s = evaluate_mujoco(args.qtables, out, trials=args.trials, policy=args.policy, state=args.state,
+                        preset=args.preset, seed=args.seed, threshold=args.threshold,
+                        wheel_friction=args.wheel_friction, max_steps=args.max_steps, progress=not args.no_progress)
+    c, t = s["approach_collisions"], s["completion_time_s"]
+    print(f"{s['successes']} of {s['trials']} trials reached the goal; completion time of the successes "
+          f"{t['min']:.0f}-{t['max']:.0f} s (simulated); {s['decisions']} decisions, {s['action_switches']} "
+          f"action switches; approach collisions: robot-robot {c['robot_robot']}, robot-box {c['robot_box']}, "
+          f"robot-obstacle {c['robot_obstacle']}; box collisions {s['box_collisions']}; mean final localization "
+          f"error {s['mean_localization_error_m']:.3f} m; wall time {s['wall_time_s']:.0f} s")
+    print(f"tables: {Path(out) / 'trials.csv'}, {Path(out) / 'decisions.csv'}, {Path(out) / 'box_path.csv'}")
+    return 0
+
+
+def _cmd_transfer(args: argparse.Namespace) -> int:
+    from analysis.transfer import transfer
+
+    result = transfer(args.run_dir, args.out, trials=args.trials, max_steps=args.max_steps,
+                      finetune_rounds=args.finetune_rounds, gap_steps=args.gap_steps, seed=args.seed,
+                      progress=not args.no_progress)
+    print((Path(args.out) / "transfer.md").read_text())
+    print((Path(args.out) / "reward_gap.md").read_text())
+    print(f"figure: {Path(args.out) / 'transfer.png'}; {len(result['cells'])} cells")
     return 0
 
 
@@ -170,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "multirobot box pushing in a planar and a MuJoCo world.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    p = sub.add_parser("train", help="train one learner in the planar world",
+    p = sub.add_parser("train", help="train one learner in the planar or the MuJoCo world",
                        description="Train one learner; writes a run directory with metrics, Q-tables, "
                        "checkpoints and figures.")
     _add_config_flags(p)
@@ -199,7 +233,37 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the evaluation layout stream, disjoint from every training stream (default: 10000)")
     p.add_argument("--threshold", type=float, default=0.0,
                    help="threshold-keep rule: choose anew when the last reward fell below this (default: 0)")
+    p.add_argument("--world", default="planar", choices=("planar", "mujoco"),
+                   help="planar: greedy and threshold-keep success rates; mujoco: the paper's experiment, the "
+                   "robots' controllers carry out the decisions in physics (default: planar)")
+    m = p.add_argument_group("--world mujoco (the paper's experiment: one obstacle on the box's path)")
+    m.add_argument("--trials", type=int, default=15, help="trials (default: 15, as in the paper)")
+    m.add_argument("--policy", default="threshold", help="threshold (keep unless the last reward fell below "
+                   "--threshold; the paper's) or greedy (default: threshold)")
+    m.add_argument("--state", default="sensed", help="world-state source: sensed (laser, dead reckoning; the "
+                   "obstacle is unknown at the start) or privileged (ground truth) (default: sensed)")
+    m.add_argument("--preset", default="realistic", help="sensor noise preset: perfect, realistic or noisy")
+    m.add_argument("--wheel-friction", type=float, default=0.0,
+                   help="fixed wheel-floor friction; 0 keeps the randomized range (default: 0)")
+    m.add_argument("--max-steps", type=int, default=0,
+                   help="cap on decisions per trial below the task's own (0: the task's, 100)")
+    m.add_argument("--out", default=None, help="output directory (default: runs/evaluate__mujoco__SEED__TIME)")
+    m.add_argument("--no-progress", action="store_true", help="no per-trial lines on stderr")
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("transfer", help="sim-to-real study: planar tables in MuJoCo, fine-tuned tables, reward gap",
+                       description="Evaluate a planar run's tables in the MuJoCo world under two presets, two "
+                       "wheel frictions and two state sources, against tables fine-tuned in physics, and measure "
+                       "the reward gap; writes transfer.csv/.md, reward_gap.csv/.md and transfer.png.")
+    p.add_argument("run_dir", help="a finished planar run directory of `sqkf train`")
+    p.add_argument("--out", default="runs/transfer", help="output directory (default: runs/transfer)")
+    p.add_argument("--trials", type=int, default=1, help="trials per cell (default: 1; full study: 15)")
+    p.add_argument("--max-steps", type=int, default=3, help="decisions per trial (default: 3; 0: the task's cap)")
+    p.add_argument("--finetune-rounds", type=int, default=1, help="fine-tuning rounds in MuJoCo (default: 1)")
+    p.add_argument("--gap-steps", type=int, default=12, help="decision steps of the reward gap (default: 12)")
+    p.add_argument("--seed", type=int, default=10_000, help="evaluation layout seed (default: 10000)")
+    p.add_argument("--no-progress", action="store_true", help="no per-cell lines")
+    p.set_defaults(func=_cmd_transfer)
 
     p = sub.add_parser("plot", help="draw a run directory's learning curve and filter trace")
     p.add_argument("run_dir", help="a completed run directory")
@@ -219,6 +283,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rounds", type=int, default=1000, help="planar training rounds (default: 1000)")
     p.add_argument("--seconds", type=float, default=8.0, help="simulated seconds in the MuJoCo world")
     p.set_defaults(func=_cmd_demo)
+
+    from analysis import recording_cli, sweep_cli
+
+    recording_cli.register(sub)
+    sweep_cli.register(sub)
     return parser
 
 

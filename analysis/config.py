@@ -31,8 +31,44 @@ from sqkf.errors import ConfigError
 from tasks.box_task import BoxPushingTask
 from tasks.planar.config import PlanarConfig
 
-WORLDS = ("planar",)
-"""Worlds that `sqkf train` can train in. The MuJoCo world is for deployment, not training."""
+WORLDS = ("planar", "mujoco")
+"""Worlds that `sqkf train` can train in: the planar world, and the MuJoCo world for short fine-tuning."""
+
+STATE_SOURCES = ("privileged", "sensed")
+"""World-state sources of the MuJoCo world (``tasks.mujoco.state_sources.STATE_SOURCES``; a test keeps
+them equal, this copy keeps the config free of MuJoCo imports)."""
+
+NOISE_PRESETS = ("perfect", "realistic", "noisy")
+"""Sensor noise presets of the MuJoCo world (``tasks.mujoco.preset_names()``; a test keeps them equal)."""
+
+
+@dataclass(frozen=True)
+class MujocoSettings:
+    """The MuJoCo world's settings (used with ``world = "mujoco"``).
+
+    Attributes:
+        preset: Sensor noise preset: perfect, realistic or noisy.
+        state: World-state source: privileged (ground truth, ground-truth localization) or sensed (laser
+            scans and dead reckoning; obstacles unknown until a robot sensed them within 1.5 m).
+        wheel_friction: Fixed wheel-floor friction; 0 keeps the randomized range (0.7 to 1.0).
+        push_duration: How long the robots push in each decision step [s].
+    """
+
+    preset: str = "realistic"
+    state: str = "privileged"
+    wheel_friction: float = 0.0
+    push_duration: float = 4.0
+
+    def __post_init__(self) -> None:
+        _check_types(self)
+        if self.preset not in NOISE_PRESETS:
+            raise ConfigError(f"unknown noise preset {self.preset!r}; accepted: {', '.join(NOISE_PRESETS)}")
+        if self.state not in STATE_SOURCES:
+            raise ConfigError(f"unknown state source {self.state!r}; accepted: {', '.join(STATE_SOURCES)}")
+        if not 0.0 <= self.wheel_friction < 10.0:
+            raise ConfigError(f"wheel_friction must be 0 (randomized) or in (0, 10), got {self.wheel_friction}")
+        if not 0.0 < self.push_duration <= 60.0:
+            raise ConfigError(f"push_duration must lie in (0, 60] s, got {self.push_duration}")
 
 KEY_MODES = ("state", "state_action")
 
@@ -65,6 +101,9 @@ class TrainConfig:
     """Window n (> 200) of the online noise estimator (paper III.C)."""
     chang_sigma2: float = 0.1
     """Fixed noise variance sigma_w^2 of the Chang et al. (2003) filter (independent_q_chang), > 0."""
+    init_qtables: str = ""
+    """Run directory (or qtables.npz) whose learner state starts this run, to fine-tune planar-trained tables
+    in the MuJoCo world; empty: tables start at zero."""
     checkpoint_every: int = 500
     """Rounds between atomic checkpoints (0 checkpoints only at the end)."""
     trace_steps: int = 2000
@@ -73,6 +112,8 @@ class TrainConfig:
     """The task definition shared by both worlds (arena, box, goal, obstacles, round rules, reward weights)."""
     planar: PlanarConfig = field(default_factory=PlanarConfig)
     """The planar world's physics and noise (box mass and friction, push forces, reward and action noise)."""
+    mujoco: MujocoSettings = field(default_factory=MujocoSettings)
+    """The MuJoCo world's noise preset, state source, wheel friction and push duration."""
 
     def __post_init__(self) -> None:
         _check_types(self)

@@ -88,3 +88,187 @@ def evaluate(qtables: str | Path, rounds: int = 200, seed: int = 10_000, thresho
                      "action_changes_per_round": float(np.mean(
                          [sum(a != b for a, b in zip(r.actions, r.actions[1:])) for r in results]))}
     return out
+
+
+# --------------------------------------------------------------------------- the MuJoCo world: the paper's experiment
+
+MUJOCO_POLICIES = ("threshold", "greedy")
+"""Policies of ``sqkf evaluate --world mujoco``: the paper's threshold-keep rule (default) or greedy."""
+
+TRIAL_FIELDS = ("trial", "success", "completion_time_s", "decisions", "action_switches", "robot_robot",
+                "robot_box", "robot_obstacle", "box_collisions", "localization_error_m", "heading_error_deg",
+                "start_goal_distance_m", "goal_distance_m", "wall_time_s")
+"""Columns of ``trials.csv``: per trial, the paper's measures (times in simulated seconds but wall_time_s)."""
+
+DECISION_FIELDS = ("trial", "step", "actions", "reward", "duration_s", "time_s", "box_x", "box_y", "box_yaw",
+                   "goal_distance_m", "collision", "moved", "known_obstacles")
+"""Columns of ``decisions.csv`` (the data of the paper's Fig. 3): each decision and the box pose after it."""
+
+
+def experiment_task(task: Any) -> Any:
+    """The paper's experiment layout rules: exactly one obstacle, on the box's path to the goal."""
+    import dataclasses
+
+    return dataclasses.replace(task, obstacle_count_range=(1, 1), path_obstacle_probability=1.0)
+
+
+def _check_mujoco_args(qtables: str | Path, out: str | Path, trials: int, policy: str, state: str, preset: str,
+                       seed: int) -> Path:
+    """The Q-table file of `qtables`, after every argument has been checked (nothing is written before)."""
+    from analysis.config import NOISE_PRESETS, STATE_SOURCES
+
+    path = Path(qtables)
+    if not path.exists():
+        raise ConfigError(f"no run directory or Q-table file at {str(path)!r}")
+    if path.is_dir():
+        path = path / "qtables.npz"
+    if not path.is_file():
+        raise ConfigError(f"no Q-table file at {str(path)!r}; pass a run directory of `sqkf train` or a qtables.npz")
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ConfigError(f"--trials must be an integer >= 1, got {trials!r}")
+    if policy not in MUJOCO_POLICIES:
+        raise ConfigError(f"unknown policy {policy!r}; accepted: {', '.join(MUJOCO_POLICIES)}")
+    if state not in STATE_SOURCES:
+        raise ConfigError(f"unknown state source {state!r}; accepted: {', '.join(STATE_SOURCES)}")
+    if preset not in NOISE_PRESETS:
+        raise ConfigError(f"unknown noise preset {preset!r}; accepted: {', '.join(NOISE_PRESETS)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ConfigError(f"output directory {str(out)!r} already exists and is not empty; choose another --out")
+    return path
+
+
+def mujoco_trial(world: Any, policy: Any, rng: np.random.Generator, layout: Any, trial: int,
+                 threshold_keep: bool) -> tuple[dict, list[dict], list[tuple]]:
+    """One trial in the MuJoCo world: its row of ``trials.csv``, its decisions and its box path (t, x, y, yaw)."""
+    import time
+
+    start = time.perf_counter()
+    state = world.reset(rng, layout)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    last, previous, switches = None, None, 0
+    contacts = {"robot_robot": 0, "robot_box": 0, "robot_obstacle": 0}
+    decisions: list[dict] = []
+    path = [(trial, 0.0, *world.box_pose)]
+    d_start = float(np.hypot(world.box_pose[0] - world.goal[0], world.box_pose[1] - world.goal[1]))
+    collisions, t = 0, 0.0
+    while True:
+        decision = policy.act(state, last) if threshold_keep else policy.act(state)
+        result = world.step(decision.actions)
+        info = result.info
+        if previous is not None:
+            switches += sum(a != b for a, b in zip(info["actions"], previous))
+        previous, last, state = info["actions"], result.reward, result.state
+        for kind in contacts:
+            contacts[kind] += info["approach_contacts"][kind]
+        collisions += int(info["collision"])
+        step_start, t = t, t + info["duration"]
+        k = len(info["box_path"])
+        path += [(trial, step_start + (j + 1) * info["duration"] / k, *p) for j, p in enumerate(info["box_path"])]
+        x, y, yaw = info["box_pose"]
+        decisions.append({"trial": trial, "step": info["step"], "actions": " ".join(map(str, info["actions"])),
+                          "reward": result.reward, "duration_s": info["duration"], "time_s": t, "box_x": x,
+                          "box_y": y, "box_yaw": yaw, "goal_distance_m": info["goal_distance"],
+                          "collision": int(info["collision"]), "moved": " ".join(str(int(m)) for m in info["moved"]),
+                          "known_obstacles": len(info["known_obstacles"])})
+        if result.terminated or result.truncated:
+            break
+    row = {"trial": trial, "success": int(info["success"]), "completion_time_s": t, "decisions": len(decisions),
+           "action_switches": switches, **contacts, "box_collisions": collisions,
+           "localization_error_m": float(np.mean(info["localization_error"])),
+           "heading_error_deg": float(np.degrees(np.mean(info["heading_error"]))),
+           "start_goal_distance_m": d_start, "goal_distance_m": info["goal_distance"],
+           "wall_time_s": time.perf_counter() - start}
+    return row, decisions, path
+
+
+def evaluate_mujoco(qtables: str | Path, out: str | Path, trials: int = 15, policy: str = "threshold",
+                    state: str = "sensed", preset: str = "realistic", seed: int = 10_000, threshold: float = 0.0,
+                    wheel_friction: float = 0.0, max_steps: int = 0, progress: bool = False) -> dict[str, Any]:
+    """The paper's experiment: planar-trained (or fine-tuned) Q-tables carried out by the robots in physics.
+
+    Each trial starts from the next layout of the evaluation stream of `seed` under :func:`experiment_task`
+    (one obstacle on the path; with the ``sensed`` state it is unknown until a laser sees it); `max_steps` > 0
+    caps the decisions per trial below the task's own cap (for short studies). Writes
+    ``trials.csv``, ``decisions.csv`` (Fig. 3 data), ``box_path.csv`` and ``summary.json`` into `out`.
+
+    Raises:
+        ConfigError: a missing run directory, ``trials < 1``, an unknown policy, state or preset, a used
+            `out`; QTableFileError: tables of another state encoding, action set or task. Nothing is written.
+    """
+    import dataclasses
+
+    from analysis.config import TrainConfig, config_from_dict
+    from analysis.factory import build_mujoco_world
+    from sqkf import GreedyPolicy, ThresholdKeepPolicy, load_q_tables
+    from tasks.layout import LayoutStream
+
+    path = _check_mujoco_args(qtables, out, trials, policy, state, preset, seed)
+    saved = load_q_tables(path).header.get("metadata", {}).get("config")
+    config = config_from_dict(saved, source=str(path)) if isinstance(saved, dict) else TrainConfig()
+    settings = dataclasses.replace(config.mujoco, state=state, preset=preset, wheel_friction=float(wheel_friction))
+    task = experiment_task(config.task)
+    if max_steps:
+        task = dataclasses.replace(task, max_decision_steps=int(max_steps))
+    greedy = GreedyPolicy.from_file(str(path), task.spec)  # checks encoding, action sets and Ω first
+    chosen = ThresholdKeepPolicy(greedy, threshold) if policy == "threshold" else greedy
+    world = build_mujoco_world(task, settings)
+    layouts = LayoutStream(task, seed, "evaluation").take(trials)
+    rng = np.random.default_rng(seed)
+    rows, decisions, paths = [], [], []
+    for k, layout in enumerate(layouts):
+        row, steps, box_path = mujoco_trial(world, chosen, rng, layout, k, policy == "threshold")
+        rows.append(row)
+        decisions += steps
+        paths += box_path
+        if progress:
+            import sys
+
+            print(f"trial {k}: " + ", ".join(f"{n} {row[n]:.3g}" if isinstance(row[n], float) else f"{n} {row[n]}"
+                                             for n in TRIAL_FIELDS[1:]), file=sys.stderr)
+    summary = _summary(rows, policy, state, preset, seed, threshold, str(path))
+    _write_experiment(Path(out), rows, decisions, paths, summary)
+    return summary
+
+
+def _summary(rows: list[dict], policy: str, state: str, preset: str, seed: int, threshold: float,
+             qtables: str) -> dict[str, Any]:
+    ok = [r for r in rows if r["success"]]
+    times = [r["completion_time_s"] for r in ok]
+    return {"qtables": qtables, "policy": policy, "state": state, "preset": preset, "seed": seed,
+            "threshold": threshold, "trials": len(rows), "successes": len(ok),
+            "completion_time_s": {"min": min(times, default=float("nan")), "max": max(times, default=float("nan")),
+                                  "mean": float(np.mean(times)) if times else float("nan")},
+            "decisions": int(sum(r["decisions"] for r in rows)),
+            "action_switches": int(sum(r["action_switches"] for r in rows)),
+            "approach_collisions": {k: int(sum(r[k] for r in rows)) for k in ("robot_robot", "robot_box",
+                                                                             "robot_obstacle")},
+            "box_collisions": int(sum(r["box_collisions"] for r in rows)),
+            "mean_localization_error_m": float(np.mean([r["localization_error_m"] for r in rows])),
+            "wall_time_s": float(sum(r["wall_time_s"] for r in rows))}
+
+
+def _write_experiment(out: Path, rows: list[dict], decisions: list[dict], paths: list[tuple],
+                      summary: dict) -> None:
+    import csv
+    import io
+    import json
+
+    from sqkf.atomic import atomic_write_text
+
+    out.mkdir(parents=True, exist_ok=True)
+    for name, fields, data in (("trials.csv", TRIAL_FIELDS, rows), ("decisions.csv", DECISION_FIELDS, decisions)):
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(data)
+        atomic_write_text(out / name, buf.getvalue())
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    writer.writerow(("trial", "time_s", "box_x", "box_y", "box_yaw"))
+    writer.writerows(paths)
+    atomic_write_text(out / "box_path.csv", buf.getvalue())
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")

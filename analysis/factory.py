@@ -17,7 +17,21 @@ def build_world(config: TrainConfig) -> DecisionWorld:
         from tasks.planar import PlanarWorld
 
         return PlanarWorld(task=config.task, config=config.planar)
+    if config.world == "mujoco":
+        return build_mujoco_world(config.task, config.mujoco)
     raise AssertionError(f"TrainConfig validated an unknown world {config.world!r}")  # pragma: no cover
+
+
+def build_mujoco_world(task, settings) -> DecisionWorld:
+    """The decision-level MuJoCo world of a task definition and ``analysis.config.MujocoSettings``."""
+    import dataclasses
+
+    from tasks.mujoco.control.executor import ExecutorConfig
+    from tasks.mujoco.decision_world import KEEP_TOLERANCE, MujocoDecisionWorld
+
+    executor = dataclasses.replace(ExecutorConfig(keep_tolerance=KEEP_TOLERANCE), push_duration=settings.push_duration)
+    return MujocoDecisionWorld(task=task, preset=settings.preset, state=settings.state,
+                               wheel_friction=settings.wheel_friction or None, executor=executor)
 
 
 def learner_params(config: TrainConfig) -> dict[str, object]:

@@ -121,6 +121,29 @@ def load_run_config(run_dir: str | Path, action: str = "resume") -> TrainConfig:
         raise ConfigError(f"cannot {action} {str(run_dir)!r}: {exc}") from None
 
 
+def init_learner(learner: Any, source: str | Path, spec: Any) -> None:
+    """Start `learner` from the learner state of a finished run (fine-tuning), after checking its Q-tables.
+
+    The tables file must match `spec` (state encoding and its version, |S|, action sets, Ω) and the
+    learner; the run's final ``checkpoint.npz`` supplies the whole state (tables, filters, temperature,
+    robot order), so fine-tuning continues the run as it stood.
+
+    Raises:
+        ConfigError: a missing run directory, checkpoint or tables file; QTableFileError: tables of another
+            state encoding, action set or learner.
+    """
+    from sqkf import load_q_tables
+
+    run = Path(source)
+    if not run.is_dir():
+        raise ConfigError(f"--init-qtables {str(run)!r}: no such run directory")
+    tables, ckpt = run / "qtables.npz", run / CHECKPOINT
+    if not tables.is_file() or not ckpt.is_file():
+        raise ConfigError(f"--init-qtables {str(run)!r} holds no qtables.npz and checkpoint.npz: is the run complete?")
+    load_q_tables(tables, expected=spec, learner=learner.name)
+    learner.load_state_dict(flat(load_checkpoint(ckpt)["learner"]))
+
+
 def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True,
           write_figures: bool = True) -> TrainResult:
     """Train `config.learner` in `config.world` for `config.rounds` rounds, writing into `run_dir`.
@@ -162,6 +185,8 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
             trace.load(ckpt["trace"])
     else:
         _check_new_run_dir(run_dir)
+        if config.init_qtables:
+            init_learner(learner, config.init_qtables, world.spec)
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run_dir / CONFIG, json.dumps(config.to_dict(), indent=2) + "\n")
 
