@@ -1,0 +1,147 @@
+"""Blob detection: HSV color segmentation of the box's blob colors, connected components and blob statistics.
+
+**Thresholds.** The hue of each blob color is the hue of its material's rgba in ``models.specs.BOX_BLOBS``
+(blue 230°, green 124°, red 0°, yellow 53°); all four materials have saturation ≥ 0.94. Lighting scales a
+diffuse color (hue and saturation stay) and adds white specular highlights (saturation falls), so a pixel
+counts as a blob color when its saturation is at least ``min_saturation``, its value at least
+``min_value`` and its hue within ``hue_tolerance`` of the color's hue. The defaults sit between the blobs
+(saturation ≥ 0.94) and every other material of the scene: cardboard 0.31, crate 0.45, robots, bins,
+floor and walls below 0.1 (``models.specs``); the nearest hues of two blob colors (red 0°, yellow 53°) are
+53° apart. The renders under the scene's lighting that the tests check (``tests/tasks/mujoco/perception``)
+show the blob pixels at saturation ≥ 0.85 and the box's own at ≤ 0.4.
+
+**Components.** ``scipy.ndimage.label`` (8-connectivity) labels each color's mask; the statistics of every
+component come from ``numpy.bincount`` over the label image. Components below ``min_area`` pixels are
+dropped (aliased slivers).
+"""
+
+from __future__ import annotations
+
+import colorsys
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from scipy import ndimage
+
+from models.specs import BOX_BLOBS
+from tasks.mujoco.validation import check_integer, check_number
+
+__all__ = ["BLOB_HUES", "BlobThresholds", "ImageBlob", "color_mask", "detect_blobs", "rgb_to_hsv"]
+
+#: Hue [deg] of each blob color, from its material's rgba.
+BLOB_HUES: dict[str, float] = {b.color: 360.0 * colorsys.rgb_to_hsv(*b.rgba[:3])[0] for b in BOX_BLOBS}
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class BlobThresholds:
+    """Segmentation thresholds (see the module docstring).
+
+    Attributes:
+        min_saturation: Least HSV saturation of a blob pixel [-].
+        min_value: Least HSV value of a blob pixel [-].
+        hue_tolerance: Largest hue difference from the color's hue [deg].
+        min_area: Least pixels of a blob.
+    """
+
+    min_saturation: float = 0.6
+    min_value: float = 0.12
+    hue_tolerance: float = 20.0
+    min_area: int = 6
+
+    def __post_init__(self) -> None:
+        check_number("min_saturation", self.min_saturation, 0.0, 1.0)
+        check_number("min_value", self.min_value, 0.0, 1.0)
+        check_number("hue_tolerance", self.hue_tolerance, 0.0, 26.0, low_open=True, unit=" [deg]")
+        check_integer("min_area", self.min_area, 1)
+
+
+class ImageBlob(NamedTuple):
+    """One connected component of one blob color.
+
+    Attributes:
+        color: The color's name (a key of ``BLOB_HUES``).
+        area: Pixels.
+        centroid: (u, v) mean pixel position, u right, v down, pixel centres at +0.5 [px].
+        bbox: (u0, v0, u1, v1) pixel bounds, end exclusive [px].
+        cut_sides: Whether the blob reaches the left or right border (its u centroid may be biased).
+        cut_rows: Whether it reaches the top or bottom border (its u centroid stays unbiased for a disc).
+    """
+
+    color: str
+    area: int
+    centroid: tuple[float, float]
+    bbox: tuple[int, int, int, int]
+    cut_sides: bool
+    cut_rows: bool
+
+    @property
+    def touches_border(self) -> bool:
+        """Whether the blob reaches the image border (it may be cut off)."""
+        return self.cut_sides or self.cut_rows
+
+    @property
+    def height(self) -> int:
+        """Vertical extent [px]."""
+        return self.bbox[3] - self.bbox[1]
+
+    @property
+    def width(self) -> int:
+        """Horizontal extent [px]."""
+        return self.bbox[2] - self.bbox[0]
+
+
+def rgb_to_hsv(image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hue [deg, 0..360), saturation and value [0..1] of an RGB uint8 image (h, w, 3), each (h, w)."""
+    rgb = image.astype(np.float32) * (1.0 / 255.0)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    value = rgb.max(axis=2)
+    chroma = value - rgb.min(axis=2)
+    sat = np.where(value > 0, chroma / np.maximum(value, 1e-12), 0.0)
+    c = np.maximum(chroma, 1e-12)
+    hue = np.where(value == r, ((g - b) / c) % 6.0, np.where(value == g, (b - r) / c + 2.0, (r - g) / c + 4.0))
+    return 60.0 * hue, sat, value
+
+
+def color_mask(hue: np.ndarray, sat: np.ndarray, value: np.ndarray, color: str,
+               thresholds: BlobThresholds = BlobThresholds()) -> np.ndarray:
+    """Boolean (h, w) mask of the pixels of ``color`` (a key of ``BLOB_HUES``)."""
+    diff = np.abs((hue - BLOB_HUES[color] + 180.0) % 360.0 - 180.0)
+    return (diff <= thresholds.hue_tolerance) & (sat >= thresholds.min_saturation) & (value >= thresholds.min_value)
+
+
+def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds()) -> list[ImageBlob]:
+    """The blobs of every blob color in an RGB image.
+
+    Args:
+        image: (h, w, 3) uint8 RGB, row 0 at the top.
+        thresholds: Segmentation thresholds.
+
+    Returns:
+        The blobs, by color (``BLOB_HUES`` order), then by label.
+    """
+    hue, sat, value = rgb_to_hsv(image)
+    strong = (sat >= thresholds.min_saturation) & (value >= thresholds.min_value)
+    h, w = strong.shape
+    blobs: list[ImageBlob] = []
+    if not strong.any():
+        return blobs
+    vv, uu = np.mgrid[0:h, 0:w]
+    for color in BLOB_HUES:
+        mask = color_mask(hue, sat, value, color, thresholds)
+        labels, n = ndimage.label(mask, structure=_EIGHT)
+        if n == 0:
+            continue
+        flat = labels.ravel()
+        area = np.bincount(flat, minlength=n + 1)
+        su = np.bincount(flat, uu.ravel(), minlength=n + 1)
+        sv = np.bincount(flat, vv.ravel(), minlength=n + 1)
+        for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+            if sl is None or area[k] < thresholds.min_area:
+                continue
+            v0, v1, u0, u1 = sl[0].start, sl[0].stop, sl[1].start, sl[1].stop
+            blobs.append(ImageBlob(color, int(area[k]), (su[k] / area[k] + 0.5, sv[k] / area[k] + 0.5),
+                                   (u0, v0, u1, v1), bool(u0 == 0 or u1 == w), bool(v0 == 0 or v1 == h)))
+    return blobs

@@ -1,0 +1,214 @@
+"""Laser geometry and line extraction: a scan's returns as points in the robot frame, split into straight
+segments (the box's faces, walls, crates) by split-and-merge.
+
+**Clusters.** Consecutive returns (beam order, right to left) belong to one cluster while they lie within
+``jump`` + ``jump_per_meter`` × range of each other; a dropout (a max-range reading) between two returns
+does not break a cluster.
+
+**Split.** A cluster is split recursively at the point farthest from the chord of its ends while that
+distance exceeds ``split_distance`` (4 cm by default: four times the ``realistic`` preset's 1 cm range
+noise). The split point, a corner, is left out of both halves. Segments with fewer than ``min_points``
+returns are dropped; each kept segment is fitted by total least squares.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from tasks.mujoco.sensors.ranging import LASER_FOV, fan_directions
+from tasks.mujoco.validation import check_integer, check_number
+
+__all__ = ["LaserModel", "LineConfig", "LineSegment", "extract_segments"]
+
+
+class LaserModel(NamedTuple):
+    """The laser's geometry in the robot frame (x forward, y left).
+
+    Attributes:
+        origin: (2,) the scan centre [m].
+        directions: (n_beams, 2) unit beam directions, right (−90°) to left (+90°).
+        max_range: Range read when nothing is hit [m].
+    """
+
+    origin: np.ndarray
+    directions: np.ndarray
+    max_range: float
+
+    @classmethod
+    def from_site(cls, data: mujoco.MjData, site: int, root_body: int, n_beams: int,
+                  max_range: float) -> LaserModel:
+        """The laser of a robot whose scan site is ``site`` and whose frame is body ``root_body`` (the mount
+        is rigid, so the poses in ``data`` fix it)."""
+        root_rot = data.xmat[root_body].reshape(3, 3)
+        origin = root_rot.T @ (data.site_xpos[site] - data.xpos[root_body])
+        rot = root_rot.T @ data.site_xmat[site].reshape(3, 3)
+        dirs = fan_directions(n_beams, LASER_FOV) @ rot.T
+        dirs = dirs[:, :2] / np.linalg.norm(dirs[:, :2], axis=1, keepdims=True)
+        return cls(origin[:2].copy(), dirs, float(max_range))
+
+    def points(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The returns of a scan: points (k, 2) in the robot frame [m] and their beam indices (k,)."""
+        ranges = np.asarray(ranges, dtype=float)
+        beams = np.flatnonzero(ranges < self.max_range * (1.0 - 1e-6))
+        return self.origin + ranges[beams, None] * self.directions[beams], beams
+
+
+@dataclass(frozen=True)
+class LineConfig:
+    """Line extraction thresholds (see the module docstring).
+
+    Attributes:
+        jump: Gap between consecutive returns that starts a new cluster [m].
+        jump_per_meter: Extra gap allowed per metre of range [m/m].
+        split_distance: Largest distance from a segment's chord [m].
+        min_points: Least returns of a segment.
+    """
+
+    jump: float = 0.08
+    jump_per_meter: float = 0.05
+    split_distance: float = 0.04
+    min_points: int = 4
+
+    def __post_init__(self) -> None:
+        for name in ("jump", "split_distance"):
+            check_number(name, getattr(self, name), 0.0, low_open=True, unit=" [m]")
+        check_number("jump_per_meter", self.jump_per_meter, 0.0)
+        check_integer("min_points", self.min_points, 2)
+
+
+class LineSegment(NamedTuple):
+    """A straight run of laser returns, fitted by total least squares.
+
+    Attributes:
+        point: (2,) the returns' centroid, on the line [m].
+        normal: (2,) unit normal, pointing to the laser's side.
+        tangent: (2,) unit tangent, the normal turned +90°: left to right as the laser sees it.
+        extent: (s0, s1) the returns' span along the tangent from ``point`` [m].
+        points: (k, 2) the returns [m].
+        beams: (k,) their beam indices.
+        rms: Root-mean-square distance of the returns from the line [m].
+        edges: (at s0, at s1) whether the object ends there: a corner, or the next beam beyond that end
+            sees farther or nothing (not a nearer object, the field of view's end or the range limit).
+    """
+
+    point: np.ndarray
+    normal: np.ndarray
+    tangent: np.ndarray
+    extent: tuple[float, float]
+    points: np.ndarray
+    beams: np.ndarray
+    rms: float
+    edges: tuple[bool, bool] = (False, False)
+
+    @property
+    def length(self) -> float:
+        """Span of the returns [m]."""
+        return self.extent[1] - self.extent[0]
+
+    def intersect(self, origin: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
+        """Where a ray from ``origin`` (2,) along ``direction`` (2,) meets the line: (distance along the ray,
+        coordinate s along the tangent from ``point``); (inf, nan) for a ray parallel to or away from it."""
+        denom = float(direction @ self.normal)
+        if abs(denom) < 1e-9:
+            return math.inf, math.nan
+        lam = float((self.point - origin) @ self.normal) / denom
+        if lam <= 0.0:
+            return math.inf, math.nan
+        return lam, float((origin + lam * direction - self.point) @ self.tangent)
+
+
+def _fit(points: np.ndarray, beams: np.ndarray, origin: np.ndarray, first_edge: bool = False,
+         last_edge: bool = False) -> LineSegment:
+    centroid = points.mean(axis=0)
+    d = points - centroid
+    _, _, vt = np.linalg.svd(d, full_matrices=False)
+    normal = vt[1]
+    if normal @ (origin - centroid) < 0.0:
+        normal = -normal
+    tangent = np.array([-normal[1], normal[0]])
+    s = d @ tangent
+    rms = float(np.sqrt(np.mean((d @ normal) ** 2)))
+    # The first return (lowest beam, rightmost) has the larger s: tangent runs left to right.
+    edges = (last_edge, first_edge) if s[0] >= s[-1] else (first_edge, last_edge)
+    return LineSegment(centroid, normal, tangent, (float(s.min()), float(s.max())), points, beams, rms, edges)
+
+
+def _split(points: np.ndarray, lo: int, hi: int, threshold: float, out: list) -> None:
+    """Split points[lo:hi] recursively; append (lo, hi) index ranges of the straight runs to ``out``."""
+    if hi - lo < 3:
+        out.append((lo, hi))
+        return
+    a, b = points[lo], points[hi - 1]
+    chord = b - a
+    norm = math.hypot(chord[0], chord[1])
+    rel = points[lo:hi] - a
+    if norm < 1e-9:
+        dist = np.hypot(rel[:, 0], rel[:, 1])
+    else:
+        dist = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / norm
+    k = int(np.argmax(dist))
+    if dist[k] <= threshold or k in (0, hi - lo - 1):
+        out.append((lo, hi))
+        return
+    _split(points, lo, lo + k, threshold, out)
+    out.append((lo + k, lo + k))  # the corner: an edge of both neighbours
+    _split(points, lo + k + 1, hi, threshold, out)
+
+
+def _is_edge(end: int, step: int, points, beams, ranges, n_beams: int, max_range: float, jump) -> bool:
+    """Whether the object whose return ``end`` ends a run ends there, looking at the beams beyond it
+    (``step`` −1: lower beams, +1: higher)."""
+    if ranges[end] > max_range - 0.1:
+        return False
+    nxt = end + step
+    beam = beams[end] + step
+    if beam < 0 or beam >= n_beams:
+        return False
+    if 0 <= nxt < len(points) and beams[nxt] == beam:
+        return ranges[nxt] > ranges[end] + jump
+    # No return on the next beam: an edge when the beam after it has none either (not a single dropout).
+    return not (0 <= nxt < len(points) and beams[nxt] == beam + step) and 0 <= beam + step < n_beams
+
+
+def extract_segments(points: np.ndarray, beams: np.ndarray, origin: np.ndarray,
+                     config: LineConfig = LineConfig(), n_beams: int | None = None,
+                     max_range: float = math.inf) -> list[LineSegment]:
+    """Straight segments of a scan's returns.
+
+    Args:
+        points: (k, 2) returns in the robot frame, in beam order [m].
+        beams: (k,) their beam indices.
+        origin: (2,) the laser's position in the robot frame [m].
+        config: Thresholds.
+        n_beams: Beams of the scan (None: no end of a run at the scan's ends is an edge).
+        max_range: The laser's range [m] (no end of a run near it is an edge).
+
+    Returns:
+        The segments with at least ``config.min_points`` returns, in beam order.
+    """
+    if len(points) < config.min_points:
+        return []
+    gaps = np.hypot(*(np.diff(points, axis=0).T))
+    ranges = np.hypot(*((points - origin).T))
+    breaks = np.flatnonzero(gaps > config.jump + config.jump_per_meter * ranges[1:]) + 1
+    bounds = np.concatenate([[0], breaks, [len(points)]])
+    runs: list[tuple[int, int]] = []
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        _split(points, int(lo), int(hi), config.split_distance, runs)
+    n = int(beams[-1]) + 1 if n_beams is None else n_beams
+    out = []
+    for j, (lo, hi) in enumerate(runs):
+        if hi - lo < config.min_points:
+            continue
+        corner_before = j > 0 and runs[j - 1][0] == runs[j - 1][1]
+        corner_after = j + 1 < len(runs) and runs[j + 1][0] == runs[j + 1][1]
+        jump = config.jump + config.jump_per_meter * ranges[lo]
+        first = corner_before or _is_edge(lo, -1, points, beams, ranges, n, max_range, jump)
+        last = corner_after or _is_edge(hi - 1, 1, points, beams, ranges, n, max_range, jump)
+        out.append(_fit(points[lo:hi], beams[lo:hi], origin, first, last))
+    return out
