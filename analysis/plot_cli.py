@@ -53,6 +53,11 @@ def _out(args: argparse.Namespace, default: Path) -> Path:
     out = Path(args.out) if args.out else default
     if out.suffix.lower() != ".png":
         raise ConfigError(f"--out must be a .png file, got {str(out)!r}")
+    return out
+
+
+def _ready(out: Path) -> Path:
+    """Create `out`'s folder once the input has been read (bad input leaves nothing behind)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     return out
 
@@ -88,10 +93,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_curves(args: argparse.Namespace) -> int:
     """Learning curves of every learner of a compare folder (``learning_curves.png`` in it)."""
-    from analysis.figures_learning import learning_curves
+    from analysis.figures import compare_curves
+    from analysis.figures_learning import METRIC_KEYS, load_compare
 
     out = _out(args, Path(args.compare_dir) / "learning_curves.png")
-    learning_curves(args.compare_dir, out, window=args.window)
+    if args.window < 1:
+        raise ConfigError(f"--window must be >= 1 round, got {args.window}")
+    curves = load_compare(args.compare_dir)
+    compare_curves(curves, _ready(out), window=args.window, keys=METRIC_KEYS)
     print(f"wrote {out}")
     return 0
 
@@ -105,7 +114,7 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
         raise ConfigError(f"--every must be >= 1, got {args.every}")
     out = _out(args, rec.with_suffix(".trajectory.png"))
     rnd = load_round(rec)
-    trajectory(rnd, out, title=args.title, size_px=args.size, every=args.every)
+    trajectory(rnd, _ready(out), title=args.title, size_px=args.size, every=args.every)
     print(f"wrote {out} ({len(rnd.actions)} decisions)")
     return 0
 
@@ -117,7 +126,7 @@ def cmd_actions(args: argparse.Namespace) -> int:
     rec = _recording(args.recording)
     out = _out(args, rec.with_suffix(".actions.png"))
     rnd = load_round(rec)
-    action_history(rnd, out, title=args.title, size_px=args.size)
+    action_history(rnd, _ready(out), title=args.title, size_px=args.size)
     print(f"wrote {out} ({len(rnd.actions)} decisions, {len(rnd.robot_names)} robots)")
     return 0
 
@@ -137,13 +146,13 @@ def cmd_filter(args: argparse.Namespace) -> int:
         summary = source / "summary.json"
         names = json.loads(summary.read_text()).get("robot_names", ()) if summary.is_file() else ()
         out = _out(args, source / "filter_trace.png")
-        filter_trace(trace, out, names, title=args.title or str(source.name))
+        filter_trace(trace, _ready(out), names, title=args.title or str(source.name))
     else:
         from analysis.figures_filter import filter_estimates, load_filter
 
         rec = load_filter(_recording(args.source))
         out = _out(args, source.with_suffix(".filter.png"))
-        filter_estimates(rec, out, title=args.title, size_px=args.size)
+        filter_estimates(rec, _ready(out), title=args.title, size_px=args.size)
     print(f"wrote {out}")
     return 0
 
@@ -154,7 +163,7 @@ def cmd_table_size(args: argparse.Namespace) -> int:
 
     sizes = table_sizes(args.max_robots, args.measure_up_to, args.states, args.actions)
     out = _out(args, Path("runs") / "figures" / "table_size.png")
-    table_size_figure(sizes, out, args.states, args.actions, size_px=args.size)
+    table_size_figure(sizes, _ready(out), args.states, args.actions, size_px=args.size)
     for name, values in sizes.measured.items():
         closed = sizes.closed_form[name][:values.size]
         agree = "equal to" if (values == closed).all() else "DIFFERENT from"
