@@ -1,0 +1,169 @@
+"""`sqkf video`: render an episode offscreen to MP4 (PyAV; no system ffmpeg), with a progress bar.
+
+Sources:
+
+* ``sqkf video ROUND.mcap``: a 2-D top-down animation of a recorded round.
+* ``sqkf video RUN_DIR`` (``--world planar``, the default): play one greedy round with the run's tables in
+  the planar world, record it to ``OUT.mcap`` beside the video, and animate it.
+* ``sqkf video RUN_DIR --world mujoco`` or ``sqkf video --world mujoco --actions 0,3,1``: the MuJoCo world
+  from its ``overhead`` or ``tracking`` camera (``--camera both``: side by side), optionally with a robot's
+  onboard camera inset (``--pip ROBOT``). Until the decision-level MuJoCo world drives the robots this is
+  a scripted push with the tables' first greedy joint action (see :class:`analysis.video.MujocoPush`).
+
+Every frame carries an overlay of the decision step, each robot's pushing location and the reward. Bad
+input raises :class:`~sqkf.errors.ConfigError`, which ``sqkf`` prints in one line before exiting with 2;
+nothing is written then (the MP4 appears atomically when encoding is done).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from sqkf.errors import ConfigError, SQKFError
+
+WORLDS = ("planar", "mujoco")
+
+
+def _parse_actions(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid actions {text!r} (accepted: comma-separated pushing "
+                                         "locations in world robot order, e.g. 0,3,1)") from None
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid size {text!r} (accepted: WIDTHxHEIGHT, e.g. 640x480)") from None
+    return w, h
+
+
+def _checked_out(args: argparse.Namespace, default: Path) -> Path:
+    out = Path(args.out) if args.out else default
+    if out.suffix.lower() != ".mp4":
+        raise ConfigError(f"--out must be an .mp4 file, got {str(out)!r}")
+    return out
+
+
+def _planar_round(run: Path, recording: Path, seed: int) -> Path:
+    """Play one greedy round with `run`'s tables and record it; returns the recording."""
+    import numpy as np
+
+    from analysis.factory import build_world
+    from analysis.io.planar_recording import record_round
+    from analysis.train import load_run_config
+    from sqkf import GreedyPolicy
+
+    config = load_run_config(run, action="render")
+    if not (run / "qtables.npz").is_file():
+        raise ConfigError(f"{str(run)!r} holds no qtables.npz: is the run complete?")
+    world = build_world(config)
+    policy = GreedyPolicy.from_file(str(run / "qtables.npz"), world.spec)
+    recording.parent.mkdir(parents=True, exist_ok=True)
+    record_round(world, policy, np.random.default_rng(seed), recording, learn=False, seed=seed, config=config)
+    return recording
+
+
+def cmd_video(args: argparse.Namespace) -> int:
+    """Render the source to MP4; print the file, its frame count, size and fps."""
+    from analysis.video import MujocoPush, check_frame_size, planar_frame_count, planar_frames, write_mp4
+
+    width, height = args.size
+    check_frame_size(width, height)
+    if not 1 <= args.fps <= 60:
+        raise ConfigError(f"--fps must lie in 1..60, got {args.fps}")
+    source = Path(args.source) if args.source else None
+    if source is not None and not source.exists():
+        raise ConfigError(f"no run directory or recording at {args.source!r}")
+    bar = None if args.no_progress else "video"
+    if args.world == "mujoco":
+        if source is not None and source.suffix == ".mcap":
+            raise ConfigError("--world mujoco renders from a run's tables or --actions, not from a recording")
+        if (source is None) == (args.actions is None):
+            raise ConfigError("--world mujoco needs exactly one of RUN_DIR (its tables) and --actions")
+        out = _checked_out(args, (source if source else Path("runs") / "videos") / "video_mujoco.mp4")
+        push = MujocoPush(seed=args.seed, seconds=args.seconds, fps=args.fps, width=width, height=height,
+                          camera=args.camera, pip=args.pip, qtables=source, actions=args.actions)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        n = write_mp4(push.frames(), out, fps=args.fps, progress=bar, total=push.episode.frames)
+        detail = f"joint action {push.episode.actions} in state {push.episode.state}"
+    else:
+        if args.actions is not None or args.pip is not None:
+            raise ConfigError("--actions and --pip apply to --world mujoco only")
+        if args.frames_per_step < 1:
+            raise ConfigError(f"--frames-per-step must be >= 1, got {args.frames_per_step}")
+        if source is None:
+            raise ConfigError("the planar world renders a recording (.mcap) or a run directory; pass SOURCE")
+        from analysis.figures_round import load_round
+
+        if source.is_dir():
+            out = _checked_out(args, source / "video_planar.mp4")
+            recording = _planar_round(source, out.with_suffix(".mcap"), args.seed)
+        else:
+            out = _checked_out(args, source.with_suffix(".mp4"))
+            recording = source
+        rnd = load_round(recording)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        n = write_mp4(planar_frames(rnd, width, height, args.frames_per_step), out, fps=args.fps, progress=bar,
+                      total=planar_frame_count(len(rnd.actions), args.frames_per_step))
+        detail = f"{len(rnd.actions)} decisions from {recording}"
+    print(f"wrote {out}: {n} frames, {width}x{height}, {args.fps} fps ({detail})")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``video`` to the ``sqkf`` parser's subparsers."""
+    p = subparsers.add_parser("video", help="render an episode offscreen to MP4",
+                              description="Render a recorded round, a run's tables played in the planar "
+                              "world, or a MuJoCo episode offscreen to MP4, with overlays of the decision "
+                              "step, each robot's pushing location and the reward.")
+    p.add_argument("source", nargs="?", default=None,
+                   help="a round's .mcap recording, or a run directory (its qtables.npz)")
+    p.add_argument("--world", choices=WORLDS, default="planar",
+                   help="planar: 2-D top-down animation; mujoco: offscreen camera renders (default: planar)")
+    p.add_argument("--out", "-o", default=None, help="the .mp4 (default: beside the source)")
+    p.add_argument("--size", type=_parse_size, default=(640, 480), metavar="WxH",
+                   help="frame size in pixels, both even (default: 640x480)")
+    p.add_argument("--fps", type=int, default=10, help="frames per second (default: 10)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the round's layout and noise (default: 0)")
+    p.add_argument("--frames-per-step", type=int, default=4,
+                   help="planar: frames per decision step, the box moving between them (default: 4)")
+    p.add_argument("--camera", choices=("overhead", "tracking", "both"), default="tracking",
+                   help="mujoco: the arena camera, or both side by side (default: tracking)")
+    p.add_argument("--pip", default=None, metavar="ROBOT", help="mujoco: inset this robot's onboard camera")
+    p.add_argument("--seconds", type=float, default=4.0, help="mujoco: simulated seconds (default: 4)")
+    p.add_argument("--actions", type=_parse_actions, default=None, metavar="A1,A2,A3",
+                   help="mujoco: the joint action (world robot order) instead of a run's tables")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_video)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m analysis.video_cli ...``: the same as ``sqkf video ...``."""
+    import os
+
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"  # headless offscreen rendering
+
+    class Parser(argparse.ArgumentParser):
+        def error(self, message: str) -> None:  # type: ignore[override]
+            print(f"{self.prog}: error: {message}; see --help", file=sys.stderr)
+            sys.exit(2)
+
+    parser = Parser(prog="sqkf")
+    register(parser.add_subparsers(dest="command", required=True, parser_class=Parser))
+    args = parser.parse_args(["video", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return int(args.func(args) or 0)
+    except SQKFError as exc:
+        print(f"sqkf video: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
