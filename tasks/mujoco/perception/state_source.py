@@ -1,0 +1,148 @@
+"""The ``perceived`` world-state source: the box pose from the robots' cameras and lasers, obstacles from
+the laser returns that neither the perceived box, a peer nor a wall explains.
+
+Interface (``tasks.mujoco.state_sources.WorldStateSource``): ``reset()`` after each ``env.reset()``,
+``observe(observation)`` after each control step, ``box_pose()`` (3,) and ``obstacles()`` (k, 3) discs
+(x [m], y [m], radius [m]), all in the world frame.
+
+- **Box.** ``box_pose()`` perceives when the simulation time moved since the last perception (so once per
+  decision, and between decisions every ``refresh`` of simulated time): each robot renders its onboard
+  camera, detects the blobs and estimates the box with its own laser scan (``perceiver.RobotPerceiver``),
+  puts the estimate into the world frame
+  from its dead-reckoned pose and shares it; the team's estimate is their fusion (``fusion``). When nobody
+  sees the box, the last team estimate stands; when the box was never seen this round, the robots search
+  (``search``, bounded by ``SearchConfig.max_time``) and, failing that, ``BoxNotFoundError`` is raised: the
+  round fails.
+- **Obstacles.** As the ``sensed`` source (a 5 cm grid of the laser hits that are not the box, a peer or a
+  wall, clustered into discs), with the perceived box in place of the true one.
+
+Only the robots' observations (laser, pose estimate, peers' shared poses) and renders of their cameras
+enter; the simulator's ground truth does not.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tasks.mujoco.perception.box_estimate import BoxObservation, to_world
+from tasks.mujoco.perception.camera import CameraConfig
+from tasks.mujoco.perception.fusion import SearchConfig, fuse_estimates, search_command
+from tasks.mujoco.perception.perceiver import RobotPerceiver
+from tasks.mujoco.state_sources import SensedState
+from tasks.mujoco.validation import check_number
+
+__all__ = ["BoxNotFoundError", "PerceivedState"]
+
+
+class BoxNotFoundError(RuntimeError):
+    """Nobody saw the box within the search's time bound: the round fails."""
+
+
+class PerceivedState(SensedState):
+    """Box pose from camera blobs and laser lines, obstacles from the unexplained laser returns.
+
+    Args:
+        env: The MuJoCo world's environment (compiled).
+        camera: Rendering settings (default ``CameraConfig()``).
+        search: The search's settings (default ``SearchConfig()``).
+        refresh: Between decisions, the robots look again after this much simulated time, so that the laser
+            hits on a box being pushed are told from obstacles [s].
+    """
+
+    name = "perceived"
+
+    def __init__(self, env, camera: CameraConfig | None = None, search: SearchConfig | None = None,
+                 refresh: float = 1.0) -> None:
+        check_number("refresh", refresh, 0.0, low_open=True, unit=" [s]")
+        super().__init__(env)
+        self.refresh = float(refresh)
+        task, physics = env.task, env.physics
+        self.perceivers = [RobotPerceiver(rb, physics, camera) for rb in task.robots]
+        self.search_config = search or SearchConfig()
+        self._observation = None
+        self._estimate: np.ndarray | None = None
+        self._perceived_at = -1.0
+        self._in_observe = False
+        #: Each robot's last observation (``box_estimate.BoxObservation``) and its world-frame estimate.
+        self.views: list[BoxObservation | None] = [None] * len(task.robots)
+        self.shared: list[np.ndarray | None] = [None] * len(task.robots)
+        #: Simulated time the robots spent searching this round [s].
+        self.search_time = 0.0
+
+    def reset(self) -> None:
+        super().reset()
+        self._observation = None
+        self._estimate = None
+        self._perceived_at = -1.0
+        self.views = [None] * len(self.perceivers)
+        self.shared = [None] * len(self.perceivers)
+        self.search_time = 0.0
+
+    def observe(self, observation) -> None:
+        self._observation = observation
+        if self._estimate is None:
+            return  # no box known yet: no laser hit can be told from it
+        self._in_observe = True
+        try:
+            super().observe(observation)
+        finally:
+            self._in_observe = False
+
+    def perceive(self) -> bool:
+        """Every robot looks now; returns whether any saw the box (the team estimate is then updated)."""
+        data = self.env.physics.data.ptr
+        self._perceived_at = float(data.time)
+        obs = self._observation
+        poses, weights = [], []
+        for i, perceiver in enumerate(self.perceivers):
+            view = perceiver.observe(data, np.asarray(obs[i]["laser"], dtype=float))
+            self.views[i] = view
+            self.shared[i] = None
+            if view.seen:
+                self.shared[i] = to_world(view.pose, np.asarray(obs[i]["pose_estimate"], dtype=float))
+                poses.append(self.shared[i])
+                weights.append(view.weight)
+        fused = fuse_estimates(poses, weights)
+        if fused is not None:
+            self._estimate = fused
+        return fused is not None
+
+    def search(self) -> bool:
+        """Rotate, then wander, until some robot sees the box or ``max_time`` runs out; returns whether it
+        was found. Steps the environment (its observations go through ``observe``)."""
+        env, cfg = self.env, self.search_config
+        robots = env.task.robots
+        dt = float(env.control_timestep())
+        elapsed = 0.0
+        while elapsed < cfg.max_time:
+            if self.perceive():
+                return True
+            for _ in range(max(1, round(0.5 / dt))):  # look every 0.5 s
+                actions = [search_command(elapsed, np.asarray(o["laser"], dtype=float), rb.wheel_radius,
+                                          rb.track_width, cfg) for o, rb in zip(self._observation, robots)]
+                self.observe(env.step(actions).observation)
+                elapsed += dt
+                self.search_time += dt
+        return self.perceive()
+
+    def box_pose(self) -> np.ndarray:
+        """The team's box estimate (x [m], y [m], yaw [rad]), perceived anew when time moved.
+
+        Raises:
+            BoxNotFoundError: the box was never seen this round and the search ran out of time.
+        """
+        if self._observation is None:
+            raise RuntimeError("observe() the round's first observation before asking for the box pose")
+        now = float(self.env.physics.data.time)
+        due = now - self._perceived_at >= self.refresh if self._in_observe else now != self._perceived_at
+        if due:
+            self.perceive()
+        if self._estimate is None:
+            if not self.search():
+                raise BoxNotFoundError(f"nobody saw the box within the {self.search_config.max_time:g} s search")
+        return self._estimate.copy()
+
+    def close(self) -> None:
+        """Free the cameras' renderers."""
+        for perceiver in self.perceivers:
+            perceiver.close()
