@@ -11,8 +11,9 @@ See `tasks.mujoco.task` for the specification (actions, observations, reward, st
 Layout: ``environment`` (the dm_env environment and its fast stepping), ``task`` (the lifecycle), ``scene``,
 ``initializer`` (episode set-up), ``streams`` (the random streams), ``actions`` (wheel commands),
 ``config`` and ``validation``; ``entities/`` (arena, box, obstacles, robots, observables), ``sensors/``
-(ranging, noise, proprioception, slip, odometry, comms, the suite), ``control/`` (drive controllers) and
-``perception/``.
+(ranging, noise, proprioception, slip, odometry, comms, the suite), ``control/`` (drive controllers),
+``perception/`` (camera blobs, laser lines, box estimates), and the decision level (``decision_world``,
+``state_sources``, ``contacts``).
 """
 
 from __future__ import annotations

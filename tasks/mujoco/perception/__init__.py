@@ -1,4 +1,8 @@
-"""Perception (to come): what the robots make of their sensors. The camera's blob detection (which box face a
-robot sees, from ``models.specs.BOX_BLOBS``), obstacles from laser scans, the box pose estimate, and the
-fusion of the team's shared observations into the decision-level state. Code here reads observations only,
-never the simulator's ground truth."""
+"""Perception: what the robots make of their sensors, never the simulator's ground truth.
+
+``camera`` renders a robot's onboard camera, ``blobs`` finds the box's colored blobs in the image, ``laser_lines``
+splits a laser scan into straight segments, ``faces`` tells which box face a segment is from its blob pattern
+(``models.specs.BOX_BLOBS``), ``box_estimate`` gives one robot's box pose estimate, ``perceiver`` runs these for
+one robot, ``fusion`` merges the team's shared estimates, and ``state_source`` turns them into the decision
+level's world state.
+"""
