@@ -4,7 +4,8 @@ Sources:
 
 * ``sqkf video ROUND.mcap``: a 2-D top-down animation of a recorded round.
 * ``sqkf video RUN_DIR`` (``--world planar``, the default): play one greedy round with the run's tables in
-  the planar world, record it to ``OUT.mcap`` beside the video, and animate it.
+  the planar world (``--learn``: the run's learner plays on from its checkpoint and learns), record it to
+  ``OUT.mcap`` beside the video, and animate it.
 * ``sqkf video RUN_DIR --world mujoco`` or ``sqkf video --world mujoco --actions 0,3,1``: the MuJoCo world
   from its ``overhead`` or ``tracking`` camera (``--camera both``: side by side), optionally with a robot's
   onboard camera inset (``--pip ROBOT``). Until the decision-level MuJoCo world drives the robots this is
@@ -49,22 +50,31 @@ def _checked_out(args: argparse.Namespace, default: Path) -> Path:
     return out
 
 
-def _planar_round(run: Path, recording: Path, seed: int) -> Path:
-    """Play one greedy round with `run`'s tables and record it; returns the recording."""
+def _planar_round(run: Path, recording: Path, seed: int, learn: bool) -> Path:
+    """Play one round with `run`'s tables and record it; returns the recording.
+
+    `learn`: the run's learner continues from its final checkpoint (Boltzmann choice, learning, filters
+    recorded on ``/filter``); otherwise the greedy policy of its tables plays.
+    """
     import numpy as np
 
-    from analysis.factory import build_world
+    from analysis.factory import build_learner, build_world
     from analysis.io.planar_recording import record_round
-    from analysis.train import load_run_config
+    from analysis.train import init_learner, load_run_config
     from sqkf import GreedyPolicy
 
     config = load_run_config(run, action="render")
     if not (run / "qtables.npz").is_file():
         raise ConfigError(f"{str(run)!r} holds no qtables.npz: is the run complete?")
     world = build_world(config)
-    policy = GreedyPolicy.from_file(str(run / "qtables.npz"), world.spec)
+    rng = np.random.default_rng(seed)
+    if learn:
+        player = build_learner(config, world.spec, rng)
+        init_learner(player, run, world.spec)
+    else:
+        player = GreedyPolicy.from_file(str(run / "qtables.npz"), world.spec)
     recording.parent.mkdir(parents=True, exist_ok=True)
-    record_round(world, policy, np.random.default_rng(seed), recording, learn=False, seed=seed, config=config)
+    record_round(world, player, rng, recording, learn=learn, seed=seed, config=config)
     return recording
 
 
@@ -94,6 +104,8 @@ def cmd_video(args: argparse.Namespace) -> int:
     else:
         if args.actions is not None or args.pip is not None:
             raise ConfigError("--actions and --pip apply to --world mujoco only")
+        if args.learn and (source is None or not source.is_dir()):
+            raise ConfigError("--learn continues a run's learner: pass a run directory")
         if args.frames_per_step < 1:
             raise ConfigError(f"--frames-per-step must be >= 1, got {args.frames_per_step}")
         if source is None:
@@ -102,7 +114,7 @@ def cmd_video(args: argparse.Namespace) -> int:
 
         if source.is_dir():
             out = _checked_out(args, source / "video_planar.mp4")
-            recording = _planar_round(source, out.with_suffix(".mcap"), args.seed)
+            recording = _planar_round(source, out.with_suffix(".mcap"), args.seed, args.learn)
         else:
             out = _checked_out(args, source.with_suffix(".mp4"))
             recording = source
@@ -132,6 +144,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the round's layout and noise (default: 0)")
     p.add_argument("--frames-per-step", type=int, default=4,
                    help="planar: frames per decision step, the box moving between them (default: 4)")
+    p.add_argument("--learn", action="store_true",
+                   help="planar run: the run's learner plays on from its checkpoint and learns (its filters are "
+                   "recorded on /filter) instead of the greedy policy of its tables")
     p.add_argument("--camera", choices=("overhead", "tracking", "both"), default="tracking",
                    help="mujoco: the arena camera, or both side by side (default: tracking)")
     p.add_argument("--pip", default=None, metavar="ROBOT", help="mujoco: inset this robot's onboard camera")

@@ -61,6 +61,12 @@ def test_planar_video_of_a_run_records_its_greedy_round_first(tmp_path, capsys):
     _t, decisions = read_json(tmp_path / "run" / "video_planar.mcap", "/decision")
     frames = _decode(tmp_path / "run" / "video_planar.mp4")
     assert len(frames) == 1 + len(decisions) and frames[0].shape == (96, 96, 3)
+    out = tmp_path / "learn.mp4"
+    assert video_cli.main([str(tmp_path / "run"), "--learn", "--out", str(out), "--size", "96x96",
+                           "--frames-per-step", "1", "--no-progress"]) == 0
+    _t, decisions = read_json(out.with_suffix(".mcap"), "/decision")
+    _t, filters = read_json(out.with_suffix(".mcap"), "/filter")  # the continuing learner's filters
+    assert len(filters) == len(decisions) == len(_decode(out)) - 1
 
 
 def test_mujoco_video_has_the_scheduled_frames_with_two_views_and_an_inset(tmp_path, capsys):
