@@ -210,15 +210,16 @@ _CHILD = textwrap.dedent("""
     from sqkf import make_learner
     from tasks.planar.world import PlanarWorld
 
-    seed, path, signal_path = int(sys.argv[1]), sys.argv[2], sys.argv[3]
+    seed, path, signal_path, hold_at = int(sys.argv[1]), sys.argv[2], sys.argv[3], int(sys.argv[4])
 
     def note(line):
         with open(signal_path, "a") as f:
             f.write(line + "\\n")
 
     class SlowLearner:
-        # Learning takes 0.05 s, after the step's poses, scene, state and reward were written and before the
-        # flush: a kill then lands with those messages in the open chunk.
+        # Learning comes after the step's poses, scene, state and reward were written and before the flush. At
+        # step hold_at it waits to be killed, so the kill lands with those messages in the open chunk however
+        # slowly the parent process is scheduled.
         def __init__(self, inner):
             self.inner, self.k = inner, 0
         def __getattr__(self, name):
@@ -228,7 +229,8 @@ _CHILD = textwrap.dedent("""
         def learn(self, *args):
             self.k += 1
             note(f"learning {self.k}")
-            time.sleep(0.05)
+            if self.k == hold_at:
+                time.sleep(600)
             return self.inner.learn(*args)
 
     world = PlanarWorld()
@@ -249,7 +251,7 @@ def test_sigkill_mid_round_then_recover_keeps_every_flushed_step(tmp_path):
     written_before_learn = 1 + (1 + n) + 1 + 1 + 1  # decision, tf, scene, state, reward of the step in progress
 
     path, sig = tmp_path / "killed.mcap", tmp_path / "signal.txt"
-    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(seed), str(path), str(sig)], cwd=ROOT,
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(seed), str(path), str(sig), str(kill_at)], cwd=ROOT,
                              env={**os.environ, "PYTHONPATH": str(ROOT)})
     deadline = time.monotonic() + 120
     try:
@@ -273,11 +275,9 @@ def test_sigkill_mid_round_then_recover_keeps_every_flushed_step(tmp_path):
     assert all(int(c) == flushed_count(int(k)) for _, k, c in flushed)
     assert not info(path).complete
     report = recover(path, tmp_path / "recovered.mcap")
-    # Killed while learning, as intended: the step in progress is lost. (Should the kill come late, after that
-    # step's flush, nothing is lost.)
-    assert report.messages in (flushed_count(kill_at - 1), flushed_count(kill_at))
-    kept = kill_at - 1 if report.messages == flushed_count(kill_at - 1) else kill_at
-    lost = written_before_learn if kept == kill_at - 1 else 0
+    # Killed while learning step kill_at: that step's messages, written after the last flush, are lost.
+    assert report.messages == flushed_count(kill_at - 1)
+    kept, lost = kill_at - 1, written_before_learn
     print(f"\nSIGKILL during decision step {kill_at} of {reference.steps}: recovered {report.messages} messages "
           f"({report.chunks} complete chunks) through step {kept}; lost {lost} messages written after the "
           f"last complete chunk")
