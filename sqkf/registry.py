@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from sqkf.credit_filter import CreditSQKFLearner
 from sqkf.errors import ConfigError
 from sqkf.independent import ChangFilterQLearner, IndependentQLearner
 from sqkf.learner import Learner
@@ -17,7 +18,8 @@ from sqkf.team import TeamQLearner
 #: name → factory(spec, rng, **params)
 LEARNERS: dict[str, Callable[..., Learner]] = {
     cls.name: cls
-    for cls in (SQKFLearner, SequentialQLearner, IndependentQLearner, ChangFilterQLearner, TeamQLearner)
+    for cls in (SQKFLearner, SequentialQLearner, IndependentQLearner, ChangFilterQLearner, TeamQLearner,
+                CreditSQKFLearner)
 }
 
 
