@@ -127,7 +127,8 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Run learners x seeds x conditions, each cell a training run in its own run directory; "
         "write results.csv and success.png. Finished cells are skipped, so re-running after a kill finishes "
         "only the missing ones.", epilog="KEY: a dotted TrainConfig field (planar.reward_noise_std) or a "
-        "short name ending exactly one (reward_noise_std); see `sqkf train --help`.")
+        "short name ending exactly one (reward_noise_std); see `sqkf train --help`. List-valued fields "
+        "(task.obstacle_count_range) take one value with --base A,B; sweep them in a file: [[1, 2], [3, 4]].")
     p.add_argument("--file", default=None, metavar="SWEEP.toml", help="sweep file (learners, seeds, last, "
                    "[base], [grid]); flags override it")
     p.add_argument("--learners", default=None, metavar="L1,L2",
