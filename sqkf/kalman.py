@@ -71,6 +71,14 @@ class KalmanRewardEstimator:
     they are, so a reloaded filter continues bit for bit. Rounding differs from a per-step rank-1 update by
     the order of the subtractions only.
 
+    **Compiled step.** By default (``compiled=True``) each step's arithmetic runs in one compiled kernel
+    (`sqkf.kalman_kernels.kalman_step`, which also feeds the noise window); the fold stays a `dsyrk` called
+    from here. The numpy path (``compiled=False``) is its reference: both perform the same float operations
+    and reach the same BLAS routines, so they agree bit for bit (`tests/sqkf/test_sqkf_compiled.py`). The
+    filter's cost per step is still O(n²) in the n keys seen (the fold streams the n×n block: about n²/2
+    multiply-adds per update), which the compiled step does not change; it removes the per-step Python and
+    numpy call overhead around it.
+
     **Zero innovation variance.** If S ≤ `DEGENERATE_S_RTOL`·(P̂(key,key) + P̂(b,b)) (e.g. the same key observed
     twice with σ_w² = 0), C x̂ is already known without error: the observation carries no information about
     any direction the filter is uncertain in, and the gain 0/0 is undefined. The update is skipped

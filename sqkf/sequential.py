@@ -231,12 +231,14 @@ class SequentialQLearner(TabularQLearner):
                 rr[i] = r[i]
             update_sequential(state, next_state, bool(terminal), a, rr, self.epsilon, self.mu, self._q, self._mx,
                               self._lay)
+            local = rr.copy()
         else:
             self._learn_reference(state, ai, r, next_state, terminal)
+            local = np.asarray(r)
         self.temperature.step()
         self.steps += 1
         self.order.observe(r)
-        return LearnInfo(np.asarray(r))
+        return LearnInfo(local)
 
     def _learn_reference(self, state: int, ai: list[int], r: list[float], next_state: int, terminal: bool) -> None:
         eps = self.epsilon
