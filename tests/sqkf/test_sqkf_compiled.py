@@ -47,6 +47,7 @@ CASES = [
     ("sqkf", MIXED, {"key_mode": "state_action"}),
     ("sequential_q", BOX, {}),
     ("sequential_q", MIXED, {"bootstrap": "all_tuples"}),
+    ("sqkf_credit", BOX, {}),
 ]
 
 

@@ -225,11 +225,11 @@ def test_same_seed_same_run() -> None:
 
 
 def test_registry() -> None:
-    assert set(LEARNERS) == {"sqkf", "sequential_q", "independent_q", "independent_q_chang", "team_q"}
+    assert set(LEARNERS) == {"sqkf", "sequential_q", "independent_q", "independent_q_chang", "team_q", "sqkf_credit"}
     for name, factory in LEARNERS.items():
         assert factory(SPEC, np.random.default_rng(0)).name == name
     with pytest.raises(ConfigError, match=r"unknown learner 'q'; accepted: \['independent_q', "
-                                          r"'independent_q_chang', 'sequential_q', 'sqkf', 'team_q'\]"):
+                                          r"'independent_q_chang', 'sequential_q', 'sqkf', 'sqkf_credit', 'team_q'\]"):
         make_learner("q", SPEC, np.random.default_rng(0))
     with pytest.raises(ConfigError, match="bad parameters for learner 'team_q'"):
         make_learner("team_q", SPEC, np.random.default_rng(0), key_mode="state")
