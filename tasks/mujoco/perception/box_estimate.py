@@ -1,12 +1,19 @@
 """One robot's box estimate: blob bearings plus the laser's face lines give the box pose in the robot frame,
 and the robot's dead-reckoned pose turns it into the world frame.
 
-For each laser segment the blobs whose bearings meet it within its extent (the nearest segment along the
-bearing wins) are matched to the faces' patterns (``faces.identify_face``). An identified face fixes the
-box: its yaw is the direction of the segment's normal (the face's outward normal) minus the face's normal
-angle in the box frame, and its centre lies ``delta`` along the segment and half the box's depth behind
-it. With two faces identified (a corner view) the two estimates are averaged when they agree (within
-``agreement_distance`` and ``agreement_yaw``); otherwise the face with more laser returns wins.
+For each laser segment the blobs whose bearings meet its line (unless they meet a nearer segment's returns)
+are matched to the faces' patterns (``faces.identify_face``). A segment that several faces fit is settled
+by the faces identified on the other segments (a face shows once, and the poses must agree), or left out.
+Where a segment ends at an edge of its object, the line through that end perpendicular to it is also tried
+(a box face turning away there whose returns the laser missed: out of range, or too oblique). Where no
+face is identified and a segment ends open (nothing beyond, near the range's limit), a face turning away
+at a corner not yet seen is tried: pairing an image blob with a pattern's blob places the corner along the
+segment, and the face is checked on that line; it counts when all such fits name one face.
+An identified face fixes the box: its yaw is the direction of the segment's normal (the face's outward
+normal) minus the face's normal angle in the box frame, and its centre lies ``delta`` along the segment
+and half the box's depth behind it. With two faces identified (a corner view) the two estimates are
+averaged when they agree (within ``agreement_distance`` and ``agreement_yaw``); otherwise the face with
+more laser returns wins, and the other is dropped from the observation's faces.
 
 No face identified is an explicit "not seen" (``BoxObservation.seen`` False, with the reason): the box is
 never guessed from laser returns alone.
@@ -25,7 +32,9 @@ from tasks.mujoco.perception.blobs import ImageBlob
 from tasks.mujoco.perception.camera import CameraModel
 from tasks.mujoco.perception.faces import (
     FACE_HALF_DEPTH,
+    FACE_HALF_WIDTH,
     FACE_NORMAL_ANGLE,
+    FACE_PATTERNS,
     FaceConfig,
     FaceMatch,
     SegmentBlob,
@@ -52,25 +61,24 @@ class EstimateConfig:
     Attributes:
         lines: Laser line extraction.
         faces: Face matching.
-        bearing_margin: How far beyond a segment's returns a blob's bearing may meet its line [m].
-        bearing_reach: How far beyond them it may meet the line of the nearest segment, where none is met
-            within ``bearing_margin`` (a face partly beyond the laser's range) [m].
+        bearing_margin: How far beyond a segment's returns a blob's bearing may meet it and be its alone [m].
         agreement_distance: Largest distance between two faces' centre estimates that are averaged [m].
         agreement_yaw: Largest difference between two faces' yaw estimates that are averaged [rad].
+        open_corner_reach: Farthest a corner not seen may lie beyond a segment's open end [m].
     """
 
     lines: LineConfig = LineConfig()
     faces: FaceConfig = FaceConfig()
     bearing_margin: float = 0.08
-    bearing_reach: float = 0.6
     agreement_distance: float = 0.15
     agreement_yaw: float = math.radians(10.0)
+    open_corner_reach: float = 0.5
 
     def __post_init__(self) -> None:
         check_number("bearing_margin", self.bearing_margin, 0.0, unit=" [m]")
-        check_number("bearing_reach", self.bearing_reach, self.bearing_margin, unit=" [m]")
         check_number("agreement_distance", self.agreement_distance, 0.0, low_open=True, unit=" [m]")
         check_number("agreement_yaw", self.agreement_yaw, 0.0, math.pi, low_open=True, unit=" [rad]")
+        check_number("open_corner_reach", self.open_corner_reach, 0.0, unit=" [m]")
 
 
 class FaceView(NamedTuple):
@@ -140,10 +148,9 @@ def _radius(blob: ImageBlob, dist3: float, cos_incidence: float, focal: float) -
     return math.nan
 
 
-def _place_blobs(blobs, camera: CameraModel, segments, margin: float, reach: float) -> list[list[SegmentBlob]]:
-    """Per segment, the blobs whose bearings meet it: the nearest segment along the bearing whose returns
-    the bearing meets within ``margin`` [m], else the nearest whose line it meets within ``reach`` [m]
-    beyond its returns (a face partly beyond the laser's range)."""
+def _place_blobs(blobs, camera: CameraModel, segments, margin: float) -> list[list[SegmentBlob]]:
+    """Per segment, the blobs whose bearings meet its line, placed along it; a blob whose bearing meets the
+    returns of a nearer segment (within ``margin`` [m] of them) is that segment's alone."""
     per_segment: list[list[SegmentBlob]] = [[] for _ in segments]
     if not blobs or not segments:
         return per_segment
@@ -152,20 +159,15 @@ def _place_blobs(blobs, camera: CameraModel, segments, margin: float, reach: flo
     for i, (blob, ray) in enumerate(zip(blobs, rays)):
         horizontal = max(float(np.linalg.norm(ray[:2])), 1e-12)
         d = ray[:2] / horizontal
-        hits = [(seg.intersect(origin, d), k) for k, seg in enumerate(segments)]
-        found = None
-        for allowed in (margin, reach):
-            inside = [(lam, k, s) for (lam, s), k in hits
-                      if segments[k].extent[0] - allowed <= s <= segments[k].extent[1] + allowed]
-            if inside:
-                found = min(inside)
-                break
-        if found is None:
-            continue
-        lam, k, s = found
-        cos_inc = abs(float(d @ segments[k].normal))
-        radius = _radius(blob, lam / horizontal, cos_inc, camera.focal)
-        per_segment[k].append(SegmentBlob(blob.color, s, radius, blob.cut_sides, i))
+        hits = [seg.intersect(origin, d) for seg in segments]
+        claimed = [lam for (lam, s), seg in zip(hits, segments)
+                   if seg.extent[0] - margin <= s <= seg.extent[1] + margin]
+        nearest = min(claimed, default=math.inf)
+        for k, ((lam, s), seg) in enumerate(zip(hits, segments)):
+            if not math.isfinite(lam) or lam > nearest + 1e-9:
+                continue
+            radius = _radius(blob, lam / horizontal, abs(float(d @ seg.normal)), camera.focal)
+            per_segment[k].append(SegmentBlob(blob.color, s, radius, blob.cut_sides, i))
     return per_segment
 
 
@@ -175,14 +177,102 @@ def _face_pose(match: FaceMatch, seg: LineSegment) -> np.ndarray:
     return np.array([centre[0], centre[1], yaw])
 
 
-def _combine(views: list[FaceView], cfg: EstimateConfig) -> np.ndarray:
+def _combine(views: list[FaceView], cfg: EstimateConfig) -> tuple[np.ndarray, list[FaceView]]:
+    """The pose from the views that agree with the best supported one, and those views."""
     best = max(views, key=lambda v: len(v.segment.points))
     agree = [v for v in views if np.hypot(*(v.pose[:2] - best.pose[:2])) <= cfg.agreement_distance
              and abs(wrap(v.pose[2] - best.pose[2])) <= cfg.agreement_yaw]
+    # One view per face: a face seen on its returns and on a corner line counts once, by its returns.
+    by_face: dict[str, FaceView] = {}
+    for v in agree:
+        if v.match.face not in by_face or len(v.segment.points) > len(by_face[v.match.face].segment.points):
+            by_face[v.match.face] = v
+    agree = list(by_face.values())
     w = np.array([len(v.segment.points) for v in agree], dtype=float)
     xy = (w[:, None] * np.array([v.pose[:2] for v in agree])).sum(0) / w.sum()
     yaw = best.pose[2] + float(np.average([wrap(v.pose[2] - best.pose[2]) for v in agree], weights=w))
-    return np.array([xy[0], xy[1], wrap(yaw)])
+    return np.array([xy[0], xy[1], wrap(yaw)]), agree
+
+
+def _resolve(open_: list, views: list[FaceView], cfg: EstimateConfig) -> list[FaceView]:
+    """Segments that several faces fit, settled by the faces identified on other segments: a face shows
+    once, and a neighbour's pose must agree."""
+    out = []
+    for seg, matches in open_:
+        fits = []
+        for m in matches:
+            pose = _face_pose(m, seg)
+            if views and all(v.match.face != m.face for v in views) and all(
+                    np.hypot(*(v.pose[:2] - pose[:2])) <= cfg.agreement_distance
+                    and abs(wrap(v.pose[2] - pose[2])) <= cfg.agreement_yaw for v in views):
+                fits.append(FaceView(m, seg, pose))
+        if len(fits) == 1:
+            out.append(fits[0])
+    return out
+
+
+def _corner_line(seg: LineSegment, end: int, at: float) -> LineSegment:
+    """The line of a box face turning away from ``seg`` at its end ``end`` (0: s0, 1: s1), perpendicular
+    to it through the point ``at`` along its tangent [m]; its extent is the corner alone."""
+    corner = seg.point + at * seg.tangent
+    normal = (1.0 if end == 1 else -1.0) * seg.tangent
+    edges = (True, False) if end == 1 else (False, True)
+    return LineSegment(corner, normal, np.array([-normal[1], normal[0]]), (0.0, 0.0), corner[None, :],
+                       seg.beams[:0], 0.0, edges)
+
+
+def _corner_segments(segments: list[LineSegment], origin: np.ndarray) -> list[LineSegment]:
+    """At each edge of a segment, the line of a box face turning away from it there (a face beyond the
+    laser's range, or too oblique for its returns), when that face would look toward the laser."""
+    out = []
+    for seg in segments:
+        for end in (0, 1):
+            if seg.edges[end]:
+                line = _corner_line(seg, end, seg.extent[end])
+                if line.normal @ (origin - line.point) > 0.0:
+                    out.append(line)
+    return out
+
+
+def _open_corner_views(seg: LineSegment, blobs, camera: CameraModel, floor_height: float,
+                       cfg: EstimateConfig) -> list[FaceView]:
+    """At the open ends of ``seg`` (the object may go on unseen), a face turning away at a corner not yet
+    seen: each pairing of an image blob with a blob of a face's pattern places the corner along ``seg``
+    (the blob's bearing meets the face's line there), and the face is checked on that line."""
+    views = []
+    if not blobs:
+        return views
+    rays = camera.rays(np.array([b.centroid for b in blobs]))
+    origin = camera.position[:2]
+    for end in (0, 1):
+        if not seg.open_ends[end]:
+            continue
+        sign = 1.0 if end == 1 else -1.0
+        tv = np.array([-seg.tangent[1], seg.tangent[0]]) * sign  # the turning face's tangent
+        for face, pattern in FACE_PATTERNS.items():
+            for j, blob in enumerate(blobs):
+                if blob.cut_sides:
+                    continue
+                d = rays[j, :2] / max(np.linalg.norm(rays[j, :2]), 1e-12)
+                for model in (m for m in pattern if m.color == blob.color):
+                    sv = model.s + FACE_HALF_WIDTH[face] * sign  # from the corner, along tv
+                    # origin + lam d = point + c t + sv tv: solve for (lam, c).
+                    a = np.array([[d[0], -seg.tangent[0]], [d[1], -seg.tangent[1]]])
+                    if abs(np.linalg.det(a)) < 1e-9:
+                        continue
+                    lam, c = np.linalg.solve(a, seg.point + sv * tv - origin)
+                    beyond = (c - seg.extent[1]) if end == 1 else (seg.extent[0] - c)
+                    if lam <= 0.0 or not 0.0 <= beyond <= cfg.open_corner_reach:
+                        continue
+                    line = _corner_line(seg, end, float(c))
+                    if line.normal @ (origin - line.point) <= 0.0:
+                        continue
+                    placed = _place_blobs(blobs, camera, [line], 0.0)[0]
+                    for m in identify_face(placed, line.extent, line.edges, _in_view(camera, line, floor_height),
+                                           cfg.faces):
+                        if m.face == face:
+                            views.append(FaceView(m, seg, _face_pose(m, line)))
+    return views
 
 
 def estimate_box(blobs: list[ImageBlob], ranges: np.ndarray, camera: CameraModel, laser: LaserModel,
@@ -201,19 +291,29 @@ def estimate_box(blobs: list[ImageBlob], ranges: np.ndarray, camera: CameraModel
     segments = extract_segments(points, beams, laser.origin, config.lines, len(laser.directions), laser.max_range)
     if not blobs:
         return BoxObservation(False, None, (), tuple(blobs), tuple(segments), "no blob in the image")
-    placed = _place_blobs(blobs, camera, segments, config.bearing_margin, config.bearing_reach)
-    views = []
-    for seg, seg_blobs in zip(segments, placed):
+    lines = segments + _corner_segments(segments, laser.origin)
+    placed = _place_blobs(blobs, camera, lines, config.bearing_margin)
+    views, open_ = [], []
+    for seg, seg_blobs in zip(lines, placed):
         if not seg_blobs:
             continue
-        match = identify_face(seg_blobs, seg.extent, seg.edges, _in_view(camera, seg, floor_height),
-                              config.faces)
-        if match is not None:
-            views.append(FaceView(match, seg, _face_pose(match, seg)))
+        matches = identify_face(seg_blobs, seg.extent, seg.edges, _in_view(camera, seg, floor_height),
+                                config.faces)
+        if len(matches) == 1:
+            views.append(FaceView(matches[0], seg, _face_pose(matches[0], seg)))
+        elif matches:
+            open_.append((seg, matches))
+    views += _resolve(open_, views, config)
+    if not views:
+        corner_views = [v for seg in segments for v in _open_corner_views(seg, blobs, camera, floor_height, config)]
+        distinct = {(v.match.face, round(v.pose[0], 1), round(v.pose[1], 1)) for v in corner_views}
+        if corner_views and len({k[0] for k in distinct}) == 1:
+            views = corner_views[:1]
     if not views:
         reason = ("no blob on a laser segment" if not any(placed) else "no face pattern fits the blobs")
         return BoxObservation(False, None, (), tuple(blobs), tuple(segments), reason)
-    return BoxObservation(True, _combine(views, config), tuple(views), tuple(blobs), tuple(segments), "")
+    pose, agree = _combine(views, config)
+    return BoxObservation(True, pose, tuple(agree), tuple(blobs), tuple(segments), "")
 
 
 def to_world(pose_in_robot: np.ndarray, robot_pose: np.ndarray) -> np.ndarray:

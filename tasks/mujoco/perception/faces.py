@@ -22,7 +22,8 @@ Blobs whose bearings meet the segment's line beyond the face's edges belong to a
 laser line was not seen, and are left to it.
 
 The face is identified when the hypotheses that hold all name one face at one place; two faces (or two
-places) that both hold make the view ambiguous, and the face is left unidentified rather than guessed.
+places) that both hold make the view ambiguous: the face is left unidentified rather than guessed, unless
+the other faces in view settle it (``box_estimate``).
 The match is *complete* when all the face's blobs are fully in view.
 """
 
@@ -176,8 +177,9 @@ def _check(face: str, delta: float, blobs: Sequence[SegmentBlob], extent: tuple[
 
 def identify_face(blobs: Sequence[SegmentBlob], extent: tuple[float, float], edges: tuple[bool, bool],
                   in_view: Callable[[float, float, float], int],
-                  config: FaceConfig = FaceConfig()) -> FaceMatch | None:
-    """The face whose pattern the blobs on one laser segment show, or None (no face fits, or more than one).
+                  config: FaceConfig = FaceConfig()) -> list[FaceMatch]:
+    """The faces (and places) whose patterns fit the blobs on one laser segment: one for an identified face,
+    none, or several for an ambiguous view (``box_estimate`` may settle it with the other segments).
 
     Args:
         blobs: The image blobs whose bearings meet the segment.
@@ -201,4 +203,4 @@ def identify_face(blobs: Sequence[SegmentBlob], extent: tuple[float, float], edg
                 if match is not None and not any(m.face == match.face and abs(m.delta - match.delta)
                                                  < config.position_tolerance for m in matches):
                     matches.append(match)
-    return matches[0] if len(matches) == 1 else None
+    return matches

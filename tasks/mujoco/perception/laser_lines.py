@@ -7,8 +7,8 @@ does not break a cluster.
 
 **Split.** A cluster is split recursively at the point farthest from the chord of its ends while that
 distance exceeds ``split_distance`` (4 cm by default: four times the ``realistic`` preset's 1 cm range
-noise). The split point, a corner, is left out of both halves. Segments with fewer than ``min_points``
-returns are dropped; each kept segment is fitted by total least squares.
+noise). The split point, a corner, is left out of both halves' fits; their extents reach it. Segments
+with fewer than ``min_points`` returns are dropped; each kept segment is fitted by total least squares.
 """
 
 from __future__ import annotations
@@ -24,6 +24,9 @@ from tasks.mujoco.sensors.ranging import LASER_FOV, fan_directions
 from tasks.mujoco.validation import check_integer, check_number
 
 __all__ = ["LaserModel", "LineConfig", "LineSegment", "extract_segments"]
+
+#: A run that ends with nothing beyond it within this of the laser's range may go on unseen [m].
+_OPEN_MARGIN = 0.35
 
 
 class LaserModel(NamedTuple):
@@ -93,7 +96,9 @@ class LineSegment(NamedTuple):
         beams: (k,) their beam indices.
         rms: Root-mean-square distance of the returns from the line [m].
         edges: (at s0, at s1) whether the object ends there: a corner, or the next beam beyond that end
-            sees farther or nothing (not a nearer object, the field of view's end or the range limit).
+            sees farther, or nothing while the object is well within range).
+        open_ends: (at s0, at s1) whether the object may go on unseen there (nothing seen beyond, near the
+            range's limit).
     """
 
     point: np.ndarray
@@ -104,6 +109,7 @@ class LineSegment(NamedTuple):
     beams: np.ndarray
     rms: float
     edges: tuple[bool, bool] = (False, False)
+    open_ends: tuple[bool, bool] = (False, False)
 
     @property
     def length(self) -> float:
@@ -122,8 +128,10 @@ class LineSegment(NamedTuple):
         return lam, float((origin + lam * direction - self.point) @ self.tangent)
 
 
-def _fit(points: np.ndarray, beams: np.ndarray, origin: np.ndarray, first_edge: bool = False,
-         last_edge: bool = False) -> LineSegment:
+def _fit(points: np.ndarray, beams: np.ndarray, origin: np.ndarray, first: int = 0, last: int = 0,
+         corners: np.ndarray | None = None) -> LineSegment:
+    """The line through ``points``; its extent also covers the ``corners`` (k, 2) ending it (split points,
+    left out of the fit)."""
     centroid = points.mean(axis=0)
     d = points - centroid
     _, _, vt = np.linalg.svd(d, full_matrices=False)
@@ -133,9 +141,13 @@ def _fit(points: np.ndarray, beams: np.ndarray, origin: np.ndarray, first_edge: 
     tangent = np.array([-normal[1], normal[0]])
     s = d @ tangent
     rms = float(np.sqrt(np.mean((d @ normal) ** 2)))
+    rightmost_high = s[0] >= s[-1]  # the first return (lowest beam) is the rightmost
+    if corners is not None and len(corners):
+        s = np.concatenate([s, (corners - centroid) @ tangent])
     # The first return (lowest beam, rightmost) has the larger s: tangent runs left to right.
-    edges = (last_edge, first_edge) if s[0] >= s[-1] else (first_edge, last_edge)
-    return LineSegment(centroid, normal, tangent, (float(s.min()), float(s.max())), points, beams, rms, edges)
+    kinds = (last, first) if rightmost_high else (first, last)
+    return LineSegment(centroid, normal, tangent, (float(s.min()), float(s.max())), points, beams, rms,
+                       (kinds[0] == 2, kinds[1] == 2), (kinds[0] == 1, kinds[1] == 1))
 
 
 def _split(points: np.ndarray, lo: int, hi: int, threshold: float, out: list) -> None:
@@ -160,19 +172,21 @@ def _split(points: np.ndarray, lo: int, hi: int, threshold: float, out: list) ->
     _split(points, lo + k + 1, hi, threshold, out)
 
 
-def _is_edge(end: int, step: int, points, beams, ranges, n_beams: int, max_range: float, jump) -> bool:
-    """Whether the object whose return ``end`` ends a run ends there, looking at the beams beyond it
-    (``step`` −1: lower beams, +1: higher)."""
-    if ranges[end] > max_range - 0.1:
-        return False
+def _end_kind(end: int, step: int, points, beams, ranges, n_beams: int, max_range: float, jump) -> int:
+    """What lies beyond the return ``end`` that ends a run, looking at the beams beyond it (``step`` −1:
+    lower beams, +1: higher): 2 the object ends there (the next beam sees farther, or nothing while the
+    object is well within range), 1 the object may go on unseen (nothing seen beyond, near the range's
+    limit), 0 neither (a nearer object, the field of view's end, a single dropout)."""
     nxt = end + step
     beam = beams[end] + step
     if beam < 0 or beam >= n_beams:
-        return False
+        return 0
     if 0 <= nxt < len(points) and beams[nxt] == beam:
-        return ranges[nxt] > ranges[end] + jump
-    # No return on the next beam: an edge when the beam after it has none either (not a single dropout).
-    return not (0 <= nxt < len(points) and beams[nxt] == beam + step) and 0 <= beam + step < n_beams
+        return 2 if ranges[nxt] > ranges[end] + jump else 0
+    if 0 <= nxt < len(points) and beams[nxt] == beam + step or not 0 <= beam + step < n_beams:
+        return 0  # a single dropout, or the field of view's end
+    # A receding face leaves the range within a few beams: only well within range is nothing an edge.
+    return 2 if ranges[end] < max_range - _OPEN_MARGIN else 1
 
 
 def extract_segments(points: np.ndarray, beams: np.ndarray, origin: np.ndarray,
@@ -207,8 +221,9 @@ def extract_segments(points: np.ndarray, beams: np.ndarray, origin: np.ndarray,
             continue
         corner_before = j > 0 and runs[j - 1][0] == runs[j - 1][1]
         corner_after = j + 1 < len(runs) and runs[j + 1][0] == runs[j + 1][1]
+        corners = points[[k for k, flag in ((lo - 1, corner_before), (hi, corner_after)) if flag]]
         jump = config.jump + config.jump_per_meter * ranges[lo]
-        first = corner_before or _is_edge(lo, -1, points, beams, ranges, n, max_range, jump)
-        last = corner_after or _is_edge(hi - 1, 1, points, beams, ranges, n, max_range, jump)
-        out.append(_fit(points[lo:hi], beams[lo:hi], origin, first, last))
+        first = 2 if corner_before else _end_kind(lo, -1, points, beams, ranges, n, max_range, jump)
+        last = 2 if corner_after else _end_kind(hi - 1, 1, points, beams, ranges, n, max_range, jump)
+        out.append(_fit(points[lo:hi], beams[lo:hi], origin, first, last, corners))
     return out
