@@ -96,7 +96,8 @@ MUJOCO_POLICIES = ("threshold", "greedy")
 """Policies of ``sqkf evaluate --world mujoco``: the paper's threshold-keep rule (default) or greedy."""
 
 TRIAL_FIELDS = ("trial", "success", "completion_time_s", "decisions", "action_switches", "robot_robot",
-                "robot_box", "robot_obstacle", "box_collisions", "localization_error_m", "heading_error_deg",
+                "robot_box", "robot_obstacle", "push_robot_robot", "box_collisions", "localization_error_m",
+                "heading_error_deg",
                 "start_goal_distance_m", "goal_distance_m", "wall_time_s")
 """Columns of ``trials.csv``: per trial, the paper's measures (times in simulated seconds but wall_time_s)."""
 
@@ -150,7 +151,7 @@ def mujoco_trial(world: Any, policy: Any, rng: np.random.Generator, layout: Any,
     if hasattr(policy, "reset"):
         policy.reset()
     last, previous, switches = None, None, 0
-    contacts = {"robot_robot": 0, "robot_box": 0, "robot_obstacle": 0}
+    contacts = {"robot_robot": 0, "robot_box": 0, "robot_obstacle": 0, "push_robot_robot": 0}
     decisions: list[dict] = []
     path = [(trial, 0.0, *world.box_pose)]
     d_start = float(np.hypot(world.box_pose[0] - world.goal[0], world.box_pose[1] - world.goal[1]))
@@ -246,6 +247,7 @@ def _summary(rows: list[dict], policy: str, state: str, preset: str, seed: int, 
             "action_switches": int(sum(r["action_switches"] for r in rows)),
             "approach_collisions": {k: int(sum(r[k] for r in rows)) for k in ("robot_robot", "robot_box",
                                                                              "robot_obstacle")},
+            "push_robot_robot": int(sum(r["push_robot_robot"] for r in rows)),
             "box_collisions": int(sum(r["box_collisions"] for r in rows)),
             "mean_localization_error_m": float(np.mean([r["localization_error_m"] for r in rows])),
             "wall_time_s": float(sum(r["wall_time_s"] for r in rows))}

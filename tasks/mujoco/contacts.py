@@ -23,7 +23,8 @@ class StepContacts:
     Attributes:
         box_obstacle: The box touched an obstacle.
         box_wall: The box touched a wall.
-        robot_robot: (n,) robot i touched a peer.
+        robot_robot: (n,) robot i touched a peer while one of the two had not begun its push.
+        push_robot_robot: (n,) robot i touched a peer while both pushed (the box turned them together).
         robot_box: (n,) robot i touched the box before its push began, after having been clear of it in
             this step (a robot still resting against the face it pushed last is not counted).
         robot_obstacle: (n,) robot i touched an obstacle.
@@ -33,6 +34,7 @@ class StepContacts:
         self.box_obstacle = False
         self.box_wall = False
         self.robot_robot = np.zeros(n, dtype=bool)
+        self.push_robot_robot = np.zeros(n, dtype=bool)
         self.robot_box = np.zeros(n, dtype=bool)
         self.robot_obstacle = np.zeros(n, dtype=bool)
         self._clear_of_box = np.zeros(n, dtype=bool)
@@ -43,9 +45,11 @@ class StepContacts:
         return self.box_obstacle or self.box_wall
 
     def counts(self) -> dict[str, int]:
-        """Robots that touched a peer, the box before pushing, an obstacle (the approach collisions)."""
+        """Robots that touched a peer, the box before pushing, an obstacle (the approach collisions), and a peer
+        while both pushed (``push_robot_robot``, not an approach collision)."""
         return {"robot_robot": int(self.robot_robot.sum()), "robot_box": int(self.robot_box.sum()),
-                "robot_obstacle": int(self.robot_obstacle.sum())}
+                "robot_obstacle": int(self.robot_obstacle.sum()),
+                "push_robot_robot": int(self.push_robot_robot.sum())}
 
 
 class ContactClassifier:
@@ -83,10 +87,15 @@ class ContactClassifier:
             contacts.box_obstacle |= bool(np.any((box1 & obs2) | (box2 & obs1)))
             contacts.box_wall |= bool(np.any((box1 & wall2) | (box2 & wall1)))
             o1, o2 = self.owner[g1], self.owner[g2]
+            pushing = np.asarray(pushing, dtype=bool)
             both = (o1 >= 0) & (o2 >= 0) & (o1 != o2)
-            contacts.robot_robot[o1[both]] = True
-            contacts.robot_robot[o2[both]] = True
-            for own, other_box, other_obs in ((o1, box2, obs2), (o2, box1, obs1)):
+            pushed = both.copy()
+            pushed[both] = pushing[o1[both]] & pushing[o2[both]]
+            approach = both & ~pushed
+            for kind, mask in ((contacts.robot_robot, approach), (contacts.push_robot_robot, pushed)):
+                kind[o1[mask]] = True
+                kind[o2[mask]] = True
+            for own, other_box, other_obs in ((o1, box2, obs2), (o2, box1, obs1)):  # robot–box, robot–obstacle
                 mine = own >= 0
                 touching_box[own[mine & other_box]] = True
                 contacts.robot_obstacle[own[mine & other_obs]] = True

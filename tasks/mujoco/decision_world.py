@@ -77,8 +77,9 @@ class MujocoDecisionWorld(DecisionWorld):
     ``goal_distance``), plus ``duration`` (simulated seconds of the step), ``approach_time`` and
     ``path_length`` (per robot [s], [m]), ``moved`` and ``docked`` (per robot), ``approach_contacts``
     (robots that touched a peer, the box before pushing, an obstacle: ``robot_robot``, ``robot_box``,
-    ``robot_obstacle``), ``localization_error`` (per robot dead-reckoning position error [m] after the
-    step), ``heading_error`` [rad], ``box_path`` ((k, 3) box poses every second of the step) and
+    ``robot_obstacle``; and ``push_robot_robot``, peers touching while both pushed),
+    ``localization_error`` (per robot dead-reckoning position error [m] after the step), ``heading_error``
+    [rad], ``box_path`` ((k, 3) box poses every second of the step) and
     ``known_obstacles`` (the source's discs (k, 3)).
 
     Args:

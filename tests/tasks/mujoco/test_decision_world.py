@@ -80,7 +80,7 @@ def test_one_decision_step_carries_out_the_actions(world):
     assert info["actions"] == actions and info["step"] == 1
     assert not any(info["moved"]) and all(info["docked"])
     assert info["duration"] >= world.executor_config.push_duration
-    assert set(info["approach_contacts"]) == {"robot_robot", "robot_box", "robot_obstacle"}
+    assert set(info["approach_contacts"]) == {"robot_robot", "robot_box", "robot_obstacle", "push_robot_robot"}
     moved = np.hypot(*(np.asarray(info["box_pose"][:2]) - layout.box_pose[:2]))
     assert moved > 0.3, "the rear face and both right-face places push the box forward and to the left"
     d = math.hypot(info["box_pose"][0] - layout.goal[0], info["box_pose"][1] - layout.goal[1])
