@@ -216,7 +216,9 @@ def trajectory(rnd: RecordedRound, path: str | Path, title: str = "", size_px: t
             ax.annotate(str(k), poses[k, :2], textcoords="offset points", xytext=(6, 6), fontsize=7, color="0.15")
     draw_box(ax, rnd, poses[-1], None, cmap(1.0), fill=True)
     ax.plot(poses[:, 0], poses[:, 1], color="0.3", lw=0.8, ls="--", marker=".", ms=3, gid="box_path",
-            label="box centre at each decision")
+            label="box centre at each decision (number: step)")
+    for i, name in enumerate(rnd.robot_names):  # legend entries of the push arrows
+        ax.plot([], [], color=f"C{i + 3}", lw=1.3, marker=">", ms=4, label=f"{name} pushes here")
     ax.legend(fontsize=8, loc="upper left")
     outcome = "goal reached" if rnd.success else "goal not reached"
     ax.set_title(f"{title}{': ' if title else ''}{k_steps} decisions, {outcome}", fontsize=10)

@@ -78,6 +78,27 @@ def _planar_round(run: Path, recording: Path, seed: int, learn: bool) -> Path:
     return recording
 
 
+class _KeepLast:
+    """Pass frames through, keeping the last one (for ``--still``)."""
+
+    def __init__(self, frames):
+        self.frames, self.last = frames, None
+
+    def __iter__(self):
+        for frame in self.frames:
+            self.last = frame
+            yield frame
+
+
+def _write_still(frame, path: Path) -> None:
+    from analysis.io.recording import encode_png
+    from sqkf.atomic import atomic_open
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_open(path, "wb") as f:
+        f.write(encode_png(frame))
+
+
 def cmd_video(args: argparse.Namespace) -> int:
     """Render the source to MP4; print the file, its frame count, size and fps."""
     from analysis.video import MujocoPush, check_frame_size, planar_frame_count, planar_frames, write_mp4
@@ -90,6 +111,8 @@ def cmd_video(args: argparse.Namespace) -> int:
     if source is not None and not source.exists():
         raise ConfigError(f"no run directory or recording at {args.source!r}")
     bar = None if args.no_progress else "video"
+    if args.still is not None and Path(args.still).suffix.lower() != ".png":
+        raise ConfigError(f"--still must be a .png file, got {args.still!r}")
     if args.world == "mujoco":
         if source is not None and source.suffix == ".mcap":
             raise ConfigError("--world mujoco renders from a run's tables or --actions, not from a recording")
@@ -99,7 +122,8 @@ def cmd_video(args: argparse.Namespace) -> int:
         push = MujocoPush(seed=args.seed, seconds=args.seconds, fps=args.fps, width=width, height=height,
                           camera=args.camera, pip=args.pip, qtables=source, actions=args.actions)
         out.parent.mkdir(parents=True, exist_ok=True)
-        n = write_mp4(push.frames(), out, fps=args.fps, progress=bar, total=push.episode.frames)
+        frames = _KeepLast(push.frames())
+        n = write_mp4(frames, out, fps=args.fps, progress=bar, total=push.episode.frames)
         detail = f"joint action {push.episode.actions} in state {push.episode.state}"
     else:
         if args.actions is not None or args.pip is not None:
@@ -120,10 +144,14 @@ def cmd_video(args: argparse.Namespace) -> int:
             recording = source
         rnd = load_round(recording)
         out.parent.mkdir(parents=True, exist_ok=True)
-        n = write_mp4(planar_frames(rnd, width, height, args.frames_per_step), out, fps=args.fps, progress=bar,
+        frames = _KeepLast(planar_frames(rnd, width, height, args.frames_per_step))
+        n = write_mp4(frames, out, fps=args.fps, progress=bar,
                       total=planar_frame_count(len(rnd.actions), args.frames_per_step))
         detail = f"{len(rnd.actions)} decisions from {recording}"
     print(f"wrote {out}: {n} frames, {width}x{height}, {args.fps} fps ({detail})")
+    if args.still is not None and frames.last is not None:
+        _write_still(frames.last, Path(args.still))
+        print(f"wrote {args.still} (the last frame)")
     return 0
 
 
@@ -153,6 +181,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=float, default=4.0, help="mujoco: simulated seconds (default: 4)")
     p.add_argument("--actions", type=_parse_actions, default=None, metavar="A1,A2,A3",
                    help="mujoco: the joint action (world robot order) instead of a run's tables")
+    p.add_argument("--still", default=None, metavar="PNG", help="also write the last frame as a PNG")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_video)
     return p

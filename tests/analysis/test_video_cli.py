@@ -74,8 +74,12 @@ def test_mujoco_video_has_the_scheduled_frames_with_two_views_and_an_inset(tmp_p
     # 0.4 s at dt = 0.1 s and 5 fps: a frame every 2 control steps, 2 frames.
     assert video_cli.main(["--world", "mujoco", "--actions", "0,3,1", "--seconds", "0.4", "--fps", "5",
                            "--size", "128x96", "--camera", "both", "--pip", "p3dx_1", "--out", str(out),
-                           "--no-progress"]) == 0
+                           "--still", str(tmp_path / "last.png"), "--no-progress"]) == 0
     frames = _decode(out)
+    from PIL import Image
+
+    with Image.open(tmp_path / "last.png") as still:
+        assert still.size == (128, 96)
     text = capsys.readouterr().out
     assert re.search(r"2 frames, 128x96, 5 fps \(joint action \(0, 3, 1\)", text), text
     assert len(frames) == 2 and frames[0].shape == (96, 128, 3)
