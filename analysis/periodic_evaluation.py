@@ -64,17 +64,34 @@ class EvaluationCurve(NamedTuple):
     keep_steps: np.ndarray
 
 
+def table_kind(learner_name: str) -> str:
+    """The :class:`sqkf.GreedyPolicy` table kind of a learner name.
+
+    Every sequential learner (with or without a filter, ``sqkf``, ``sqkf_credit``) keeps tables of the same
+    layout and the greedy choice reads only the tables, so they all play as ``sequential_q``.
+    """
+    from sqkf import LEARNERS
+    from sqkf.sequential import SequentialQLearner
+
+    cls = LEARNERS.get(learner_name)
+    return "sequential_q" if cls is not None and issubclass(cls, SequentialQLearner) else learner_name
+
+
 def greedy_policy_of(learner: Any) -> Any:
     """A :class:`sqkf.GreedyPolicy` on copies of `learner`'s current tables (learner left as it was)."""
     from sqkf import GreedyPolicy
-    from sqkf.sequential import SequentialQLearner
 
-    # Every sequential learner (with or without a filter) keeps tables of the same layout; the greedy
-    # choice reads only the tables, so the policy's table kind is that of sequential Q.
-    kind = "sequential_q" if isinstance(learner, SequentialQLearner) else learner.name
     order = getattr(learner, "sequence", None)
     tables = [np.array(t, dtype=float, copy=True) for t in learner.q_tables()]
-    return GreedyPolicy(learner.spec, tables, kind, order)
+    return GreedyPolicy(learner.spec, tables, table_kind(learner.name), order)
+
+
+def greedy_policy_from_file(path: str | Path, spec: Any) -> Any:
+    """A :class:`sqkf.GreedyPolicy` on a Q-table file's tables, checked against `spec`."""
+    from sqkf import GreedyPolicy, load_q_tables
+
+    f = load_q_tables(path, expected=spec)
+    return GreedyPolicy(spec, f.tables, table_kind(f.header["learner"]), f.header["robot_order"])
 
 
 class PeriodicEvaluation:
@@ -126,10 +143,13 @@ class PeriodicEvaluation:
 
     def evaluate(self, learner: Any, completed_rounds: int) -> EvaluationPoint:
         """Greedy and threshold-keep success and steps of `learner`'s current tables (not recorded)."""
+        return self.evaluate_policy(greedy_policy_of(learner), completed_rounds)
+
+    def evaluate_policy(self, greedy: Any, completed_rounds: int) -> EvaluationPoint:
+        """Greedy and threshold-keep success and steps of a :class:`sqkf.GreedyPolicy` (not recorded)."""
         from analysis.evaluate import play_round
         from sqkf import ThresholdKeepPolicy
 
-        greedy = greedy_policy_of(learner)
         out = []
         for policy in (greedy, ThresholdKeepPolicy(greedy, self.threshold)):
             rng = np.random.default_rng([self.eval_seed, _NOISE_KEY])

@@ -1,0 +1,123 @@
+"""`sqkf compare` under noise conditions: paired seeds, evaluation on unseen layouts, paired differences."""
+
+import dataclasses
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from analysis.compare import (
+    CONDITIONS,
+    FINAL_EVALUATION,
+    compare,
+    condition_config,
+    paired_difference,
+)
+from analysis.config import TrainConfig
+from analysis.evaluate import evaluate
+from sqkf.errors import ConfigError
+
+BASE = dataclasses.replace(TrainConfig(), rounds=8, checkpoint_every=0, trace_steps=0)
+
+
+def test_paired_difference_by_hand():
+    a, b = [0.5, 0.7, 0.9, 0.4], [0.4, 0.7, 0.6, 0.5]
+    d = np.array([0.1, 0.0, 0.3, -0.1])
+    out = paired_difference(a, b)
+    sd = math.sqrt(((d - d.mean()) ** 2).sum() / 3)
+    t = d.mean() / (sd / 2)
+    assert out.mean == pytest.approx(0.075)
+    assert out.half == pytest.approx(stats.t.ppf(0.975, 3) * sd / 2)
+    assert out.p_value == pytest.approx(2 * stats.t.sf(abs(t), 3))
+    assert (out.wins, out.ties, out.losses) == (2, 1, 1)
+
+
+def test_paired_difference_edge_cases():
+    same = paired_difference([0.5, 0.6], [0.5, 0.6])
+    assert (same.mean, same.half, same.p_value, same.ties) == (0.0, 0.0, 1.0, 2)
+    one = paired_difference([0.8], [0.5])
+    assert one.mean == pytest.approx(0.3) and one.half == 0.0 and math.isnan(one.p_value)
+    with pytest.raises(ConfigError, match="^paired samples must be two non-empty 1-D arrays of one length"):
+        paired_difference([0.1, 0.2], [0.1])
+
+
+def test_conditions_set_the_noise_of_the_paper_premise():
+    assert condition_config(BASE, "none") == BASE
+    walk, heavy = condition_config(BASE, "random_walk"), condition_config(BASE, "heavy_walk")
+    assert walk.planar.reward_noise_std ** 2 == pytest.approx(0.1) and heavy.planar.reward_noise_std == 1.0
+    assert condition_config(BASE, "action_noise").planar.action_noise_probability == 0.1
+    assert set(CONDITIONS) == {"none", "random_walk", "heavy_walk", "action_noise"}
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmp")
+    result = compare(BASE, 3, out, jobs=1, variants=["sqkf[state]", "team_q"], progress=False,
+                     conditions=["none", "random_walk"], eval_layouts=6)
+    return out, result
+
+
+def test_outputs_per_condition(compared):
+    out, result = compared
+    for folder in (out, out / "random_walk"):
+        assert (folder / "curves.png").stat().st_size > 0 and (folder / "table.md").is_file()
+        assert sorted(p.name for p in (folder / "runs").iterdir()) == [
+            f"planar__{v}__{s}" for v in ("sqkf[state]", "team_q") for s in range(3)]
+    noisy = json.loads((out / "random_walk" / "runs" / "planar__team_q__0" / "config.json").read_text())
+    assert noisy["planar"]["reward_noise_std"] == pytest.approx(math.sqrt(0.1))
+    table = (out / "conditions.md").read_text()
+    assert "### condition: none (no noise)" in table and "### condition: random_walk" in table
+    assert "| sqkf[state] minus | Δ greedy success |" in table and "| team_q | " in table
+    assert result["table"] == table
+
+
+def test_paired_differences_come_from_the_runs_final_evaluations(compared):
+    out, result = compared
+    for condition, folder in (("none", out), ("random_walk", out / "random_walk")):
+        def greedy(variant, folder=folder):
+            return [json.loads((folder / "runs" / f"planar__{variant}__{s}" / FINAL_EVALUATION).read_text())
+                    ["greedy_success"] for s in range(3)]
+
+        expected = paired_difference(greedy("sqkf[state]"), greedy("team_q"))
+        assert result["paired"][condition]["team_q"]["greedy_success"] == expected
+        rows = {r["variant"]: r for r in result["rows"][condition]}
+        assert rows["team_q"]["greedy_success"][0] == pytest.approx(np.mean(greedy("team_q")))
+
+
+def test_final_evaluation_equals_sqkf_evaluate(compared):
+    out, _ = compared
+    run = out / "runs" / "planar__team_q__1"
+    saved = json.loads((run / FINAL_EVALUATION).read_text())
+    reference = evaluate(run, rounds=6, seed=10_000, config=dataclasses.replace(BASE, seed=1, learner="team_q"))
+    assert saved["greedy_success"] == reference["greedy"]["success_rate"]
+    assert saved["keep_steps"] == reference["threshold_keep"]["mean_steps"]
+
+
+def test_a_second_compare_resumes_from_the_finished_runs(compared, monkeypatch):
+    out, result = compared
+    import analysis.compare as module
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("a finished run was trained again")
+
+    monkeypatch.setattr(module, "train", no_training)
+    again = compare(BASE, 3, out, jobs=1, variants=["sqkf[state]", "team_q"], progress=False,
+                    conditions=["none", "random_walk"], eval_layouts=6)
+    assert again["table"] == result["table"]
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"conditions": ["storm"]}, "unknown condition 'storm'; accepted: none, random_walk, heavy_walk, action_noise"),
+    ({"variants": ["magic"]}, "unknown variant(s) magic; accepted: sqkf[state], "),
+    ({"seeds": 0}, "seeds must be an integer >= 1, got 0"),
+    ({"eval_layouts": 0}, "eval_layouts must be an integer >= 1, got 0"),
+])
+def test_bad_arguments_fail_before_anything_is_written(tmp_path, kwargs, message):
+    args = {"seeds": 1, **kwargs}
+    seeds = args.pop("seeds")
+    with pytest.raises(ConfigError, match="^" + re.escape(message)):
+        compare(BASE, seeds, tmp_path / "out", jobs=1, progress=False, **args)
+    assert not (tmp_path / "out").exists()
