@@ -257,7 +257,6 @@ class MujocoPush:
             raise ConfigError(f"unknown camera {camera!r}; accepted: {', '.join(CAMERAS)}")
         if (qtables is None) == (actions is None):
             raise ConfigError("give exactly one of qtables (a run's tables) and actions (a joint action)")
-        from tasks import state_encoding
         from tasks.box_task import BoxPushingTask
         from tasks.mujoco import make_env
 
@@ -273,7 +272,7 @@ class MujocoPush:
         spec = task.config.definition.spec
         box = task.box_pose(physics)
         obstacles = [(x, y, r) for _, x, y, r in task.episode_parameters["obstacles"]]
-        state = int(state_encoding.encode_world(box, task.goal, obstacles))
+        state = int(task.config.definition.encoding.encode_world(box, task.goal, obstacles))  # the task's own
         chosen = self._choose(spec, state, qtables, actions)
         task.place(physics, robots=[task.pushing_pose(box, i, a) for i, a in enumerate(chosen)])
         physics.forward()
