@@ -150,7 +150,8 @@ def final_evaluation(config: TrainConfig, run_dir: Path, layouts: int, threshold
     return out
 
 
-def _run_one(config: TrainConfig, run_dir: Path, layouts: int, threshold: float) -> dict[str, Any]:
+def run_and_evaluate(config: TrainConfig, run_dir: Path, layouts: int, threshold: float) -> dict[str, Any]:
+    """Train (or resume, or reuse) one run and evaluate its final tables: summary, metrics and evaluation."""
     summary_path = run_dir / "summary.json"
     if not (summary_path.is_file() and json.loads(summary_path.read_text()).get("complete")):
         resume = (run_dir / "config.json").is_file()
@@ -232,7 +233,7 @@ def compare(base: TrainConfig, seeds: int, out_dir: str | Path, *, jobs: int | N
         (condition_dir(out_dir, condition) / "runs").mkdir(parents=True, exist_ok=True)
     jobs = jobs or os.cpu_count() or 1
     parallel = Parallel(n_jobs=jobs, return_as="generator")
-    results_iter = parallel(delayed(_run_one)(cfg, rd, eval_layouts, threshold) for *_, cfg, rd in tasks)
+    results_iter = parallel(delayed(run_and_evaluate)(cfg, rd, eval_layouts, threshold) for *_, cfg, rd in tasks)
     if progress:
         from tqdm import tqdm
 
