@@ -53,12 +53,18 @@ def learning_curve(metrics: Mapping[str, np.ndarray], path: str | Path, title: s
     _save(fig, path)
 
 
+#: Range of the bounded metrics, to which the drawn intervals are cut.
+_BOUNDS = {"success": (0.0, 1.0), "filter_error": (0.0, np.inf), "steps": (0.0, np.inf)}
+
+
 def compare_curves(curves: Mapping[str, np.ndarray], path: str | Path, window: int = 200,
                    keys: Sequence[str] = ("steps", "success")) -> plt.Figure:
     """Mean over seeds with a 95% t-interval, per learner variant.
 
     Args:
         curves: variant -> array (n_metrics, n_seeds, n_rounds) ordered as `keys`.
+
+    The interval is cut to the metric's range (a success rate's to [0, 1]).
 
     Returns:
         The (closed) figure; each mean line carries its variant as label.
@@ -78,7 +84,9 @@ def compare_curves(curves: Mapping[str, np.ndarray], path: str | Path, window: i
             (line,) = ax.plot(rounds, mean, lw=1.3, label=variant)
             if n_seeds > 1:
                 half = stats.t.ppf(0.975, n_seeds - 1) * smoothed.std(axis=0, ddof=1) / np.sqrt(n_seeds)
-                ax.fill_between(rounds, mean - half, mean + half, color=line.get_color(), alpha=0.2, lw=0)
+                lo, hi = _BOUNDS.get(keys[k], (-np.inf, np.inf))  # a rate's interval stays in [0, 1]
+                ax.fill_between(rounds, np.clip(mean - half, lo, hi), np.clip(mean + half, lo, hi),
+                                color=line.get_color(), alpha=0.2, lw=0)
     for ax, key in zip(axes, keys):
         ax.set_xlabel("round")
         ax.set_ylabel(labels.get(key, key))

@@ -260,6 +260,7 @@ def action_history(rnd: RecordedRound, path: str | Path, title: str = "",
     ax.set_yticks(range(1, n + 1))
     ax.set_ylabel("order")
     ax.set_xlabel("decision step")
+    ax.xaxis.get_major_locator().set_params(integer=True)
     ax.legend(fontsize=7, ncol=n, loc="upper right")
     fig.suptitle(title or "pushing location of each robot per decision step", fontsize=10)
     save_exact(fig, path)

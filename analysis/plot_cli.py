@@ -161,6 +161,10 @@ def cmd_table_size(args: argparse.Namespace) -> int:
     """Q-table entries against the number of robots (``runs/figures/table_size.png`` by default)."""
     from analysis.figures_table_size import table_size_figure, table_sizes
 
+    if args.states is None:
+        from tasks.box_task import BoxPushingTask
+
+        args.states = BoxPushingTask().spec.n_states
     sizes = table_sizes(args.max_robots, args.measure_up_to, args.states, args.actions)
     out = _out(args, Path("runs") / "figures" / "table_size.png")
     table_size_figure(sizes, _ready(out), args.states, args.actions, size_px=args.size)
@@ -218,7 +222,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     q.add_argument("--max-robots", type=int, default=6, help="closed form for 1..N robots (default: 6)")
     q.add_argument("--measure-up-to", type=int, default=4,
                    help="build the learners and count their entries for 1..N robots (default: 4, at most 5)")
-    q.add_argument("--states", type=int, default=2048, help="|S| (default: 2048)")
+    q.add_argument("--states", type=int, default=None, help="|S| (default: the default task's state encoding)")
     q.add_argument("--actions", type=int, default=6, help="pushing locations m (default: 6)")
     q.set_defaults(func=cmd_table_size)
     return p
