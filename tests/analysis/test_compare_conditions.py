@@ -121,3 +121,61 @@ def test_bad_arguments_fail_before_anything_is_written(tmp_path, kwargs, message
     with pytest.raises(ConfigError, match="^" + re.escape(message)):
         compare(BASE, seeds, tmp_path / "out", jobs=1, progress=False, **args)
     assert not (tmp_path / "out").exists()
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Sensitivity: each factor alone from a base config (analysis.sensitivity).
+
+def test_sensitivity_cells_change_one_field_each_and_skip_the_base_value():
+    from analysis.sensitivity import cells
+
+    grid = cells(BASE, ["sequential_q"], {"learning_rate": (0.05, 0.2), "task.state_encoding": ("goal8_obstacle8",)})
+    labels = [c.label for c, _ in grid]
+    assert labels == ["base", "learning_rate=0.05", "task.state_encoding=goal8_obstacle8"]  # 0.2 is the base
+    base_flat = grid[0][1].flat()
+    for cell, config in grid[1:]:
+        changed = {k for k, v in config.flat().items() if base_flat[k] != v}
+        assert changed == {cell.factor}
+    assert all(config.learner == "sequential_q" for _, config in grid)
+
+
+@pytest.mark.parametrize(("factors", "message"), [
+    ({"learnin_rate": (0.1,)}, "unknown factor 'learnin_rate'; it must be a dotted config field"),
+    ({"learning_rate": (1.5,)}, "factor learning_rate=1.5: learning_rate must lie in the open interval (0, 1)"),
+    ({"task.state_encoding": ("rings",)}, "factor task.state_encoding='rings': unknown state_encoding 'rings'"),
+    ({"tau_min": ()}, "factor 'tau_min' has no values"),
+])
+def test_sensitivity_bad_factors_fail_before_anything_is_written(tmp_path, factors, message):
+    from analysis.sensitivity import sensitivity
+
+    with pytest.raises(ConfigError, match="^" + re.escape(message)):
+        sensitivity(BASE, 1, tmp_path / "out", factors=factors, jobs=1, progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+def test_success_windows_by_hand():
+    from analysis.sensitivity import success_windows
+
+    success = np.array([0, 0, 1, 1, 0, 1, 1, 1])  # mid-run window (rounds 2–3): 1.0; last two: 1.0
+    assert success_windows(success, 2) == (1.0, 0.0)
+    assert success_windows(success, 3) == (1.0, 1.0 - 2 / 3)  # last 3 vs rounds 1–3
+    assert success_windows(np.array([1, 1, 0, 0]), 10) == (0.0, -1.0)  # window cut to half the rounds
+
+
+def test_sensitivity_table_is_paired_against_the_base(tmp_path):
+    from analysis.sensitivity import sensitivity
+
+    out = sensitivity(BASE, 2, tmp_path, variants=["team_q"], factors={"learning_rate": (0.05,)}, jobs=1,
+                      eval_layouts=4, window=3, progress=False)
+    rows = {r["label"]: r for r in out["rows"]}
+    assert set(rows) == {"base", "learning_rate=0.05"}
+
+    def greedy(label):
+        return [json.loads((tmp_path / "runs" / f"team_q__{label}__{s}" / FINAL_EVALUATION).read_text())
+                ["greedy_success"] for s in range(2)]
+
+    assert rows["learning_rate=0.05"]["vs_base"] == paired_difference(greedy("learning_rate=0.05"), greedy("base"))
+    assert rows["base"]["vs_base"] is None
+    assert "| team_q | learning_rate=0.05 |" in (tmp_path / "sensitivity.md").read_text()
+    saved = json.loads((tmp_path / "runs" / "team_q__learning_rate=0.05__1" / "config.json").read_text())
+    assert saved["learning_rate"] == 0.05 and saved["seed"] == 1
