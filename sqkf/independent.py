@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 
 from sqkf.boltzmann import boltzmann_index
-from sqkf.errors import NoAvailableActionError
+from sqkf.errors import ConfigError, NoAvailableActionError
+from sqkf.independent_kernels import choose_independent, update_independent
 from sqkf.learner import Decision, LearnInfo
 from sqkf.spec import TaskSpec
 from sqkf.tabular import DEFAULT_EPSILON, DEFAULT_MU, KalmanMixin, TabularQLearner
@@ -21,19 +22,58 @@ class IndependentQLearner(TabularQLearner):
     actions still free (ties: first in Λ_i). Each such move counts as one conflict in `Decision.conflicts`.
     The robot learns with the action it executed. r_i = g.
 
-    Args: see `TabularQLearner`.
+    Args:
+        spec, rng, epsilon, mu, tau0, tau_decay, tau_min: See `TabularQLearner`.
+        compiled: Run the per-step arithmetic in the compiled kernels of `sqkf.independent_kernels` (default);
+            False runs the same operations in Python and numpy, the reference they are tested against bit for
+            bit.
     """
 
     name = "independent_q"
 
     def __init__(self, spec: TaskSpec, rng: np.random.Generator, *, epsilon: float = DEFAULT_EPSILON,
                  mu: float = DEFAULT_MU, tau0: float = 0.99, tau_decay: float = 0.999,
-                 tau_min: float = 0.01) -> None:
+                 tau_min: float = 0.01, compiled: bool = True) -> None:
+        self.compiled = bool(compiled)
         super().__init__(spec, rng, epsilon=epsilon, mu=mu, tau0=tau0, tau_decay=tau_decay, tau_min=tau_min)
-        self._tables = [np.zeros((spec.n_states, m)) for m in self._m]
+        # The tables are views of one flat buffer (the kernels' layout).
+        sizes = [spec.n_states * m for m in self._m]
+        self._q = np.zeros(sum(sizes))
+        offsets = [sum(sizes[:i]) for i in range(len(sizes))]
+        self._tables = [self._q[o:o + z].reshape(spec.n_states, m) for o, z, m in zip(offsets, sizes, self._m)]
         self._omega_set = set(spec.omega)
+        self._offsets = np.asarray(offsets, dtype=np.int64)
+        self._m_np = np.asarray(self._m, dtype=np.int64)
+        self._ids = np.zeros((self.n_robots, max(self._m)), dtype=np.int64)
+        for robot, aset in enumerate(self._action_sets):
+            self._ids[robot, :len(aset)] = aset
+        self._shared = np.zeros(spec.n_actions, dtype=np.uint8)
+        self._shared[list(self._omega_set)] = 1
+        self._taken = np.zeros(spec.n_actions, dtype=np.uint8)
+        self._out = np.zeros(self.n_robots, dtype=np.int64)
+        self._ai = np.zeros(self.n_robots, dtype=np.int64)
+        self._r = np.zeros(self.n_robots)
+        self._n_states = spec.n_states
+
+    def _check_state(self, name: str, state: int) -> None:
+        if not 0 <= state < self._n_states:
+            raise ConfigError(f"{name} must lie in [0, {self._n_states}), got {state!r}")
 
     def act(self, state: int) -> Decision:
+        self._check_state("state", state)
+        if not self.compiled:
+            return self._act_reference(state)
+        out = self._out
+        conflicts = choose_independent(state, self.temperature.tau, self.rng.random(self.n_robots), self._q,
+                                       self._offsets, self._m_np, self._ids, self._shared, self._taken, out)
+        if conflicts < 0:
+            robot = -1 - conflicts
+            taken = sorted({a for a in out.tolist()[:robot] if a not in self._omega_set})
+            raise NoAvailableActionError(f"no free action for robot {robot}: all of "
+                                         f"{list(self._action_sets[robot])} were taken ({taken})")
+        return Decision(tuple(out.tolist()), conflicts)
+
+    def _act_reference(self, state: int) -> Decision:
         tau = self.temperature.tau
         rand = self.rng.random
         rows = [t[state].tolist() for t in self._tables]
@@ -60,11 +100,23 @@ class IndependentQLearner(TabularQLearner):
     def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
               terminal: bool) -> LearnInfo:
         ai = self._action_indices(actions)
+        self._check_state("state", state)
+        self._check_state("next_state", next_state)
         r = self.reward_model.local_rewards(state, ai, reward)
-        for robot, t in enumerate(self._tables):
-            self._q_update(t, (state, ai[robot]), r[robot], next_state, terminal)
+        if self.compiled:
+            a, rr = self._ai, self._r
+            for i in range(self.n_robots):
+                a[i] = ai[i]
+                rr[i] = r[i]
+            update_independent(state, next_state, bool(terminal), a, rr, self.epsilon, self.mu, self._q,
+                               self._offsets, self._m_np)
+            local = rr.copy()
+        else:
+            for robot, t in enumerate(self._tables):
+                self._q_update(t, (state, ai[robot]), r[robot], next_state, terminal)
+            local = np.asarray(r)
         self._end_step()
-        return LearnInfo(np.asarray(r))
+        return LearnInfo(local)
 
     def q_tables(self) -> list[np.ndarray]:
         return list(self._tables)

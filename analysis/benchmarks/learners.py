@@ -4,7 +4,7 @@ Run with ``python -m analysis.benchmarks.learners``. It records the transitions 
 under random conflict-free actions once, then replays them into each learner (``act`` on the recorded state,
 ``learn`` on the recorded transition), so every learner sees the same states and rewards and the world's
 cost is left out. Each learner is timed with its compiled per-step path and with the un-compiled reference
-(``compiled=False``; only the sequential learners have both), interleaved, best of `repeats`, and the world
+(``compiled=False``; team Q has one path only), interleaved, best of `repeats`, and the world
 step is timed on the same machine in the same run.
 """
 
@@ -23,7 +23,7 @@ from sqkf import make_learner
 #: (learner, key mode) pairs timed; the key mode matters for sqkf only.
 VARIANTS = (("sqkf", "state"), ("sqkf", "state_action"), ("sequential_q", "state"), ("independent_q", "state"),
             ("independent_q_chang", "state"), ("team_q", "state"))
-COMPILED = ("sqkf", "sequential_q")
+COMPILED = ("sqkf", "sequential_q", "independent_q", "independent_q_chang")
 
 
 def record(rounds: int, seed: int = 0) -> tuple[Any, list[tuple[int, tuple[int, ...], float, int, bool]], float]:

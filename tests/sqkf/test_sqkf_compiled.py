@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from sqkf.errors import NoAvailableActionError
 from sqkf.kalman import KalmanRewardEstimator
 from sqkf.learner import Learner
 from sqkf.registry import make_learner
@@ -48,6 +49,9 @@ CASES = [
     ("sequential_q", BOX, {}),
     ("sequential_q", MIXED, {"bootstrap": "all_tuples"}),
     ("sqkf_credit", BOX, {}),
+    ("independent_q", BOX, {}),
+    ("independent_q", MIXED, {}),
+    ("independent_q_chang", BOX, {"key_mode": "state_action"}),
 ]
 
 
@@ -87,3 +91,20 @@ def test_compiled_filter_skips_a_zero_innovation_like_the_reference() -> None:
         f.update(1, 5.0)  # S = 0: skipped
     assert fast.n_degenerate == ref.n_degenerate == 1
     np.testing.assert_array_equal(fast.x, ref.x)
+
+
+def test_compiled_paths_count_conflicts_and_fail_like_the_reference() -> None:
+    tight = TaskSpec(n_states=2, action_sets=((0, 1),) * 3)
+    for name in ("independent_q", "sequential_q"):
+        errors = []
+        for compiled in (True, False):
+            L = make_learner(name, tight, np.random.default_rng(3), compiled=compiled)
+            with pytest.raises(NoAvailableActionError) as info:
+                L.act(0)
+            errors.append(str(info.value))
+        assert errors[0] == errors[1], name
+    conflicts = []
+    for compiled in (True, False):
+        L = make_learner("independent_q", MIXED, np.random.default_rng(4), compiled=compiled)
+        conflicts.append([L.act(s % 12).conflicts for s in range(200)])
+    assert conflicts[0] == conflicts[1] and sum(conflicts[0]) > 0
