@@ -1,17 +1,19 @@
 """One nested dataclass holds a training run's whole configuration.
 
 :class:`TrainConfig` holds the run (world, learner, budget, learning parameters) and, nested, the task
-definition (:class:`~tasks.box_task.BoxPushingTask`, with its reward weights) and the planar world's
+definition (:class:`~tasks.box_task.BoxPushingTask`, with its reward weights), the planar world's
 physics and noise (:class:`~tasks.planar.config.PlanarConfig`): box mass and friction, push forces,
-obstacle counts, reward weights, noise. ``config.json`` records all of it, and ``--resume`` and
+obstacle counts, reward weights, noise; and the MuJoCo world's settings (:class:`MujocoSettings`: noise
+preset, state source, wheel friction, push duration). ``config.json`` records all of it, and ``--resume`` and
 ``compare`` compare all of it.
 
 A field's ``--help`` text is its docstring: the string literal right below a TrainConfig field, and the
 ``Attributes:`` entry of the nested classes' docstrings, so the docs cannot drift from the code. Nested
-fields have dotted names (``task.goal_radius``, ``task.reward_weights.time``, ``planar.box_mass``), which
-are the flags (``--task.goal-radius``) and the TOML tables (``[task]``, ``[task.reward_weights]``,
-``[planar]``). Configs come from a TOML or JSON file (``--config``) and from flags; flags win. Unknown keys,
-wrong types and out-of-range values raise `ConfigError` with one line saying what is accepted.
+fields have dotted names (``task.goal_radius``, ``task.reward_weights.time``, ``planar.box_mass``,
+``mujoco.state``), which are the flags (``--task.goal-radius``) and the TOML tables (``[task]``,
+``[task.reward_weights]``, ``[planar]``, ``[mujoco]``). Configs come from a TOML or JSON file
+(``--config``) and from flags; flags win. Unknown keys, wrong types and out-of-range values raise
+`ConfigError` with one line saying what is accepted.
 """
 
 from __future__ import annotations
