@@ -16,11 +16,12 @@ layouts in the same order. Checkpoints sit on round boundaries and hold both gen
 resumed run replays exactly what the uninterrupted run would have done.
 
 The MuJoCo world (``--world mujoco``, a few rounds of fine-tuning: each decision step is a simulated approach
-and push, about 5-75 simulated seconds and 1-15 s of CPU) keeps no state across rounds: each ``reset``
-re-seeds its wheel-level episode from the run generator, so a round is a deterministic function of that
-generator's state at the round boundary, and a run killed mid-round restarts that round from its layout
-exactly. ``--init-qtables RUN`` starts the learner from a finished run's final learner state (tables, filters,
-temperature, robot order) after checking its tables against the world's spec and the learner.
+and push, up to tens of simulated seconds and seconds of CPU time, see ``analysis.benchmarks.decision_step``)
+keeps no state across rounds: each ``reset`` re-seeds its wheel-level episode from the run generator, so a
+round is a deterministic function of that generator's state at the round boundary, and a run killed mid-round
+restarts that round from its layout exactly. ``--init-qtables RUN`` starts the learner from a finished run's
+final learner state (tables, filters, temperature, robot order) after checking its tables against the
+world's spec and the learner.
 """
 
 from __future__ import annotations
