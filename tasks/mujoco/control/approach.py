@@ -230,22 +230,25 @@ class TeamApproach:
         """Back out (or drive out) straight until the robot may turn: its disc clear of the box, the obstacles
         and the walls by the margin, and not overlapping a peer's footprint."""
         cfg, fp = self.config, self.footprints[i]
-        scene = self._scene(i, view)
-        static, peers = self._scene(i, view, skip=range(len(view))), self._scene(i, view, box=False)
+        static, others = self._scene(i, view, skip=range(len(view))), self._scene(i, view, box=False)
         pose = np.asarray(view[i], dtype=float)
 
         def turnable(q) -> bool:
             q = np.asarray(q)[None, :2]
-            return bool(static.clearance(q)[0] >= fp.radius + cfg.margin and peers.clearance(q)[0] >= fp.radius)
+            return bool(static.clearance(q)[0] >= fp.radius + cfg.margin and others.clearance(q)[0] >= fp.radius)
 
         if turnable(pose):
             return []
         heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
         farthest = (-1.0, 0.0)
+        box_only = Scene(self.arena_half, (), [self.box_rect])
+        # A robot that has just pushed touches the box: backing away it must not come closer than it is.
+        box_need = min(cfg.dock_margin, box_only.rectangle_clearance(rectangle(pose, fp))) - 1e-6
         for sign in (-1.0, 1.0):
             for s in np.arange(0.05, cfg.max_undock + 1e-9, 0.05):
                 q = pose[:2] + sign * s * heading
-                if scene.rectangle_clearance(rectangle((*q, pose[2]), fp)) < cfg.dock_margin:
+                rect = rectangle((*q, pose[2]), fp)
+                if others.rectangle_clearance(rect) < cfg.dock_margin or box_only.rectangle_clearance(rect) < box_need:
                     break
                 if sign < 0 and s > farthest[1]:
                     farthest = (sign, s)

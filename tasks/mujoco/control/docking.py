@@ -159,7 +159,7 @@ def face_ends(ranges, mount: LaserMount, fix: FaceFix, outlier: float = 0.025) -
     return ends[0], ends[1]
 
 
-def dock_target(fix: FaceFix, ends, face_span, stand_off: float):
+def dock_target(fix: FaceFix, ends, face_span, stand_off: float, both: float | None = None):
     """Where the robot should stop, in its own frame, from what its laser sees.
 
     Args:
@@ -168,6 +168,7 @@ def dock_target(fix: FaceFix, ends, face_span, stand_off: float):
         face_span: (right, left) offsets [m] of the face's ends from the pushing location's contact point,
             along the face toward the robot's left (right < 0 < left).
         stand_off: Distance from the robot's origin to the face at the pushing pose [m] (front + gap).
+        both: If given, a sideways place needs both corners, and their contact points within this [m].
 
     Returns:
         (target (2,) robot frame [m] or None where no corner was seen, the push direction in the robot's
@@ -177,6 +178,8 @@ def dock_target(fix: FaceFix, ends, face_span, stand_off: float):
     tangent = np.array([-n[1], n[0]])  # toward the robot's left along the face
     contacts = [end - span * tangent for end, span in zip(ends, face_span) if end is not None]
     left = fix.distance - stand_off
+    if both is not None and (len(contacts) < 2 or np.linalg.norm(contacts[0] - contacts[1]) > both):
+        contacts = []
     if not contacts:
         return None, fix.normal, left
     contact = np.mean(contacts, axis=0)

@@ -15,7 +15,7 @@ import numpy as np
 
 from sqkf.errors import ConfigError
 from tasks.mujoco.control.approach import ApproachConfig, TeamApproach
-from tasks.mujoco.control.docking import laser_mount
+from tasks.mujoco.control.docking import dock_target, face_ends, fit_face, laser_mount
 from tasks.mujoco.control.geometry import footprint_of
 from tasks.mujoco.control.maneuvers import wrap
 from tasks.mujoco.control.push import PushController
@@ -23,6 +23,8 @@ from tasks.mujoco.control.synchronization import PushSynchronizer
 from tasks.mujoco.control.wheel_velocity import AccelerationLimits, WheelVelocityController, drive_geometry
 
 __all__ = ["ExecutorConfig", "StepReport", "DecisionStepExecutor"]
+
+_MAX_RELOCALIZATION = 1.5  # a laser fix that moves an estimate farther than this is not trusted [m]
 
 
 @dataclass(frozen=True)
@@ -125,19 +127,73 @@ class DecisionStepExecutor:
         params = getattr(self.env.task, "episode_parameters", {}) or {}
         self.locations = [int(x) for x in params["pushing_locations"]] if "pushing_locations" in params else None
         self._timestep = timestep
+        #: (n, 2) shift of each robot's position estimate from its last relocalization [m].
+        self.corrections = np.zeros((self.n, 2))
+        #: Whether each robot stands at the face of its location (it docked, or it starts there).
+        self.at_face = np.ones(self.n, dtype=bool)
 
     # --- observations --------------------------------------------------------------------------------------
 
     def views(self, observation) -> np.ndarray:
         """(n, n, 3): row i is robot i's belief of every robot's pose (its own estimate and its peers' shared
-        ones)."""
+        ones), each with that robot's position correction (``relocalize``) applied."""
         out = np.zeros((self.n, self.n, 3))
         for i, obs in enumerate(observation):
             peers = np.asarray(obs["peer_pose_estimates"], dtype=float).reshape(-1, 3)
             others = [j for j in range(self.n) if j != i]
             out[i, others] = peers
             out[i, i] = np.asarray(obs["pose_estimate"], dtype=float)
+        out[:, :, :2] += self.corrections[None]
         return out
+
+    def relocalize(self, observation, box) -> np.ndarray:
+        """Correct the position estimate of each robot that stands at its face, from what its laser sees.
+
+        After a push a robot's dead-reckoned pose can be far off (pushed back by a stronger push from the
+        other side, its wheels spin in place). Standing at the face of its last location, it sees the face:
+        the face's line gives its distance and heading to it and, where both corners are seen and agree
+        within 2 cm, its place along it, which, with the box pose estimate, give its position (a single corner
+        seen from this close, at a grazing angle, can be a peer's edge or off by several centimetres). The
+        correction (a shift of its estimate, the heading left to the compass-aided dead reckoning) holds until
+        the next relocalization; the robots share corrected poses.
+
+        Returns:
+            (n,) the size of each robot's correction this time [m] (0 where it could not relocalize).
+        """
+        changed = np.zeros(self.n)
+        if self.locations is None:
+            return changed
+        task = self.env.task
+        for i, obs in enumerate(observation):
+            if not self.at_face[i]:
+                continue
+            fp = self.footprints[i]
+            ranges = np.asarray(obs["laser"], dtype=float)
+            fix = fit_face(ranges, self.lasers[i])
+            if fix is None or abs(fix.normal) > math.radians(30.0) or fix.distance > fp.front + 0.6:
+                continue
+            p = task.config.definition.pushing_locations[self.locations[i]]
+            c, s = math.cos(box[2]), math.sin(box[2])
+            contact = box[:2] + np.array([c * p.contact[0] - s * p.contact[1], s * p.contact[0] + c * p.contact[1]])
+            psi = box[2] + math.atan2(p.normal[1], p.normal[0])  # the push direction in the world
+            n = np.array([math.cos(psi), math.sin(psi)])
+            heading = wrap(psi - fix.normal)
+            target, _, _ = dock_target(fix, face_ends(ranges, self.lasers[i], fix), self.face_span(self.locations[i]),
+                                       0.0, both=0.02)
+            raw = np.asarray(obs["pose_estimate"], dtype=float)[:2]
+            if target is not None:
+                ch, sh = math.cos(heading), math.sin(heading)
+                position = contact - np.array([ch * target[0] - sh * target[1], sh * target[0] + ch * target[1]])
+            else:  # no corner: the distance to the face only, the place along it as estimated
+                tangent = np.array([-n[1], n[0]])
+                along = float((raw + self.corrections[i] - contact) @ tangent)
+                position = contact - fix.distance * n + along * tangent
+            new = position - raw
+            if np.linalg.norm(new - self.corrections[i]) > _MAX_RELOCALIZATION:
+                continue
+            changed[i] = float(np.linalg.norm(new - self.corrections[i]))
+            self.corrections[i] = new
+        return changed
 
     def _check(self, locations, box_pose, obstacles, order):
         if len(locations) != self.n:
@@ -207,6 +263,7 @@ class DecisionStepExecutor:
         env, cfg = self.env, self.config
         if self._timestep is None:
             self._timestep = env.step([np.zeros(2) for _ in range(self.n)])
+        self.relocalize(self._timestep.observation, box)
         views = self.views(self._timestep.observation)
         targets = self._movers(locations, box, views)
         box_rect = np.array([box[0], box[1], box[2], *self.box_half])
@@ -264,6 +321,7 @@ class DecisionStepExecutor:
                 break
         t += self._settle() * self.dt
         self.locations = locations
+        self.at_face = np.array([i not in targets or self.approach.docked(i) for i in range(self.n)])
         docked = [bool(r) for r in (i not in targets or self.approach.docked(i) for i in range(self.n))]
         return StepReport(
             moved=[i in targets for i in range(self.n)], docked=docked, approach_time=approach_time,
