@@ -77,7 +77,8 @@ class PairedDifference(NamedTuple):
     Attributes:
         mean: Mean of a_k − b_k.
         half: Half-width of its 95% t-interval (0 with one seed).
-        p_value: Two-sided paired t-test p-value (1.0 when every difference is 0; nan with one seed).
+        p_value: Two-sided paired t-test p-value (1.0 when every difference is 0, 0.0 when every difference is
+            the same nonzero amount; nan with one seed).
         wins: Seeds with a_k > b_k.
         ties: Seeds with a_k == b_k.
         losses: Seeds with a_k < b_k.
@@ -108,7 +109,10 @@ def paired_difference(a: Any, b: Any) -> PairedDifference:
         return PairedDifference(float(d.mean()), 0.0, math.nan, wins, ties, losses)
     sd = d.std(ddof=1)
     half = float(stats.t.ppf(0.975, d.size - 1) * sd / math.sqrt(d.size))
-    p = 1.0 if sd == 0.0 else float(stats.ttest_rel(a, b).pvalue)
+    if sd == 0.0:  # every seed differs by the same amount: t is 0 (no difference) or infinite
+        p = 1.0 if d[0] == 0.0 else 0.0
+    else:
+        p = float(stats.ttest_rel(a, b).pvalue)
     return PairedDifference(float(d.mean()), half, p, wins, ties, losses)
 
 
@@ -357,9 +361,10 @@ def format_conditions(rows: dict[str, list[dict[str, Any]]], paired: dict[str, d
     """The per-condition table: greedy success with intervals, and the reference's paired differences."""
     out = [f"Greedy success on {eval_layouts} evaluation layouts after {rounds:,} rounds, mean ± 95% t-interval "
            f"over {seeds} paired seeds; keep = threshold-keep policy.\n"]
+    window = min(1000, rounds)
     for condition, condition_rows in rows.items():
         out.append(f"\n### condition: {condition} {_describe(condition)}\n\n"
-                   "| variant | greedy success | keep success | training success (last 1000) |\n|---|---|---|---|")
+                   f"| variant | greedy success | keep success | training success (last {window}) |\n|---|---|---|---|")
         out += [f"| {r['variant']} | {_pm(r['greedy_success'])} | {_pm(r['keep_success'])} | "
                 f"{_pm(r['success_last1000'])} |" for r in condition_rows]
         if paired.get(condition):

@@ -38,6 +38,8 @@ def test_paired_difference_by_hand():
 def test_paired_difference_edge_cases():
     same = paired_difference([0.5, 0.6], [0.5, 0.6])
     assert (same.mean, same.half, same.p_value, same.ties) == (0.0, 0.0, 1.0, 2)
+    shifted = paired_difference([0.5, 0.6], [0.4, 0.5])  # every seed 0.1 better: no spread, certain
+    assert shifted.mean == pytest.approx(0.1) and shifted.p_value == 0.0 and shifted.wins == 2
     one = paired_difference([0.8], [0.5])
     assert one.mean == pytest.approx(0.3) and one.half == 0.0 and math.isnan(one.p_value)
     with pytest.raises(ConfigError, match="^paired samples must be two non-empty 1-D arrays of one length"):
