@@ -1,14 +1,15 @@
 """One robot's box estimate: blob bearings plus the laser's face lines give the box pose in the robot frame,
 and the robot's dead-reckoned pose turns it into the world frame.
 
-For each laser segment the blobs whose bearings meet its line (unless they meet a nearer segment's returns)
+For each laser segment the blobs whose bearings meet its line (unless they meet another segment's returns)
 are matched to the faces' patterns (``faces.identify_face``). A segment that several faces fit is settled
 by the faces identified on the other segments (a face shows once, and the poses must agree), or left out.
 Where a segment ends at an edge of its object, the line through that end perpendicular to it is also tried
 (a box face turning away there whose returns the laser missed: out of range, or too oblique). Where no
 face is identified and a segment ends open (nothing beyond, near the range's limit), a face turning away
 at a corner not yet seen is tried: pairing an image blob with a pattern's blob places the corner along the
-segment, and the face is checked on that line; it counts when all such fits name one face.
+segment, and the face is checked on that line; it counts when all such fits name one face and it shows its
+whole pattern of two blobs or more.
 An identified face fixes the box: its yaw is the direction of the segment's normal (the face's outward
 normal) minus the face's normal angle in the box frame, and its centre lies ``delta`` along the segment
 and half the box's depth behind it. With two faces identified (a corner view) the two estimates are
@@ -148,9 +149,11 @@ def _radius(blob: ImageBlob, dist3: float, cos_incidence: float, focal: float) -
     return math.nan
 
 
-def _place_blobs(blobs, camera: CameraModel, segments, margin: float) -> list[list[SegmentBlob]]:
-    """Per segment, the blobs whose bearings meet its line, placed along it; a blob whose bearing meets the
-    returns of a nearer segment (within ``margin`` [m] of them) is that segment's alone."""
+def _place_blobs(blobs, camera: CameraModel, segments, margin: float, n_claiming: int | None = None
+                 ) -> list[list[SegmentBlob]]:
+    """Per segment, the blobs whose bearings meet its line, placed along it; a blob whose bearing meets a
+    segment's returns (within ``margin`` [m] of them; the nearest such of the first ``n_claiming``
+    segments, those with returns) is that segment's alone."""
     per_segment: list[list[SegmentBlob]] = [[] for _ in segments]
     if not blobs or not segments:
         return per_segment
@@ -160,11 +163,11 @@ def _place_blobs(blobs, camera: CameraModel, segments, margin: float) -> list[li
         horizontal = max(float(np.linalg.norm(ray[:2])), 1e-12)
         d = ray[:2] / horizontal
         hits = [seg.intersect(origin, d) for seg in segments]
-        claimed = [lam for (lam, s), seg in zip(hits, segments)
-                   if seg.extent[0] - margin <= s <= seg.extent[1] + margin]
-        nearest = min(claimed, default=math.inf)
+        claims = [(lam, k) for k, ((lam, s), seg) in enumerate(zip(hits[:n_claiming], segments[:n_claiming]))
+                  if seg.extent[0] - margin <= s <= seg.extent[1] + margin]
+        owner = min(claims)[1] if claims else None
         for k, ((lam, s), seg) in enumerate(zip(hits, segments)):
-            if not math.isfinite(lam) or lam > nearest + 1e-9:
+            if not math.isfinite(lam) or (owner is not None and k != owner):
                 continue
             radius = _radius(blob, lam / horizontal, abs(float(d @ seg.normal)), camera.focal)
             per_segment[k].append(SegmentBlob(blob.color, s, radius, blob.cut_sides, i))
@@ -270,7 +273,8 @@ def _open_corner_views(seg: LineSegment, blobs, camera: CameraModel, floor_heigh
                     placed = _place_blobs(blobs, camera, [line], 0.0)[0]
                     for m in identify_face(placed, line.extent, line.edges, _in_view(camera, line, floor_height),
                                            cfg.faces):
-                        if m.face == face:
+                        # The corner is a guess: only a whole pattern of two blobs or more counts.
+                        if m.face == face and m.complete and len(m.matched) >= 2:
                             views.append(FaceView(m, seg, _face_pose(m, line)))
     return views
 
@@ -292,7 +296,7 @@ def estimate_box(blobs: list[ImageBlob], ranges: np.ndarray, camera: CameraModel
     if not blobs:
         return BoxObservation(False, None, (), tuple(blobs), tuple(segments), "no blob in the image")
     lines = segments + _corner_segments(segments, laser.origin)
-    placed = _place_blobs(blobs, camera, lines, config.bearing_margin)
+    placed = _place_blobs(blobs, camera, lines, config.bearing_margin, len(segments))
     views, open_ = [], []
     for seg, seg_blobs in zip(lines, placed):
         if not seg_blobs:

@@ -18,12 +18,13 @@ the face's blobs of the same color and size. The hypothesis holds when
    where the segment ends at an edge of the object (a corner, or a jump to something farther or nothing),
    the face's edge is there.
 
-Blobs whose bearings meet the segment's line beyond the face's edges belong to a neighbouring face whose
-laser line was not seen, and are left to it.
+Blobs whose bearings meet the segment's line closer to the face's edges than the smallest blob's radius
+(less the tolerance), or beyond them, belong to a neighbouring face whose laser line was perhaps not seen,
+and are left to it.
 
-The face is identified when the hypotheses that hold all name one face at one place; two faces (or two
-places) that both hold make the view ambiguous: the face is left unidentified rather than guessed, unless
-the other faces in view settle it (``box_estimate``).
+The face is identified when the hypotheses that hold all name one face at one place, or when one of them
+matches strictly more blobs than any other; otherwise the view is ambiguous: the face is left unidentified
+rather than guessed, unless the other faces in view settle it (``box_estimate``).
 The match is *complete* when all the face's blobs are fully in view.
 """
 
@@ -79,6 +80,7 @@ def _patterns() -> dict[str, tuple[FaceBlob, ...]]:
 
 #: Each face's blobs, from ``models.specs.BOX_BLOBS``.
 FACE_PATTERNS: dict[str, tuple[FaceBlob, ...]] = _patterns()
+_SMALLEST_RADIUS = min(b.radius for b in BOX_BLOBS)
 
 
 class SegmentBlob(NamedTuple):
@@ -150,8 +152,10 @@ def _check(face: str, delta: float, blobs: Sequence[SegmentBlob], extent: tuple[
         return None
     if (edges[0] and abs(extent[0] - lo) > tol) or (edges[1] and abs(extent[1] - hi) > tol):
         return None
-    # Blobs beyond the face's edges lie on a neighbouring face (its laser line not seen).
-    blobs = [b for b in blobs if lo - cfg.position_tolerance <= b.s <= hi + cfg.position_tolerance]
+    # A blob of the face lies at least its radius inside the face's edges; blobs beyond that (up to the
+    # tolerance) lie on a neighbouring face (its laser line perhaps not seen).
+    inner = _SMALLEST_RADIUS - cfg.position_tolerance
+    blobs = [b for b in blobs if lo + inner <= b.s <= hi - inner]
     used: set[int] = set()
     offsets = []
     complete = True
@@ -203,4 +207,8 @@ def identify_face(blobs: Sequence[SegmentBlob], extent: tuple[float, float], edg
                 if match is not None and not any(m.face == match.face and abs(m.delta - match.delta)
                                                  < config.position_tolerance for m in matches):
                     matches.append(match)
-    return matches
+    # Where one hypothesis explains strictly more of the blobs than every other, it wins: the others would
+    # leave one of the face's own blobs to a neighbouring face by coincidence.
+    most = max((len(m.matched) for m in matches), default=0)
+    best = [m for m in matches if len(m.matched) == most]
+    return best if len(best) == 1 else matches
