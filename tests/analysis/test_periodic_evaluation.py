@@ -43,7 +43,7 @@ def _train(config, rounds, evaluation=None):
     return learner, successes
 
 
-@pytest.mark.parametrize("learner", ["sqkf", "team_q", "independent_q"])
+@pytest.mark.parametrize("learner", ["sqkf", "sqkf_credit", "team_q", "independent_q"])
 def test_evaluating_leaves_training_bit_identical(learner):
     config = TrainConfig(rounds=30, seed=1, learner=learner)
     plain, plain_success = _train(config, 30)
