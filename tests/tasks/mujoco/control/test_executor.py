@@ -83,3 +83,25 @@ def test_bad_input_is_one_config_error_before_anything_moves(env, locations, box
         executor.execute(locations, box)
     assert message in str(err.value) and "\n" not in str(err.value)
     assert env.physics.data.time == before
+
+
+def test_relocalization_at_the_face_undoes_the_slip_of_an_opposed_push(env):
+    task = env.task
+    box = np.array([0.0, 0.0, 0.0])
+    locations = (0, 1, 3)  # the 3-AT pushes +x from the rear face, a 3-DX pushes back from the front face
+    task.place(env.physics, box=tuple(box), robots=[task.pushing_pose(box, i, loc) for i, loc in enumerate(locations)],
+               obstacles=[], goal=(0.0, -3.0))
+    executor = DecisionStepExecutor(env, ExecutorConfig(push_duration=3.0))
+    executor.locations = list(locations)
+    report = executor.execute(list(locations), box)
+    assert report.moved == [False, False, False] and report.pushed == [True, True, True]
+    observation = report.timestep.observation
+    true = task.true_poses(env.physics)
+    own = [0, 1, 2], [0, 1, 2]
+    before = np.hypot(*(executor.views(observation)[own][:, :2] - true[:, :2]).T)
+    assert before[0] > 0.2  # the 3-AT's wheels spun against the opposed push
+    executor.relocalize(observation, task.box_pose(env.physics))
+    views = executor.views(observation)
+    after = np.hypot(*(views[own][:, :2] - true[:, :2]).T)
+    assert after[0] < 0.03 and np.all(after < 0.05)
+    assert views[1, 0, :2] == pytest.approx(views[0, 0, :2])  # the peers get the corrected pose too
