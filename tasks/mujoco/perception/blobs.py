@@ -11,7 +11,7 @@ floor and walls below 0.1 (``models.specs``); the nearest hues of two blob color
 show the blob pixels at saturation ≥ 0.85 and the box's own at ≤ 0.4.
 
 **Components.** ``scipy.ndimage.label`` (8-connectivity) labels each color's mask; the statistics of every
-component come from ``numpy.bincount`` over the label image. Components below ``min_area`` pixels are
+component come from ``numpy.bincount`` over its pixels. Components below ``min_area`` pixels are
 dropped (aliased slivers).
 """
 
@@ -115,6 +115,9 @@ def color_mask(hue: np.ndarray, sat: np.ndarray, value: np.ndarray, color: str,
 def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds()) -> list[ImageBlob]:
     """The blobs of every blob color in an RGB image.
 
+    Saturation and value are thresholded on the whole image in integer arithmetic; hue is computed for the
+    saturated pixels only, and each color's components are labelled in the bounding box of its pixels.
+
     Args:
         image: (h, w, 3) uint8 RGB, row 0 at the top.
         thresholds: Segmentation thresholds.
@@ -122,26 +125,33 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
     Returns:
         The blobs, by color (``BLOB_HUES`` order), then by label.
     """
-    hue, sat, value = rgb_to_hsv(image)
-    strong = (sat >= thresholds.min_saturation) & (value >= thresholds.min_value)
-    h, w = strong.shape
+    h, w = image.shape[:2]
+    mx = image.max(axis=2)
+    chroma = mx - image.min(axis=2)  # uint8: max >= min
+    strong = (chroma >= np.float32(thresholds.min_saturation) * mx) & (mx >= thresholds.min_value * 255.0)
+    vv, uu = np.nonzero(strong)
     blobs: list[ImageBlob] = []
-    if not strong.any():
+    if not len(vv):
         return blobs
-    vv, uu = np.mgrid[0:h, 0:w]
-    for color in BLOB_HUES:
-        mask = color_mask(hue, sat, value, color, thresholds)
-        labels, n = ndimage.label(mask, structure=_EIGHT)
-        if n == 0:
+    hue, _, _ = rgb_to_hsv(image[vv, uu][None])
+    hue = hue[0]
+    for color, ref in BLOB_HUES.items():
+        sel = np.abs((hue - ref + 180.0) % 360.0 - 180.0) <= thresholds.hue_tolerance
+        if np.count_nonzero(sel) < thresholds.min_area:
             continue
-        flat = labels.ravel()
-        area = np.bincount(flat, minlength=n + 1)
-        su = np.bincount(flat, uu.ravel(), minlength=n + 1)
-        sv = np.bincount(flat, vv.ravel(), minlength=n + 1)
+        cv, cu = vv[sel], uu[sel]
+        v0, u0 = int(cv.min()), int(cu.min())
+        mask = np.zeros((int(cv.max()) - v0 + 1, int(cu.max()) - u0 + 1), dtype=bool)
+        mask[cv - v0, cu - u0] = True
+        labels, n = ndimage.label(mask, structure=_EIGHT)
+        lab = labels[cv - v0, cu - u0]
+        area = np.bincount(lab, minlength=n + 1)
+        su = np.bincount(lab, cu, minlength=n + 1)
+        sv = np.bincount(lab, cv, minlength=n + 1)
         for k, sl in enumerate(ndimage.find_objects(labels), start=1):
             if sl is None or area[k] < thresholds.min_area:
                 continue
-            v0, v1, u0, u1 = sl[0].start, sl[0].stop, sl[1].start, sl[1].stop
+            b0, b1, a0, a1 = sl[0].start + v0, sl[0].stop + v0, sl[1].start + u0, sl[1].stop + u0
             blobs.append(ImageBlob(color, int(area[k]), (su[k] / area[k] + 0.5, sv[k] / area[k] + 0.5),
-                                   (u0, v0, u1, v1), bool(u0 == 0 or u1 == w), bool(v0 == 0 or v1 == h)))
+                                   (a0, b0, a1, b1), bool(a0 == 0 or a1 == w), bool(b0 == 0 or b1 == h)))
     return blobs

@@ -134,8 +134,10 @@ def _fit(points: np.ndarray, beams: np.ndarray, origin: np.ndarray, first: int =
     left out of the fit)."""
     centroid = points.mean(axis=0)
     d = points - centroid
-    _, _, vt = np.linalg.svd(d, full_matrices=False)
-    normal = vt[1]
+    # The principal direction of the 2 x 2 scatter matrix, in closed form.
+    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    theta = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    normal = np.array([-math.sin(theta), math.cos(theta)])
     if normal @ (origin - centroid) < 0.0:
         normal = -normal
     tangent = np.array([-normal[1], normal[0]])
