@@ -3,11 +3,13 @@ overlays and picture-in-picture on RGB frames, and the two frame sources of ``sq
 
 * :func:`planar_frames`: a 2-D top-down animation of a recorded round (:mod:`analysis.figures_round` reads
   it), the box moving smoothly between the poses of consecutive decisions.
-* :class:`MujocoPush`: the MuJoCo world rendered offscreen from its ``overhead`` or ``tracking``
-  camera (or both side by side), optionally with a robot's onboard camera inset. Until the decision-level
-  MuJoCo world drives the robots, the episode is a scripted push: the robots are placed at the pushing
-  locations of one joint action (from a run's tables or given) and drive straight ahead with constant wheel
-  speeds. A frame is captured after every ``frame_every`` control steps.
+* :class:`MujocoRound`: a decision-level round of ``MujocoDecisionWorld`` (the drive controllers approach,
+  synchronize and push), rendered offscreen from the arena's ``overhead`` or ``tracking`` camera (or both
+  side by side), optionally with a robot's onboard camera inset (:class:`CameraViews`). Frames are captured
+  inside the control steps through :func:`attach_control_step_hook`.
+* :class:`MujocoPush`: a scripted push without drive controllers, for quick previews: the robots are placed
+  at the pushing locations of one joint action (from a run's tables or given) and drive straight ahead with
+  constant wheel speeds.
 
 Frames are ``(H, W, 3) uint8`` arrays; H.264 (yuv420p) needs H and W even.
 """
@@ -24,7 +26,7 @@ import numpy as np
 from sqkf.atomic import atomic_open
 from sqkf.errors import ConfigError
 
-#: Views `mujoco_push_frames` renders; "both" puts overhead and tracking side by side.
+#: Views the MuJoCo videos render; "both" puts overhead and tracking side by side.
 CAMERAS = ("overhead", "tracking", "both")
 
 
@@ -203,6 +205,57 @@ def _planar_caption(rnd: Any, k: int) -> list[str]:
 
 # -------------------------------------------------------------------------------------- MuJoCo push
 
+def check_joint_action(spec: Any, actions: Sequence[int]) -> tuple[int, ...]:
+    """`actions` as a tuple of ints, checked against `spec` (one location per robot from Λ_i, none shared
+    outside Ω).
+
+    Raises:
+        ConfigError: The joint action does not fit `spec`.
+    """
+    chosen = tuple(int(a) for a in actions)
+    if len(chosen) != spec.n_robots or any(a not in spec.action_sets[i] for i, a in enumerate(chosen)):
+        raise ConfigError(f"actions must give one pushing location per robot ({spec.n_robots}) from "
+                          f"{list(spec.action_sets[0])}, got {list(chosen)}")
+    busy = [a for a in chosen if a not in spec.omega]
+    if len(busy) != len(set(busy)):
+        raise ConfigError(f"two robots at one pushing location in {list(chosen)}; Ω is empty")
+    return chosen
+
+
+class CameraViews:
+    """Offscreen frames of a MuJoCo physics: an arena camera (or two side by side), an optional onboard inset,
+    and a caption.
+
+    Args:
+        env: The dm_control environment; its current ``physics`` is read at every frame (a reset may
+            replace it).
+        width, height: Frame size [px] (even); with camera "both" each view is width/2 wide.
+        camera: "overhead", "tracking" or "both".
+        pip: A robot name whose onboard camera (``<robot>/onboard``) is inset at a quarter of the frame, or None.
+    """
+
+    def __init__(self, env: Any, width: int, height: int, camera: str, pip: str | None) -> None:
+        check_frame_size(width, height)
+        if camera not in CAMERAS:
+            raise ConfigError(f"unknown camera {camera!r}; accepted: {', '.join(CAMERAS)}")
+        self.env, self.width, self.height, self.camera, self.pip = env, width, height, camera, pip
+
+    def _view(self, camera: str, width: int) -> np.ndarray:
+        return self.env.physics.render(self.height, width, camera_id=camera)
+
+    def frame(self, caption: Sequence[str]) -> np.ndarray:
+        """Render the views now and draw `caption` in the top-left corner; (height, width, 3) uint8."""
+        if self.camera == "both":
+            half = self.width // 2
+            frame = np.concatenate([self._view("overhead", half), self._view("tracking", self.width - half)], 1)
+        else:
+            frame = self._view(self.camera, self.width)
+        if self.pip is not None:
+            ih, iw = self.height // 4 // 2 * 2, self.width // 4 // 2 * 2
+            frame = picture_in_picture(frame, self.env.physics.render(ih, iw, camera_id=f"{self.pip}/onboard"))
+        return overlay_text(np.ascontiguousarray(frame), caption)
+
+
 class PushEpisode(NamedTuple):
     """What :class:`MujocoPush` set up: the joint action, its state and the frame schedule.
 
@@ -280,7 +333,7 @@ class MujocoPush:
         steps = max(1, int(round(seconds / dt)))
         every = max(1, int(round(1.0 / (fps * dt))))
         self.episode = PushEpisode(state, chosen, names, steps, every, math.ceil(steps / every), dt)
-        self.width, self.height, self.camera, self.pip = width, height, camera, pip
+        self.views = CameraViews(self.env, width, height, camera, pip)
         self.faces = tuple(loc.face for loc in task.config.definition.pushing_locations)
         # Wheel speed for 0.4 m/s with each robot's own wheel radius, within its actuator range [rad/s].
         self._speeds = [np.full(2, min(0.4 / float(np.mean(rb.wheel_radii)), rb.max_wheel_speed))
@@ -289,35 +342,13 @@ class MujocoPush:
     @staticmethod
     def _choose(spec: Any, state: int, qtables: str | Path | None, actions: Sequence[int] | None) -> tuple[int, ...]:
         if actions is not None:
-            chosen = tuple(int(a) for a in actions)
-            if len(chosen) != spec.n_robots or any(a not in spec.action_sets[i] for i, a in enumerate(chosen)):
-                raise ConfigError(f"actions must give one pushing location per robot ({spec.n_robots}) from "
-                                  f"{list(spec.action_sets[0])}, got {list(chosen)}")
-            busy = [a for a in chosen if a not in spec.omega]
-            if len(busy) != len(set(busy)):
-                raise ConfigError(f"two robots at one pushing location in {list(chosen)}; Ω is empty")
-            return chosen
+            return check_joint_action(spec, actions)
         from sqkf import GreedyPolicy
 
         path = Path(qtables) / "qtables.npz" if Path(qtables).is_dir() else Path(qtables)
         if not path.is_file():
             raise ConfigError(f"no Q-table file at {str(path)!r}; pass a run directory or a qtables.npz file")
         return tuple(int(a) for a in GreedyPolicy.from_file(str(path), spec).act(state).actions)
-
-    def _view(self, camera: str, width: int) -> np.ndarray:
-        return self.env.physics.render(self.height, width, camera_id=camera)
-
-    def _frame(self, caption: list[str]) -> np.ndarray:
-        if self.camera == "both":
-            half = self.width // 2
-            frame = np.concatenate([self._view("overhead", half), self._view("tracking", self.width - half)], 1)
-        else:
-            frame = self._view(self.camera, self.width)
-        if self.pip is not None:
-            ih, iw = self.height // 4 // 2 * 2, self.width // 4 // 2 * 2
-            inset = self.env.physics.render(ih, iw, camera_id=f"{self.pip}/onboard")
-            frame = picture_in_picture(frame, inset)
-        return overlay_text(np.ascontiguousarray(frame), caption)
 
     def frames(self) -> Iterator[np.ndarray]:
         """Run the episode and yield a frame after every ``frame_every`` control steps (from step 0 on)."""
@@ -326,10 +357,118 @@ class MujocoPush:
         total = last = 0.0
         for k in range(ep.control_steps):
             if k % ep.frame_every == 0:
-                yield self._frame([f"t = {k * ep.control_dt:.1f} s   decision 1 (scripted push), state {ep.state}",
-                                   actions, f"reward: last step {last:+.3f}, total {total:+.3f}"])
+                yield self.views.frame([f"t = {k * ep.control_dt:.1f} s   decision 1 (scripted push), state {ep.state}",
+                                        actions, f"reward: last step {last:+.3f}, total {total:+.3f}"])
             ts = self.env.step(self._speeds)
             last = float(np.ravel(ts.reward)[0]) if ts.reward is not None else 0.0  # the team's reward
             total += last
             if ts.last():
+                return
+
+
+# ------------------------------------------------------------------------------- MuJoCo decision round
+
+def frame_schedule(fps: int, speedup: float, control_dt: float) -> int:
+    """Control steps between frames so that the video plays `speedup` times faster than simulation at `fps`.
+
+    Raises:
+        ConfigError: fps outside 1..60 or speedup not a finite number in [1, 1000].
+    """
+    if not (isinstance(fps, int) and 1 <= fps <= 60):
+        raise ConfigError(f"fps must be an integer in 1..60, got {fps!r}")
+    if not (isinstance(speedup, (int, float)) and math.isfinite(speedup) and 1 <= speedup <= 1000):
+        raise ConfigError(f"speedup must be a number in [1, 1000], got {speedup!r}")
+    return max(1, int(round(speedup / (fps * control_dt))))
+
+
+def attach_control_step_hook(world: Any, hook: Any) -> None:
+    """Call ``hook(timestep)`` after every control step of a ``MujocoDecisionWorld``'s decision steps.
+
+    Uses the world's public ``on_control_step`` attribute when it has one; otherwise wraps the world
+    instance's ``_on_control_step`` (the method its ``step`` calls after each control step), leaving the
+    class and other instances alone.
+
+    Raises:
+        ConfigError: The world offers neither.
+    """
+    if hasattr(world, "on_control_step"):
+        world.on_control_step = hook
+        return
+    inner = getattr(world, "_on_control_step", None)
+    if inner is None:
+        raise ConfigError(f"{type(world).__name__} has no control-step hook; accepted: a MujocoDecisionWorld")
+
+    def wrapped(timestep: Any, *args: Any, **kwargs: Any) -> None:
+        inner(timestep, *args, **kwargs)
+        hook(timestep)
+
+    world._on_control_step = wrapped
+
+
+class MujocoRound:
+    """A decision-level round of a ``MujocoDecisionWorld``, rendered offscreen while the drive controllers
+    approach, synchronize and push.
+
+    A frame is captured at the reset and after every `frame_every` control steps (counted over the whole
+    round; :func:`frame_schedule`), so a round of C control steps yields 1 + C // frame_every frames.
+
+    Args:
+        world: A ``tasks.mujoco.decision_world.MujocoDecisionWorld``.
+        player: Chooses the joint action: ``act(state) -> Decision`` (a ``GreedyPolicy``), or a fixed joint
+            action (a sequence of ints, world robot order) taken at every decision.
+        rng: The round's generator (layout, physics randomization, noise).
+        max_decisions: Stop after this many decision steps even if the round goes on (>= 1).
+        fps, speedup: Video frame rate and how much faster than simulated time it plays.
+        width, height, camera, pip: As :class:`CameraViews`.
+
+    Raises:
+        ConfigError: Bad sizes, camera, robot name, fps, speedup or decision cap (before any physics).
+    """
+
+    def __init__(self, world: Any, player: Any, rng: np.random.Generator, *, max_decisions: int = 5, fps: int = 10,
+                 speedup: float = 10.0, width: int = 640, height: int = 480, camera: str = "tracking",
+                 pip: str | None = None) -> None:
+        names = tuple(world.spec.robot_names)
+        if pip is not None and pip not in names:
+            raise ConfigError(f"unknown robot {pip!r} for the inset; accepted: {', '.join(names)}")
+        if not (isinstance(max_decisions, int) and max_decisions >= 1):
+            raise ConfigError(f"max_decisions must be an integer >= 1, got {max_decisions!r}")
+        self.views = CameraViews(world.env, width, height, camera, pip)
+        self.dt = float(world.env.task.config.control_timestep)
+        self.frame_every = frame_schedule(fps, speedup, self.dt)
+        self.world, self.player, self.rng, self.max_decisions, self.names = world, player, rng, max_decisions, names
+        self.faces = tuple(loc.face for loc in world.task.pushing_locations)
+        self.control_steps = 0
+        self.results: list[Any] = []
+        self._caption: list[str] = []
+
+    def _act(self, state: int) -> tuple[int, ...]:
+        if hasattr(self.player, "act"):
+            return tuple(int(a) for a in self.player.act(state).actions)
+        return tuple(int(a) for a in self.player)
+
+    def _on_control_step(self, _timestep: Any) -> None:
+        self.control_steps += 1
+        if self.control_steps % self.frame_every == 0:
+            t = self.control_steps * self.dt
+            self._pending.append(self.views.frame([f"t = {t:.1f} s  {self._caption[0]}", *self._caption[1:]]))
+
+    def frames(self) -> Iterator[np.ndarray]:
+        """Play the round; yield its frames (those of a decision step once that step has ended)."""
+        state = self.world.reset(self.rng)
+        attach_control_step_hook(self.world, self._on_control_step)
+        self._pending: list[np.ndarray] = []
+        yield self.views.frame([f"t = 0.0 s  start, state {state}"])
+        last_g = None
+        for k in range(self.max_decisions):
+            actions = self._act(state)
+            chosen = ", ".join(f"{n} {a} {self.faces[a]}" for n, a in zip(self.names, actions, strict=True))
+            reward = "g of the last step: " + ("n/a" if last_g is None else f"{last_g:+.3f}")
+            self._caption = [f"decision {k + 1}, state {state}", chosen, reward]
+            result = self.world.step(actions)
+            self.results.append(result)
+            yield from self._pending
+            self._pending = []
+            state, last_g = result.state, float(result.reward)
+            if result.terminated or result.truncated:
                 return

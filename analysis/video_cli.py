@@ -6,10 +6,11 @@ Sources:
 * ``sqkf video RUN_DIR`` (``--world planar``, the default): play one greedy round with the run's tables in
   the planar world (``--learn``: the run's learner plays on from its checkpoint and learns), record it to
   ``OUT.mcap`` beside the video, and animate it.
-* ``sqkf video RUN_DIR --world mujoco`` or ``sqkf video --world mujoco --actions 0,3,1``: the MuJoCo world
-  from its ``overhead`` or ``tracking`` camera (``--camera both``: side by side), optionally with a robot's
-  onboard camera inset (``--pip ROBOT``). Until the decision-level MuJoCo world drives the robots this is
-  a scripted push with the tables' first greedy joint action (see :class:`analysis.video.MujocoPush`).
+* ``sqkf video RUN_DIR --world mujoco`` or ``sqkf video --world mujoco --actions 0,3,1``: a decision-level
+  round of the MuJoCo world (``--decisions`` steps at most; the run's greedy tables, or one joint action at
+  every decision) from the arena's ``overhead`` or ``tracking`` camera (``--camera both``: side by side),
+  optionally with a robot's onboard camera inset (``--pip ROBOT``), playing ``--speedup`` times faster than
+  simulated time. ``--scripted``: a quick push without drive controllers (:class:`analysis.video.MujocoPush`).
 
 Every frame carries an overlay of the decision step, each robot's pushing location and the reward. Bad
 input raises :class:`~sqkf.errors.ConfigError`, which ``sqkf`` prints in one line before exiting with 2;
@@ -99,6 +100,45 @@ def _write_still(frame, path: Path) -> None:
         f.write(encode_png(frame))
 
 
+def _mujoco_round(source: Path | None, args: argparse.Namespace, width: int, height: int):
+    """The decision-level MuJoCo round of `source`'s tables (greedy) or of a fixed ``--actions``.
+
+    A MuJoCo run's world settings come from its config; a planar run's tables play in the MuJoCo world of
+    the same task definition (the sim-to-real transfer) with the default MuJoCo settings.
+    """
+    import numpy as np
+
+    from analysis.config import MujocoSettings
+    from analysis.factory import build_mujoco_world
+    from analysis.video import CAMERAS, MujocoRound, check_frame_size, check_joint_action, frame_schedule
+    from tasks.box_task import BoxPushingTask
+
+    check_frame_size(width, height)
+    frame_schedule(args.fps, args.speedup, 0.1)  # checks fps and speedup before any physics
+    if args.camera not in CAMERAS:
+        raise ConfigError(f"unknown camera {args.camera!r}; accepted: {', '.join(CAMERAS)}")
+    if source is not None:
+        from analysis.train import load_run_config
+
+        config = load_run_config(source, action="render")
+        if not (source / "qtables.npz").is_file():
+            raise ConfigError(f"{str(source)!r} holds no qtables.npz: is the run complete?")
+        task, settings = config.task, config.mujoco if config.world == "mujoco" else MujocoSettings()
+    else:
+        task, settings = BoxPushingTask(), MujocoSettings()
+        check_joint_action(task.spec, args.actions)
+    world = build_mujoco_world(task, settings)
+    if source is not None:
+        from sqkf import GreedyPolicy
+
+        player = GreedyPolicy.from_file(str(source / "qtables.npz"), world.spec)
+    else:
+        player = args.actions
+    return MujocoRound(world, player, np.random.default_rng(args.seed), max_decisions=args.decisions,
+                       fps=args.fps, speedup=args.speedup, width=width, height=height, camera=args.camera,
+                       pip=args.pip)
+
+
 def cmd_video(args: argparse.Namespace) -> int:
     """Render the source to MP4; print the file, its frame count, size and fps."""
     from analysis.video import MujocoPush, check_frame_size, planar_frame_count, planar_frames, write_mp4
@@ -119,12 +159,21 @@ def cmd_video(args: argparse.Namespace) -> int:
         if (source is None) == (args.actions is None):
             raise ConfigError("--world mujoco needs exactly one of RUN_DIR (its tables) and --actions")
         out = _checked_out(args, (source if source else Path("runs") / "videos") / "video_mujoco.mp4")
-        push = MujocoPush(seed=args.seed, seconds=args.seconds, fps=args.fps, width=width, height=height,
-                          camera=args.camera, pip=args.pip, qtables=source, actions=args.actions)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        frames = _KeepLast(push.frames())
-        n = write_mp4(frames, out, fps=args.fps, progress=bar, total=push.episode.frames)
-        detail = f"joint action {push.episode.actions} in state {push.episode.state}"
+        if args.scripted:
+            push = MujocoPush(seed=args.seed, seconds=args.seconds, fps=args.fps, width=width, height=height,
+                              camera=args.camera, pip=args.pip, qtables=source, actions=args.actions)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            frames = _KeepLast(push.frames())
+            n = write_mp4(frames, out, fps=args.fps, progress=bar, total=push.episode.frames)
+            detail = f"scripted push, joint action {push.episode.actions} in state {push.episode.state}"
+        else:
+            rnd = _mujoco_round(source, args, width, height)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            frames = _KeepLast(rnd.frames())
+            n = write_mp4(frames, out, fps=args.fps, progress=bar)
+            took = ", ".join(str(tuple(r.info["actions"])) for r in rnd.results)
+            detail = (f"{len(rnd.results)} decisions, {rnd.control_steps} control steps, a frame every "
+                      f"{rnd.frame_every}; joint actions {took}")
     else:
         if args.actions is not None or args.pip is not None:
             raise ConfigError("--actions and --pip apply to --world mujoco only")
@@ -178,9 +227,17 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--camera", choices=("overhead", "tracking", "both"), default="tracking",
                    help="mujoco: the arena camera, or both side by side (default: tracking)")
     p.add_argument("--pip", default=None, metavar="ROBOT", help="mujoco: inset this robot's onboard camera")
-    p.add_argument("--seconds", type=float, default=4.0, help="mujoco: simulated seconds (default: 4)")
+    p.add_argument("--decisions", type=int, default=5,
+                   help="mujoco: stop after this many decision steps (default: 5)")
+    p.add_argument("--speedup", type=float, default=10.0,
+                   help="mujoco: the video plays this many times faster than simulated time (default: 10)")
     p.add_argument("--actions", type=_parse_actions, default=None, metavar="A1,A2,A3",
-                   help="mujoco: the joint action (world robot order) instead of a run's tables")
+                   help="mujoco: a joint action (world robot order) taken at every decision instead of a run's "
+                   "greedy tables")
+    p.add_argument("--scripted", action="store_true",
+                   help="mujoco: a quick scripted push instead of the drive controllers: the robots are placed at "
+                   "the first joint action and drive straight for --seconds, one frame per control step at most")
+    p.add_argument("--seconds", type=float, default=4.0, help="mujoco --scripted: simulated seconds (default: 4)")
     p.add_argument("--still", default=None, metavar="PNG", help="also write the last frame as a PNG")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_video)

@@ -4,8 +4,6 @@ with the plotted data checked against the inputs and the PNG's size against the 
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +22,6 @@ from sqkf import make_learner, table_size
 from tasks.box_task import BoxPushingTask
 from tasks.planar import PlanarWorld
 
-ROOT = Path(__file__).resolve().parents[2]
 STEPS = 15  # decision-step cap of the recorded round
 
 
@@ -145,10 +142,14 @@ def test_legacy_plot_run_dir_still_means_plot_run():
     (["table-size", "--max-robots", "7"], "max_robots must be <= n_actions"),
     (["trajectory", "x.mcap", "--size", "10x10"], "out of range"),
 ])
-def test_plot_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, argv, message):
-    proc = subprocess.run([sys.executable, "-m", "analysis.plot_cli", *argv], cwd=tmp_path, capture_output=True,
-                          text=True, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], proc.stderr
+def test_plot_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = plot_cli.main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], err
     assert not list(tmp_path.iterdir())

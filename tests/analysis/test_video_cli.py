@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import av
@@ -19,8 +17,6 @@ from analysis.video import overlay_text, picture_in_picture, planar_frame_count
 from sqkf import make_learner
 from tasks.box_task import BoxPushingTask
 from tasks.planar import PlanarWorld
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def _decode(path: Path) -> list[np.ndarray]:
@@ -72,7 +68,7 @@ def test_planar_video_of_a_run_records_its_greedy_round_first(tmp_path, capsys):
 def test_mujoco_video_has_the_scheduled_frames_with_two_views_and_an_inset(tmp_path, capsys):
     out = tmp_path / "mj.mp4"
     # 0.4 s at dt = 0.1 s and 5 fps: a frame every 2 control steps, 2 frames.
-    assert video_cli.main(["--world", "mujoco", "--actions", "0,3,1", "--seconds", "0.4", "--fps", "5",
+    assert video_cli.main(["--world", "mujoco", "--scripted", "--actions", "0,3,1", "--seconds", "0.4", "--fps", "5",
                            "--size", "128x96", "--camera", "both", "--pip", "p3dx_1", "--out", str(out),
                            "--still", str(tmp_path / "last.png"), "--no-progress"]) == 0
     frames = _decode(out)
@@ -81,8 +77,25 @@ def test_mujoco_video_has_the_scheduled_frames_with_two_views_and_an_inset(tmp_p
     with Image.open(tmp_path / "last.png") as still:
         assert still.size == (128, 96)
     text = capsys.readouterr().out
-    assert re.search(r"2 frames, 128x96, 5 fps \(joint action \(0, 3, 1\)", text), text
+    assert re.search(r"2 frames, 128x96, 5 fps \(scripted push, joint action \(0, 3, 1\)", text), text
     assert len(frames) == 2 and frames[0].shape == (96, 128, 3)
+
+
+def test_mujoco_decision_round_captures_frames_inside_the_control_steps(tmp_path, capsys):
+    from tasks.mujoco.decision_world import MujocoDecisionWorld
+
+    world = MujocoDecisionWorld()
+    world.reset(np.random.default_rng(7))
+    start = world.env.task.episode_parameters["pushing_locations"]  # keeping them: a push, no approach
+    out = tmp_path / "round.mp4"
+    assert video_cli.main(["--world", "mujoco", "--actions", ",".join(map(str, start)), "--seed", "7",
+                           "--decisions", "1", "--fps", "10", "--speedup", "10", "--size", "96x64",
+                           "--out", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    match = re.search(r"(\d+) frames, 96x64, 10 fps \(1 decisions, (\d+) control steps, a frame every 10", text)
+    assert match, text
+    frames, steps = int(match[1]), int(match[2])
+    assert steps >= 30 and frames == 1 + steps // 10 == len(_decode(out))  # the reset's frame, then every 10
 
 
 def test_overlay_changes_only_its_corner_and_the_inset_lands_where_asked():
@@ -101,11 +114,16 @@ def test_overlay_changes_only_its_corner_and_the_inset_lands_where_asked():
     (["--world", "mujoco"], "needs exactly one of RUN_DIR"),
     (["--size", "161x120", "x.mcap"], "must be an even number"),
     (["--world", "mujoco", "--actions", "0,3,1", "--camera", "side"], "invalid choice"),
+    (["--world", "mujoco", "--actions", "0,3,1", "--speedup", "0.5"], "speedup must be a number in [1, 1000]"),
 ])
-def test_video_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, argv, message):
-    proc = subprocess.run([sys.executable, "-m", "analysis.video_cli", *argv], cwd=tmp_path, capture_output=True,
-                          text=True, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MUJOCO_GL": "egl"})
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], proc.stderr
+def test_video_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = video_cli.main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], err
     assert not list(tmp_path.iterdir())
