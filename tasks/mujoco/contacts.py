@@ -26,7 +26,8 @@ class StepContacts:
         robot_robot: (n,) robot i touched a peer while one of the two had not begun its push.
         push_robot_robot: (n,) robot i touched a peer while both pushed (the box turned them together).
         robot_box: (n,) robot i touched the box before its push began, after having been clear of it in
-            this step (a robot still resting against the face it pushed last is not counted).
+            this step (a robot still resting against the face it pushed last is not counted; the world also
+            drops robots that kept their place).
         robot_obstacle: (n,) robot i touched an obstacle.
     """
 

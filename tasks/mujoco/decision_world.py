@@ -168,6 +168,7 @@ class MujocoDecisionWorld(DecisionWorld):
             self._on_control_step(timestep, executor, contacts, track)
 
         report = executor.execute(list(key), self.source.box_pose(), self.source.obstacles(), on_step=on_step)
+        contacts.robot_box &= np.array(report.moved, dtype=bool)  # a robot that kept its place never approached
         box = self._true_box()
         x1, y1 = float(box[0]), float(box[1])
         yaw1 = track["yaw"] + math.remainder(float(box[2]) - track["yaw"], 2 * math.pi)
