@@ -1,0 +1,146 @@
+"""Perception's parts on synthetic inputs: HSV conversion, blob components, laser lines, face patterns,
+fusion, the search's commands and the settings' validation."""
+
+import colorsys
+import math
+
+import numpy as np
+import pytest
+
+from sqkf.errors import ConfigError
+from tasks.mujoco.perception.blobs import BLOB_HUES, BlobThresholds, detect_blobs, rgb_to_hsv
+from tasks.mujoco.perception.box_estimate import EstimateConfig, to_world
+from tasks.mujoco.perception.camera import CameraConfig
+from tasks.mujoco.perception.faces import FACE_PATTERNS, FaceConfig, SegmentBlob, identify_face
+from tasks.mujoco.perception.fusion import SearchConfig, fuse_estimates, search_command
+from tasks.mujoco.perception.laser_lines import LineConfig, extract_segments
+
+
+def test_hsv_matches_colorsys():
+    rng = np.random.default_rng(0)
+    image = rng.integers(0, 256, size=(7, 9, 3), dtype=np.uint8)
+    hue, sat, val = rgb_to_hsv(image)
+    for v in range(7):
+        for u in range(9):
+            h, s, x = colorsys.rgb_to_hsv(*(image[v, u] / 255.0))
+            assert sat[v, u] == pytest.approx(s, abs=1e-6) and val[v, u] == pytest.approx(x, abs=1e-6)
+            if s > 0:
+                assert (hue[v, u] - 360 * h + 180) % 360 - 180 == pytest.approx(0.0, abs=1e-3)
+
+
+def test_blob_hues_come_from_the_materials():
+    assert BLOB_HUES["red"] == pytest.approx(0.0, abs=1e-9)
+    assert BLOB_HUES["yellow"] == pytest.approx(53.3, abs=0.1)
+    assert BLOB_HUES["green"] == pytest.approx(124.0, abs=0.1)
+    assert BLOB_HUES["blue"] == pytest.approx(229.9, abs=0.1)
+
+
+def _disc(image, u, v, r, rgb):
+    vv, uu = np.mgrid[0:image.shape[0], 0:image.shape[1]]
+    image[(uu + 0.5 - u) ** 2 + (vv + 0.5 - v) ** 2 <= r * r] = rgb
+
+
+def test_blobs_components_and_cuts():
+    image = np.full((60, 80, 3), (150, 130, 104), dtype=np.uint8)  # cardboard: saturation 0.31
+    _disc(image, 20.0, 30.0, 8.0, (12, 51, 242))  # blue, whole
+    _disc(image, 50.0, 30.0, 5.0, (12, 51, 242))  # blue, whole
+    _disc(image, 78.0, 10.0, 6.0, (242, 12, 12))  # red, cut by the right border
+    blobs = detect_blobs(image)
+    assert [(b.color, b.cut_sides, b.cut_rows) for b in blobs] == [
+        ("blue", False, False), ("blue", False, False), ("red", True, False)]
+    big = blobs[0]
+    assert big.centroid == pytest.approx((20.0, 30.0), abs=0.05) and big.area == pytest.approx(math.pi * 64, rel=0.06)
+    assert big.height == 16 and big.width == 16
+
+
+def test_a_grey_or_brown_image_has_no_blobs():
+    image = np.zeros((40, 40, 3), dtype=np.uint8)
+    image[:20] = (102, 77, 56)  # the crate: saturation 0.45
+    image[20:] = (64, 64, 69)  # the bin
+    assert detect_blobs(image) == []
+
+
+def _l_shape():
+    """Returns of a box corner: 21 on a line x = 1 (y from -0.5 to 0), 11 on y = 0 (x from 1.0 to 1.5)."""
+    a = np.stack([np.ones(21), np.linspace(-0.5, 0.0, 21)], 1)
+    b = np.stack([np.linspace(1.02, 1.5, 11), np.zeros(11)], 1)
+    pts = np.concatenate([a, b])
+    order = np.argsort(np.arctan2(pts[:, 1], pts[:, 0]))
+    return pts[order], np.arange(len(pts)) + 40
+
+
+def test_laser_lines_split_at_the_corner():
+    pts, beams = _l_shape()
+    segs = extract_segments(pts, beams, np.zeros(2), n_beams=181, max_range=1.6)
+    assert len(segs) == 2
+    face = max(segs, key=lambda s: len(s.points))
+    assert np.abs(face.normal) == pytest.approx([1.0, 0.0], abs=1e-6)  # the line x = 1, seen from the origin
+    assert face.normal[0] < 0  # it points to the laser
+    assert face.rms < 1e-9
+    assert True in face.edges  # the corner ends it
+
+
+def _in_view(lo, hi):
+    return lambda s, z, r: 2 if lo + r <= s <= hi - r else int(lo <= s <= hi)
+
+
+def _observed(face, delta, drop=()):
+    return [SegmentBlob(b.color, delta + b.s, b.radius, False, k)
+            for k, b in enumerate(FACE_PATTERNS[face]) if k not in drop]
+
+
+@pytest.mark.parametrize("face", ["px", "nx", "py", "ny"])
+def test_each_pattern_identifies_its_face(face):
+    half = 0.6 if face in ("py", "ny") else 0.4
+    matches = identify_face(_observed(face, 0.1), (0.1 - half, 0.1 + half), (True, True), _in_view(-2, 2))
+    assert [(m.face, m.complete) for m in matches] == [(face, True)]
+    assert matches[0].delta == pytest.approx(0.1)
+
+
+def test_a_lone_big_blue_is_px_only_where_the_small_one_would_show():
+    lone = _observed("px", 0.0)
+    # The small blue of py would lie 0.45 m to the left: in view, so its absence rules py out.
+    assert [m.face for m in identify_face(lone, (-0.3, 0.3), (False, False), _in_view(-1, 1))] == ["px"]
+    # Out of view: px and py both fit; the view is ambiguous, not guessed.
+    faces = {m.face for m in identify_face(lone, (-0.3, 0.3), (False, False), _in_view(-0.3, 0.3))}
+    assert faces == {"px", "py"}
+
+
+def test_a_face_narrower_than_the_laser_returns_is_ruled_out():
+    lone = _observed("px", 0.0)
+    assert [m.face for m in identify_face(lone, (-0.55, 0.55), (True, True), _in_view(-0.3, 0.3))] == []
+
+
+def test_fusion_averages_on_the_circle():
+    fused = fuse_estimates([np.array([1.0, 0.0, math.pi - 0.1]), np.array([3.0, 2.0, -math.pi + 0.1])], [1, 1])
+    assert fused[:2] == pytest.approx([2.0, 1.0])
+    assert abs(abs(fused[2]) - math.pi) < 1e-9
+    assert fuse_estimates([], []) is None
+    assert to_world(np.array([1.0, 0.0, 0.0]), np.array([1.0, 1.0, math.pi / 2])) == pytest.approx(
+        [1.0, 2.0, math.pi / 2])
+
+
+def test_search_rotates_then_wanders_and_turns_away():
+    cfg = SearchConfig(rotate_time=5.0)
+    free, blocked = np.full(181, 1.5), np.full(181, 1.5)
+    blocked[80:100] = 0.3
+    blocked[:90] = 0.4  # more room on the left
+    left, right = search_command(1.0, free, 0.1, 0.3, cfg)
+    assert left < 0 < right
+    assert search_command(6.0, free, 0.1, 0.3, cfg) == pytest.approx([2.5, 2.5])
+    left, right = search_command(6.0, blocked, 0.1, 0.3, cfg)
+    assert left < 0 < right
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: CameraConfig(width=4), "width must be"),
+    (lambda: CameraConfig(shadows=1), "shadows must be"),
+    (lambda: BlobThresholds(hue_tolerance=30.0), "hue_tolerance must be"),
+    (lambda: LineConfig(split_distance=0.0), "split_distance must be"),
+    (lambda: FaceConfig(size_ratio=0.9), "size_ratio must be"),
+    (lambda: EstimateConfig(agreement_yaw=4.0), "agreement_yaw must be"),
+    (lambda: SearchConfig(max_time=0.0), "max_time must be"),
+])
+def test_bad_settings_raise_one_config_error(make, message):
+    with pytest.raises(ConfigError, match=message):
+        make()
