@@ -1,7 +1,8 @@
 """Learning curves of every learner with a 95% interval over seeds, read from a ``sqkf compare`` folder.
 
 A compare folder holds one run directory per (variant, seed) under ``runs/``, named
-``{world}__{variant}__{seed}``, each with its ``metrics.csv`` (see :mod:`analysis.compare`).
+``{world}__{variant}__{seed}``, each with its ``metrics.csv`` (see :mod:`analysis.compare`). The condition
+``none`` sits in the compare folder itself, any other condition in ``OUT/<condition>/``: pass that folder.
 """
 
 from __future__ import annotations

@@ -196,7 +196,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_run)
 
     q = sub.add_parser("curves", help="learning curves of every learner, 95%% interval over seeds")
-    q.add_argument("compare_dir", help="the --out folder of `sqkf compare`")
+    q.add_argument("compare_dir", help="the --out folder of `sqkf compare` (condition none), or OUT/<condition>")
     q.add_argument("--out", "-o", default=None, help="the PNG (default: COMPARE_DIR/learning_curves.png)")
     q.add_argument("--window", type=int, default=200, help="trailing mean over this many rounds (default: 200)")
     q.set_defaults(func=cmd_curves)
