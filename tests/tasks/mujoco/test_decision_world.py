@@ -119,3 +119,25 @@ def test_laser_arc_clusters_into_one_disc_over_the_obstacle():
     x, y, r = discs[0]
     assert math.hypot(x - centre[0], y - centre[1]) + 0.0 < r  # the disc holds the obstacle's centre
     assert r < 0.45
+
+
+def test_contacts_are_told_apart(world):
+    from tasks.mujoco.contacts import ContactClassifier, StepContacts
+
+    layout = LayoutStream(world.task, 0).next()
+    world.reset(np.random.default_rng(0), layout)
+    task, physics = world.env.task, world.env.physics
+    classify = ContactClassifier(world.env)
+    contacts = StepContacts(3)
+    classify.observe(physics, contacts, [False] * 3)  # the start: everyone clear of the box
+    assert not contacts.robot_box.any() and not contacts.robot_obstacle.any() and not contacts.box_collision
+    o = layout.obstacles[0]
+    bx, by, byaw = layout.box_pose
+    rear = (bx - 0.75 * math.cos(byaw), by - 0.75 * math.sin(byaw), byaw)  # bumper into the rear face
+    task.place(physics, robots=[(o.x - o.radius - 0.15, o.y, 0.0), rear, None])
+    classify.observe(physics, contacts, [False] * 3)
+    assert contacts.robot_obstacle.tolist() == [True, False, False]
+    assert contacts.robot_box.tolist() == [False, True, False]
+    pushing = StepContacts(3)
+    classify.observe(physics, pushing, [False] * 3)
+    assert not pushing.robot_box.any(), "a robot that was never clear of the box in the step is not counted"
