@@ -6,7 +6,9 @@ wheel commands, and no camera. The same physics trajectory is then replayed from
 bare ``mujoco.mj_step`` calls and the same controls. Both are timed ``--repeats`` times, interleaved: the
 fastest of each gives the step costs and their ratio (the minimum is what the code costs; slower runs are
 other work on the machine), and the median of the paired ratios (task run / the bare run right after it)
-shows how much a shared machine moves them. Everything runs on one core.
+shows how much a shared machine moves them. Everything runs on one core. The timings count the process's
+CPU time by default (``--clock cpu``), so that other work on a shared machine only shows through the cache
+misses it causes; ``--clock wall`` uses the wall clock.
 
 Where the time goes: ``--breakdown`` times the parts of a control step inside the running task (see
 ``breakdown``). On the 2-core development machine the ray casts (``mj_multiRay`` and the scene sync; 543
@@ -46,10 +48,16 @@ def settings(env) -> str:
             f"laser {cfg.sensing.laser_beams} beams, sonar {cfg.sensing.sonar_rays} rays per cone")
 
 
+#: The clocks a timing may use: the process's CPU time (default: time the machine's other work takes from this
+#: process is not counted, only the cache misses it causes) or the wall clock.
+CLOCKS = {"cpu": time.process_time, "wall": time.perf_counter}
+
+
 def run(control_steps: int = 200, repeats: int = 10, seed: int = 0, preset: str = "realistic",
-        ranging: bool = True, **overrides) -> dict:
+        ranging: bool = True, clock: str = "cpu", **overrides) -> dict:
     """Time the task and bare ``mj_step`` on the same trajectory; ``ranging=False`` disables laser and sonar;
-    ``overrides`` are ``MujocoTaskConfig`` fields."""
+    ``clock`` is a key of ``CLOCKS``; ``overrides`` are ``MujocoTaskConfig`` fields."""
+    now = CLOCKS[clock]
     env = make_env(preset, seed=seed, time_limit=1e9, **overrides)
     for robot in env.task.robots:
         robot.observables.laser.enabled = ranging
@@ -70,20 +78,20 @@ def run(control_steps: int = 200, repeats: int = 10, seed: int = 0, preset: str 
     for _ in range(repeats):
         mujoco.mj_setState(m, d, start, spec)
         mujoco.mj_forward(m, d)
-        t0 = time.perf_counter()
+        t0 = now()
         for k, a in enumerate(actions):
             env.step(a)
             controls[k] = d.ctrl
-        task_times.append(time.perf_counter() - t0)
+        task_times.append(now() - t0)
         final_task = d.qpos.copy()
         mujoco.mj_setState(m, d, start, spec)
         mujoco.mj_forward(m, d)
-        t0 = time.perf_counter()
+        t0 = now()
         for k in range(control_steps):
             d.ctrl[:] = controls[k]
             for _ in range(n_sub):
                 mujoco.mj_step(m, d)
-        bare_times.append(time.perf_counter() - t0)
+        bare_times.append(now() - t0)
     n_steps = control_steps * n_sub
     task_step = min(task_times) / n_steps
     bare_step = min(bare_times) / n_steps
@@ -101,21 +109,23 @@ def run(control_steps: int = 200, repeats: int = 10, seed: int = 0, preset: str 
     }
 
 
-def _timed(calls: dict, key: str, fn):
+def _timed(calls: dict, key: str, fn, now=time.perf_counter):
     def timed(*args, **kwargs):
-        t0 = time.perf_counter()
+        t0 = now()
         out = fn(*args, **kwargs)
-        calls[key] += time.perf_counter() - t0
+        calls[key] += now() - t0
         return out
 
     return timed
 
 
 def breakdown(control_steps: int = 200, repeats: int = 5, seed: int = 0, preset: str = "realistic",
-              **overrides) -> dict[str, float]:
+              clock: str = "cpu", **overrides) -> dict[str, float]:
     """Microseconds per control step in each part of the task's control step, timed inside the running task
     (fastest of ``repeats`` runs per part; each timer adds well under a microsecond), and the bare physics of
-    the same trajectory. ``overrides`` are ``MujocoTaskConfig`` fields."""
+    the same trajectory. ``clock`` is a key of ``CLOCKS`` (a CPU-time reading costs about a microsecond more
+    than a wall-clock one); ``overrides`` are ``MujocoTaskConfig`` fields."""
+    now = CLOCKS[clock]
     env = make_env(preset, seed=seed, time_limit=1e9, **overrides)
     env.reset()
     m, d = env.physics.model.ptr, env.physics.data.ptr
@@ -124,14 +134,14 @@ def breakdown(control_steps: int = 200, repeats: int = 5, seed: int = 0, preset:
     actions = [[commands.uniform(s.minimum, s.maximum, size=s.shape) for s in specs] for _ in range(control_steps)]
     sensors = env.task.sensors
     spent = dict.fromkeys(["physics in the task", "scans", "ray casts", "sensing", "observation"], 0.0)
-    env._step_physics = _timed(spent, "physics in the task", env._step_physics)
-    sensors.scan = _timed(spent, "scans", sensors.scan)
+    env._step_physics = _timed(spent, "physics in the task", env._step_physics, now)
+    sensors.scan = _timed(spent, "scans", sensors.scan, now)
     for team in (sensors._laser_team, sensors._sonar_team):
         if team is not None:
-            team.cast_raw = _timed(spent, "ray casts", team.cast_raw)
-    sensors.sense = _timed(spent, "sensing", sensors.sense)
+            team.cast_raw = _timed(spent, "ray casts", team.cast_raw, now)
+    sensors.sense = _timed(spent, "sensing", sensors.sense, now)
     updater = env._observation_updater
-    updater.get_observation = _timed(spent, "observation", updater.get_observation)
+    updater.get_observation = _timed(spent, "observation", updater.get_observation, now)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     start = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, start, spec)
@@ -142,19 +152,19 @@ def breakdown(control_steps: int = 200, repeats: int = 5, seed: int = 0, preset:
         mujoco.mj_forward(m, d)
         for key in spent:
             spent[key] = 0.0
-        t0 = time.perf_counter()
+        t0 = now()
         for k, a in enumerate(actions):
             env.step(a)
             controls[k] = d.ctrl
-        total = time.perf_counter() - t0
+        total = now() - t0
         mujoco.mj_setState(m, d, start, spec)
         mujoco.mj_forward(m, d)
-        t0 = time.perf_counter()
+        t0 = now()
         for k in range(control_steps):
             d.ctrl[:] = controls[k]
             for _ in range(env.task.config.substeps):
                 mujoco.mj_step(m, d)
-        bare = time.perf_counter() - t0
+        bare = now() - t0
         run_parts = {**spent, "whole control step": total, "bare physics": bare}
         for key, value in run_parts.items():
             best[key] = min(best.get(key, np.inf), value / control_steps * 1e6)
@@ -169,6 +179,8 @@ def main(argv=None) -> None:
     parser.add_argument("--preset", default="realistic")
     parser.add_argument("--laser-beams", type=int, default=181, help="beams per 180 deg laser scan")
     parser.add_argument("--sensing-period", type=float, default=0.2, help="seconds between laser scans")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu",
+                        help="cpu: the process's CPU time (robust on a shared machine); wall: the wall clock")
     parser.add_argument("--breakdown", action="store_true",
                         help="also time the parts of a control step inside the running task")
     args = parser.parse_args(argv)
@@ -176,10 +188,10 @@ def main(argv=None) -> None:
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be an integer >= 1, got {getattr(args, name)}")
     overrides = {"sensing": SensingConfig(laser_beams=args.laser_beams), "sensing_period": args.sensing_period}
-    r = run(args.control_steps, args.repeats, args.seed, args.preset, **overrides)
-    q = run(args.control_steps, args.repeats, args.seed, args.preset, ranging=False, **overrides)
+    r = run(args.control_steps, args.repeats, args.seed, args.preset, clock=args.clock, **overrides)
+    q = run(args.control_steps, args.repeats, args.seed, args.preset, ranging=False, clock=args.clock, **overrides)
     print(f"MuJoCo task benchmark ({r['physics_steps']} physics steps per run, best of {args.repeats} "
-          f"interleaved runs, one core)")
+          f"interleaved runs, one core, {args.clock} time)")
     print(f"  settings: {r['settings']}")
     print(f"  {'':36s}{'us/step':>10s}{'vs bare':>9s}{'real-time factor':>19s}")
     print(f"  {'bare mj_step':36s}{r['bare_us_per_step']:10.1f}{1.0:8.2f}x{r['bare_rtf']:18.0f}x")
@@ -192,7 +204,7 @@ def main(argv=None) -> None:
     print(f"  task / bare = {r['ratio']:.2f}x (goal <= 1.25x); task real-time factor {r['task_rtf']:.0f}x "
           f"(goal >= 50x); replay follows the task's trajectory: {r['same_trajectory']}")
     if args.breakdown:
-        b = breakdown(args.control_steps, min(args.repeats, 5), args.seed, args.preset, **overrides)
+        b = breakdown(args.control_steps, min(args.repeats, 5), args.seed, args.preset, clock=args.clock, **overrides)
         rest = (b["whole control step"] - b["physics in the task"] - b["scans"] - b["sensing"]
                 - b["observation"])
         print(f"  per control step ({r['settings'].split('(')[1].split(')')[0]}), fastest of "
