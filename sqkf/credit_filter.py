@@ -110,8 +110,8 @@ class CreditKalmanRewardEstimator:
         estimate_sigma_v2: Re-estimate Σ₂ online from the innovations (default True); False holds Σ₂₀.
         estimate_drift: Re-estimate μ_b and σ_w² online as the paper's Section III.C does (default False: held
             at `mu_b`, `sigma_w2`). Off by default because, measured here, the estimate feeds on itself: the
-            filter's own corrections move b, and their spread is read back as σ_w² (0.87 after 500 planar
-            rounds, where b is constant).
+            filter's own corrections move b, and their spread is read back as σ_w² (0.82 after 500 planar
+            rounds of `CreditSQKFLearner`, seed 0, where the world's b is 0; Σ₂ fell to its floor meanwhile).
 
     Raises:
         ConfigError: an argument out of range.
