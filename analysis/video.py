@@ -83,9 +83,12 @@ def check_frame_size(width: int, height: int) -> None:
 # ------------------------------------------------------------------------------------------------ overlays
 
 def _font(size: int) -> Any:
+    """DejaVu Sans from matplotlib's own fonts (always installed with it), else PIL's default font."""
+    import matplotlib
     from PIL import ImageFont
 
-    return ImageFont.load_default(size=size)
+    path = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf"
+    return ImageFont.truetype(str(path), size) if path.is_file() else ImageFont.load_default(size=size)
 
 
 def overlay_text(frame: np.ndarray, lines: Sequence[str], *, corner: str = "top-left",
