@@ -9,10 +9,12 @@ Interface (``tasks.mujoco.state_sources.WorldStateSource``): ``reset()`` after e
   decision, and between decisions every ``refresh`` of simulated time): each robot renders its onboard
   camera, detects the blobs and estimates the box with its own laser scan (``perceiver.RobotPerceiver``),
   puts the estimate into the world frame
-  from its dead-reckoned pose and shares it; the team's estimate is their fusion (``fusion``). When nobody
-  sees the box, the last team estimate stands; when the box was never seen this round, the robots search
-  (``search``, bounded by ``SearchConfig.max_time``) and, failing that, ``BoxNotFoundError`` is raised: the
-  round fails.
+  from its dead-reckoned pose and shares it. A robot that does not see the box (too close to it while
+  docked or pushing) measures the faces of the last team estimate that its laser finds (``tracking``).
+  The team's estimate is the least-squares fit of both, with the last estimate as a weak prior. When
+  nobody sees or tracks the box, the last team estimate stands; when the box was never seen this round,
+  the robots search (``search``, bounded by ``SearchConfig.max_time``) and, failing that,
+  ``BoxNotFoundError`` is raised: the round fails.
 - **Obstacles.** As the ``sensed`` source (a 5 cm grid of the laser hits that are not the box, a peer or a
   wall, clustered into discs), with the perceived box in place of the true one.
 
@@ -26,8 +28,9 @@ import numpy as np
 
 from tasks.mujoco.perception.box_estimate import BoxObservation, to_world
 from tasks.mujoco.perception.camera import CameraConfig
-from tasks.mujoco.perception.fusion import SearchConfig, fuse_estimates, search_command
 from tasks.mujoco.perception.perceiver import RobotPerceiver
+from tasks.mujoco.perception.search import SearchConfig, search_command
+from tasks.mujoco.perception.tracking import TrackingConfig, fit_box, track_faces
 from tasks.mujoco.state_sources import SensedState
 from tasks.mujoco.validation import check_number
 
@@ -47,15 +50,19 @@ class PerceivedState(SensedState):
         search: The search's settings (default ``SearchConfig()``).
         refresh: Between decisions, the robots look again after this much simulated time, so that the laser
             hits on a box being pushed are told from obstacles [s].
+        tracking: Laser tracking of the known box (default ``TrackingConfig()``).
     """
 
     name = "perceived"
 
     def __init__(self, env, camera: CameraConfig | None = None, search: SearchConfig | None = None,
-                 refresh: float = 1.0) -> None:
+                 refresh: float = 1.0, tracking: TrackingConfig | None = None) -> None:
         check_number("refresh", refresh, 0.0, low_open=True, unit=" [s]")
         super().__init__(env)
         self.refresh = float(refresh)
+        self.tracking = tracking or TrackingConfig()
+        #: Laser measurements of known faces in the last perception (``tracking.track_faces``).
+        self.tracked = 0
         task, physics = env.task, env.physics
         self.perceivers = [RobotPerceiver(rb, physics, camera) for rb in task.robots]
         self.search_config = search or SearchConfig()
@@ -89,23 +96,27 @@ class PerceivedState(SensedState):
             self._in_observe = False
 
     def perceive(self) -> bool:
-        """Every robot looks now; returns whether any saw the box (the team estimate is then updated)."""
+        """Every robot looks now; returns whether any saw the box or tracked it with its laser (the team
+        estimate is then updated, ``tracking.fit_box``)."""
         data = self.env.physics.data.ptr
         self._perceived_at = float(data.time)
         obs = self._observation
-        poses, weights = [], []
+        views, lines = [], []
         for i, perceiver in enumerate(self.perceivers):
+            pose = np.asarray(obs[i]["pose_estimate"], dtype=float)
             view = perceiver.observe(data, np.asarray(obs[i]["laser"], dtype=float))
             self.views[i] = view
             self.shared[i] = None
             if view.seen:
-                self.shared[i] = to_world(view.pose, np.asarray(obs[i]["pose_estimate"], dtype=float))
-                poses.append(self.shared[i])
-                weights.append(view.weight)
-        fused = fuse_estimates(poses, weights)
-        if fused is not None:
-            self._estimate = fused
-        return fused is not None
+                self.shared[i] = to_world(view.pose, pose)
+                views.append((self.shared[i], float(view.weight)))
+            elif self._estimate is not None:
+                lines += track_faces(list(view.segments), self._estimate, pose, self.tracking)
+        self.tracked = len(lines)
+        if not views and not lines:
+            return False
+        self._estimate = fit_box(self._estimate, views, lines, self.tracking)
+        return True
 
     def search(self) -> bool:
         """Rotate, then wander, until some robot sees the box or ``max_time`` runs out; returns whether it

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from tasks.mujoco.perception.fusion import SearchConfig
+from tasks.mujoco.perception.search import SearchConfig
 from tasks.mujoco.perception.state_source import BoxNotFoundError, PerceivedState
 
 from ..helpers import PARKED, scripted_env

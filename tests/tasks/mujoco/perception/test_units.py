@@ -1,5 +1,5 @@
 """Perception's parts on synthetic inputs: HSV conversion, blob components, laser lines, face patterns,
-fusion, the search's commands and the settings' validation."""
+tracking and the team's fit, the search's commands and the settings' validation."""
 
 import colorsys
 import math
@@ -12,8 +12,9 @@ from tasks.mujoco.perception.blobs import BLOB_HUES, BlobThresholds, detect_blob
 from tasks.mujoco.perception.box_estimate import EstimateConfig, to_world
 from tasks.mujoco.perception.camera import CameraConfig
 from tasks.mujoco.perception.faces import FACE_PATTERNS, FaceConfig, SegmentBlob, identify_face
-from tasks.mujoco.perception.fusion import SearchConfig, fuse_estimates, search_command
 from tasks.mujoco.perception.laser_lines import LineConfig, extract_segments
+from tasks.mujoco.perception.search import SearchConfig, search_command
+from tasks.mujoco.perception.tracking import LineMeasurement, fit_box, track_faces
 
 
 def test_hsv_matches_colorsys():
@@ -111,11 +112,33 @@ def test_a_face_narrower_than_the_laser_returns_is_ruled_out():
     assert [m.face for m in identify_face(lone, (-0.55, 0.55), (True, True), _in_view(-0.3, 0.3))] == []
 
 
-def test_fusion_averages_on_the_circle():
-    fused = fuse_estimates([np.array([1.0, 0.0, math.pi - 0.1]), np.array([3.0, 2.0, -math.pi + 0.1])], [1, 1])
+def test_fit_averages_views_on_the_circle():
+    views = [(np.array([1.0, 0.0, math.pi - 0.1]), 5.0), (np.array([3.0, 2.0, -math.pi + 0.1]), 5.0)]
+    fused = fit_box(None, views, [])
     assert fused[:2] == pytest.approx([2.0, 1.0])
     assert abs(abs(fused[2]) - math.pi) < 1e-9
-    assert fuse_estimates([], []) is None
+    assert fit_box(None, [], []) is None
+
+
+def test_fit_takes_a_tracked_face_line_and_keeps_the_rest_of_the_prior():
+    prior = np.array([1.0, 1.0, 0.2])
+    line = LineMeasurement(np.array([1.0, 0.0]), 1.3, 0.25, 100.0)  # x = 1.3, yaw 0.25
+    fused = fit_box(prior, [], [line])
+    assert fused[0] == pytest.approx(1.3, abs=0.01) and fused[1] == pytest.approx(1.0)
+    assert fused[2] == pytest.approx(0.25, abs=0.001)
+
+
+def test_tracking_measures_the_face_a_docked_robot_pushes():
+    # The box at the origin, yaw 0; a robot 0.3 m from its px face looking at it; its laser sees x = 0.6.
+    robot = np.array([0.9, 0.0, math.pi])
+    ys = np.linspace(-0.35, 0.35, 30)
+    pts = np.stack([np.full(30, 0.3), ys], 1)  # the face in the robot frame: 0.3 m ahead
+    seg = extract_segments(pts, np.arange(30) + 75, np.zeros(2), n_beams=181, max_range=1.5)[0]
+    lines = track_faces([seg], np.array([0.05, 0.1, 0.05]), robot)  # the prior is off by 5 cm and 3 deg
+    assert len(lines) == 1
+    fused = fit_box(np.array([0.05, 0.1, 0.05]), [], lines)
+    assert fused[0] == pytest.approx(0.0, abs=0.01) and fused[1] == pytest.approx(0.1, abs=0.01)
+    assert fused[2] == pytest.approx(0.0, abs=0.01)
     assert to_world(np.array([1.0, 0.0, 0.0]), np.array([1.0, 1.0, math.pi / 2])) == pytest.approx(
         [1.0, 2.0, math.pi / 2])
 

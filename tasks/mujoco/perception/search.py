@@ -1,40 +1,19 @@
-"""The team's box estimate from the robots' shared ones, and the search when nobody sees the box.
+"""The search when nobody sees the box (the team's estimate itself is fitted in ``tracking``).
 
-**Fusion.** Each robot that sees the box shares its estimate in the world frame (its own box estimate put
-there from its dead-reckoned pose). The team's estimate is the average of the shared ones weighted by their
-laser support (returns on the identified faces); the yaw is averaged on the circle. A robot that does not
-see the box uses the team's estimate, as in the paper.
-
-**Search.** When nobody sees the box, the robots search: each first turns in place (left) for
+When nobody sees the box, the robots search: each first turns in place (left) for
 ``rotate_time``, then wanders: drives ahead, and turns away while its laser sees something nearer than
 ``clearance`` ahead. The search is bounded by ``max_time``; running out counts as a failed round.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from tasks.mujoco.perception.box_estimate import wrap
 from tasks.mujoco.validation import check_number
 
-__all__ = ["SearchConfig", "fuse_estimates", "search_command"]
-
-
-def fuse_estimates(poses: Sequence[np.ndarray], weights: Sequence[float]) -> np.ndarray | None:
-    """The weighted average (3,) of box poses (x [m], y [m], yaw [rad]) in the world frame, the yaw on the
-    circle; None for no pose."""
-    if not len(poses):
-        return None
-    p = np.asarray(poses, dtype=float).reshape(-1, 3)
-    w = np.maximum(np.asarray(weights, dtype=float), 1e-9)
-    xy = (w[:, None] * p[:, :2]).sum(0) / w.sum()
-    # The box's yaw is defined modulo 2π; the faces identify it fully, so a plain circular mean.
-    yaw = math.atan2(float(np.sum(w * np.sin(p[:, 2]))), float(np.sum(w * np.cos(p[:, 2]))))
-    return np.array([xy[0], xy[1], wrap(yaw)])
+__all__ = ["SearchConfig", "search_command"]
 
 
 @dataclass(frozen=True)
