@@ -1,146 +1,493 @@
-"""`sqkf demo` (the README's main job): train briefly, run the physics world, write figures, a video and a
-recording into one run directory.
+"""`sqkf demo` (the README's main job): train briefly in the planar world, then let the robots carry out the
+trained tables in the MuJoCo world, with a recording, a video and the paper's figures in one run directory.
 
-1. Train SQKF in the planar world for a short budget (``train/``: metrics, Q-tables, learning curve, the
-   filter's estimate against the difference reward).
-2. Play the trained tables greedily in the planar world and draw one round (``planar_rollout.png``).
-3. Build the MuJoCo world (``realistic`` sensor noise), encode its start state with the shared state encoding,
-   choose the joint pushing action from the planar-trained tables, put the robots at those locations and let
-   them push with constant wheel speeds. The decision level with drive controllers that approach the
-   locations and re-decide is not part of this world yet; here the robots only carry out the first
-   decision. Writes ``mujoco.mp4`` (a camera following the box), ``mujoco.mcap`` (true and dead-reckoned poses, slip,
-   the decision; viewable in Foxglove) and ``mujoco_odometry.png``.
+1. **Planar training** (``train/``): SQKF for ``rounds`` rounds with the default config (``config.json``,
+   ``metrics.csv``, ``qtables.npz``, ``checkpoint.npz``, ``learning_curve.png``, ``filter_trace.png``), and a
+   greedy evaluation on 100 new planar layouts.
+2. **A MuJoCo round** (the sim-to-real transfer, as the paper's real robots): the first layout of the
+   evaluation stream of the paper's experiment (``analysis.evaluate.experiment_task``: one obstacle on the
+   box's path), the ``realistic`` noise preset and the ``sensed`` state source (laser scans and dead
+   reckoning; the obstacle is unknown until a laser sees it). The paper's threshold-keep policy plays the
+   planar tables; each decision the drive controllers of ``MujocoDecisionWorld`` carry out (approach,
+   synchronization, push; no hand placement), for at most ``decisions`` decisions or until the round ends.
+3. **Outputs** of that round: ``mujoco.mcap`` (written as it goes and flushed after every decision; topics
+   in :data:`TOPICS`), ``mujoco.mp4`` (the arena camera with an overlay of the time, the decision, each
+   robot's location and phase, and the last reward), ``mujoco_trajectory.png`` (paper Fig. 3),
+   ``mujoco_switching.png`` (paper Fig. 4), ``mujoco_odometry.png`` (true against dead-reckoned paths) and
+   ``summary.json``; a printed table of where each file went and the round's outcome.
+
+Bad options raise :class:`~sqkf.errors.ConfigError` before anything is written.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import sys
 import time
+from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from sqkf.atomic import atomic_write_text
-from sqkf.errors import ConfigError
+from sqkf.errors import ConfigError, SQKFError
+
+#: Topics of ``mujoco.mcap``: (topic, schema, content, rate).
+TOPICS = (
+    ("/tf", "foxglove.FrameTransform", "box and each robot's true pose in world", "every control step (0.1 s)"),
+    ("/estimate/<robot>", "foxglove.PoseInFrame", "each robot's dead-reckoned pose estimate", "every control step"),
+    ("/scene", "foxglove.SceneUpdate", "arena, goal, obstacles, box, pushing locations, robot footprints",
+     "start and after each decision"),
+    ("/phase", "JSON", "each robot's phase: approach, waiting (synchronization), push, idle", "on every change"),
+    ("/slip", "JSON", "each robot's wheel slip ratios", "every control step"),
+    ("/decision", "JSON", "order, each robot's Δ_i and choice, kept or chosen anew (threshold-keep)",
+     "each decision"),
+    ("/reward", "JSON", "g and its terms, success, duration, approach times, contacts, localization error",
+     "each decision"),
+    ("/state", "JSON", "the discrete world state s (state source: sensed)", "start and after each decision"),
+)
+
+#: What ``main`` writes into the run directory, in the order the summary lists it.
+OUTPUTS = (
+    ("train/", "planar SQKF run: config.json, metrics.csv, qtables.npz, checkpoint.npz"),
+    ("train/learning_curve.png", "learning curves: steps per round, success rate, filter error"),
+    ("train/filter_trace.png", "the filter's local-reward estimate against the difference reward"),
+    ("mujoco.mcap", "recording of the MuJoCo round (Foxglove schemas; `sqkf recording info`)"),
+    ("mujoco.mp4", "video of the MuJoCo round: approach, synchronization and push of every decision"),
+    ("mujoco_trajectory.png", "the box's path with each decision (paper Fig. 3)"),
+    ("mujoco_switching.png", "each robot's pushing location per decision (paper Fig. 4)"),
+    ("mujoco_odometry.png", "true against dead-reckoned robot paths"),
+    ("summary.json", "the numbers printed here"),
+)
+
+CAMERAS = ("overhead", "tracking", "both")
 
 
-def _planar(out: Path, rounds: int) -> tuple[Path, dict]:
-    from analysis import figures
+@dataclass(frozen=True)
+class DemoOptions:
+    """Settings of ``sqkf demo`` (defaults: the README's run, a few minutes on 2 cores).
+
+    Attributes:
+        rounds: Planar training rounds (>= 1).
+        decisions: Decisions of the MuJoCo round at most (1..20); it ends earlier at the goal or on a stall.
+        seconds: Push duration of each decision step in the MuJoCo world [s], in [0.5, 120].
+        seed: Seed of the training run and of the MuJoCo round (>= 0).
+        width, height: Video frame size [px], even, 32..3840.
+        fps: Video frames per second (1..60).
+        speedup: The video plays this many times faster than simulated time (1..1000).
+        camera: Arena camera of the video: overhead, tracking or both (side by side).
+        threshold: Threshold-keep policy: choose anew when the last reward fell below this.
+    """
+
+    rounds: int = 1000
+    decisions: int = 5
+    seconds: float = 4.0
+    seed: int = 0
+    width: int = 640
+    height: int = 480
+    fps: int = 10
+    speedup: float = 10.0
+    camera: str = "tracking"
+    threshold: float = 0.0
+
+    def __post_init__(self) -> None:
+        def integer(v: Any) -> bool:
+            return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+        def number(v: Any) -> bool:
+            return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
+
+        if not integer(self.rounds) or self.rounds < 1:
+            raise ConfigError(f"--rounds must be an integer >= 1, got {self.rounds!r}")
+        if not integer(self.decisions) or not 1 <= self.decisions <= 20:
+            raise ConfigError(f"--decisions must be an integer in 1..20, got {self.decisions!r}")
+        if not number(self.seconds) or not 0.5 <= self.seconds <= 120:
+            raise ConfigError(f"--seconds must lie in [0.5, 120], got {self.seconds!r}")
+        if not integer(self.seed) or self.seed < 0:
+            raise ConfigError(f"--seed must be an integer >= 0, got {self.seed!r}")
+        for name, v in (("width", self.width), ("height", self.height)):
+            if not integer(v) or v % 2 or not 32 <= v <= 3840:
+                raise ConfigError(f"video {name} must be an even number of pixels in 32..3840, got {v!r}")
+        if not integer(self.fps) or not 1 <= self.fps <= 60:
+            raise ConfigError(f"--fps must be an integer in 1..60, got {self.fps!r}")
+        if not number(self.speedup) or not 1 <= self.speedup <= 1000:
+            raise ConfigError(f"--speedup must be a number in [1, 1000], got {self.speedup!r}")
+        if self.camera not in CAMERAS:
+            raise ConfigError(f"unknown camera {self.camera!r}; accepted: {', '.join(CAMERAS)}")
+        if not number(self.threshold):
+            raise ConfigError(f"--threshold must be a finite number, got {self.threshold!r}")
+
+
+# ------------------------------------------------------------------------------------------------ planar
+
+def _train(out: Path, options: DemoOptions) -> tuple[Any, Path, dict[str, Any]]:
+    """Train SQKF in the planar world into ``out/train``; returns (config, qtables.npz, numbers)."""
     from analysis.config import TrainConfig
-    from analysis.evaluate import evaluate, play_round
-    from analysis.factory import build_world
+    from analysis.evaluate import evaluate
     from analysis.train import train
-    from sqkf import GreedyPolicy
 
-    config = TrainConfig(rounds=rounds, seed=0, checkpoint_every=max(1, rounds // 4))
+    config = TrainConfig(rounds=options.rounds, seed=options.seed, checkpoint_every=max(1, options.rounds // 4))
     result = train(config, out / "train")
-    world = build_world(config)
-    policy = GreedyPolicy.from_file(str(out / "train" / "qtables.npz"), world.spec)
-    rng = np.random.default_rng(2026)
-    rollouts = [play_round(world, policy, rng) for _ in range(20)]
-    best = next((r for r in rollouts if r.success), rollouts[0])
-    figures.planar_rollout(best, world.task, out / "planar_rollout.png", title="planar world, greedy SQKF")
-    scores = evaluate(out / "train" / "qtables.npz", rounds=100, config=config)
-    return out / "train" / "qtables.npz", {"train_wall_s": result.wall_time, "evaluation": scores,
-                                           "last_rounds_success": float(result.metrics["success"][-200:].mean())}
+    qtables = out / "train" / "qtables.npz"
+    scores = evaluate(qtables, rounds=100, config=config, threshold=options.threshold)
+    return config, qtables, {"rounds": options.rounds, "train_wall_s": float(result.wall_time),
+                             "last_rounds_success": float(np.mean(result.metrics["success"][-200:])),
+                             "evaluation_100_layouts": scores}
 
 
-def _mujoco(out: Path, qtables: Path, seconds: float, fps: int = 10) -> dict:
-    from analysis import figures
-    from analysis.recording import Recorder
-    from analysis.video import write_mp4
-    from sqkf import GreedyPolicy
-    from tasks import state_encoding
-    from tasks.mujoco import make_env
+# ------------------------------------------------------------------------------------------------ MuJoCo
 
-    env = make_env(preset="realistic", seed=0)
-    env.reset()
-    task, physics = env.task, env.physics
-    d = task.config.definition
-    box = task.box_pose(physics)
-    goal = task.goal
-    obstacles = [(x, y, r) for _, x, y, r in task.episode_parameters["obstacles"]]
-    state = state_encoding.encode_world(box, goal, obstacles)
-    policy = GreedyPolicy.from_file(str(qtables), d.spec)
-    actions = policy.act(state).actions
-    task.place(physics, robots=[task.pushing_pose(box, i, a) for i, a in enumerate(actions)])
-    physics.forward()
+class _SceneWorld:
+    """What ``analysis.io.planar_recording.scene_entities`` reads of a world, for the MuJoCo round's layout."""
 
-    # Wheel speed for 0.4 m/s with each robot's own wheel radius, within its actuator range [rad/s].
-    speeds = [np.full(2, min(0.4 / float(np.mean(rb.wheel_radii)), rb.max_wheel_speed)) for rb in task.robots]
-    import mujoco
+    def __init__(self, world: Any, layout: Any) -> None:
+        self.task, self.spec, self.goal, self.obstacles = world.task, world.spec, tuple(layout.goal), layout.obstacles
 
-    # A free camera that moves with the box (the arena's `tracking` camera turns toward it from a fixed place).
-    renderer = mujoco.Renderer(physics.model.ptr, height=360, width=480)
-    camera = mujoco.MjvCamera()
-    camera.distance, camera.elevation, camera.azimuth = 6.0, -40.0, 90.0 + math.degrees(box[2])
-    control_dt = task.config.control_timestep
-    n_steps = int(round(seconds / control_dt))
-    frame_every = max(1, int(round(1.0 / (fps * control_dt))))
-    frames, box_path, true_paths, est_paths = [], [], [], []
-    with Recorder(out / "mujoco.mcap") as rec:
-        rec.event(0.0, "/decision", {"state": int(state), "actions": list(actions),
-                                     "robots": list(d.robot_names), "goal": [float(goal[0]), float(goal[1])]})
-        for k in range(n_steps):
-            ts = env.step(speeds)
-            t = (k + 1) * control_dt
-            bx, by, byaw = task.box_pose(physics)
-            rec.pose(t, "box", bx, by, 0.25, byaw)
-            box_path.append((bx, by))
-            truth = task.true_poses(physics)
-            est = np.array([rb.readings.pose_estimate for rb in task.robots])
-            true_paths.append(truth[:, :2].copy())
-            est_paths.append(est[:, :2].copy())
-            for name, p, q in zip(d.robot_names, truth, est):
-                rec.pose(t, name, p[0], p[1], 0.0, p[2])
-                rec.pose(t, f"{name}_dead_reckoning", q[0], q[1], 0.0, q[2])
-            rec.event(t, "/slip", {name: [float(v) for v in ratio]
-                                   for name, ratio in zip(d.robot_names, task.slip_ratios(physics))})
-            rec.event(t, "/reward", {"progress": float(ts.reward[0])})
-            if k % frame_every == 0:
-                camera.lookat[:] = (bx, by, 0.25)
-                renderer.update_scene(physics.data.ptr, camera=camera)
-                frames.append(renderer.render().copy())
-            if ts.last():
+
+def _phase(executor: Any, i: int) -> str:
+    """Robot i's phase in the decision step under way: push, waiting (docked, synchronization), approach, idle."""
+    if executor is None:
+        return "idle"
+    if bool(executor.sync.started[i]):
+        return "push"
+    if i in executor.approach.targets and not executor.approach.docked(i):
+        return "approach"
+    return "waiting"
+
+
+class DemoRound:
+    """One MuJoCo round of the threshold-keep policy, recorded and filmed inside its control steps.
+
+    Args:
+        world: A ``MujocoDecisionWorld``.
+        policy: A ``ThresholdKeepPolicy`` (``act(state, last_reward)``, ``base`` the greedy tables).
+        recorder: An open ``analysis.io.recording.Recorder``.
+        views: An ``analysis.video.CameraViews`` of ``world.env``.
+        frame_every: A video frame after every this many control steps.
+        decisions: Decisions at most.
+    """
+
+    def __init__(self, world: Any, policy: Any, recorder: Any, views: Any, frame_every: int, decisions: int) -> None:
+        from analysis.video import attach_control_step_hook
+
+        self.world, self.policy, self.rec, self.views = world, policy, recorder, views
+        self.frame_every, self.decisions = int(frame_every), int(decisions)
+        self.names = tuple(world.spec.robot_names)
+        self.faces = tuple(loc.face for loc in world.task.pushing_locations)
+        self.dt = float(world.env.task.config.control_timestep)
+        self.t = self._t0 = 0.0
+        self.steps = 0
+        self.frames: list[np.ndarray] = []
+        self.box_path: list[np.ndarray] = []  # (2,) per control step
+        self.true_paths: list[np.ndarray] = []  # (n, 2)
+        self.est_paths: list[np.ndarray] = []  # (n, 2)
+        self.results: list[Any] = []
+        self.kept: list[bool] = []
+        self._caption: list[str] = []
+        self._actions: tuple[int, ...] = ()
+        self._phases: tuple[str, ...] = ()
+        attach_control_step_hook(world, self._on_control_step)
+
+    # ---------------------------------------------------------------------------------------- per control step
+    def _now(self) -> float:
+        """Simulation time since the round's reset [s] (the executor's idle and settling steps included)."""
+        return max(0.0, float(self.world.env.physics.data.time) - self._t0)
+
+    def _poses(self, observation: Any) -> None:
+        task, physics = self.world.env.task, self.world.env.physics
+        box = task.box_pose(physics)
+        truth = task.true_poses(physics)
+        est = np.array([np.asarray(o["pose_estimate"], dtype=float) for o in observation])
+        self.rec.frame_transform(self.t, "box", float(box[0]), float(box[1]), float(box[2]))
+        for name, p, q in zip(self.names, truth, est, strict=True):
+            self.rec.frame_transform(self.t, name, float(p[0]), float(p[1]), float(p[2]))
+            self.rec.pose_in_frame(self.t, f"/estimate/{name}", float(q[0]), float(q[1]), float(q[2]))
+        self.rec.json(self.t, "/slip", {n: np.asarray(r, dtype=float) for n, r in
+                                        zip(self.names, task.slip_ratios(physics), strict=True)})
+        self.box_path.append(np.asarray(box[:2], dtype=float))
+        self.true_paths.append(np.asarray(truth[:, :2], dtype=float))
+        self.est_paths.append(est[:, :2])
+
+    def _readings(self) -> list[dict[str, np.ndarray]]:
+        """The robots' current dead-reckoned poses, as the observations carry them."""
+        return [{"pose_estimate": np.array(rb.readings.pose_estimate)} for rb in self.world.env.task.robots]
+
+    def _on_control_step(self, timestep: Any) -> None:
+        self.steps += 1
+        self.t = self._now()
+        self._poses(timestep.observation)
+        executor = getattr(self.world, "_executor", None)
+        phases = tuple(_phase(executor, i) for i in range(len(self.names)))
+        if phases != self._phases:
+            self._phases = phases
+            self.rec.json(self.t, "/phase", dict(zip(self.names, phases, strict=True)))
+        if self.steps % self.frame_every == 0:
+            self.frames.append(self._frame())
+
+    def _frame(self) -> np.ndarray:
+        lines = [f"t = {self.t:5.1f} s   {self._caption[0]}"] if self._caption else [f"t = {self.t:5.1f} s"]
+        for name, a, phase in zip(self.names, self._actions, self._phases or ("idle",) * len(self.names)):
+            lines.append(f"{name}: location {a} ({self.faces[a]}), {phase}")
+        lines += self._caption[1:]
+        return self.views.frame(lines)
+
+    # ---------------------------------------------------------------------------------------- per decision
+    def _scene(self, actions: tuple[int, ...] | None) -> None:
+        from analysis.io.planar_recording import scene_entities
+
+        self.rec.scene_update(self.t, scene_entities(_SceneWorld(self.world, self.world.layout), actions))
+
+    def _state(self, state: int) -> None:
+        self.rec.json(self.t, "/state", {"state": int(state), "encoding": self.world.spec.state_encoding,
+                                        "source": self.world.state_source})
+
+    def play(self, rng: np.random.Generator, layout: Any) -> None:
+        """Reset the world to `layout` with `rng` and play the round; everything goes to the recorder."""
+        from analysis.io.planar_recording import decision_message
+
+        state = self.world.reset(rng, layout)
+        self.policy.reset()
+        self._t0 = float(self.world.env.physics.data.time)
+        self.t = 0.0
+        task = self.world.env.task
+        self._actions = tuple(int(a) for a in task.episode_parameters["pushing_locations"])
+        self._phases = ("idle",) * len(self.names)
+        self._poses(self._readings())
+        self._scene(self._actions)
+        self._state(state)
+        self._caption = [f"start, state {state}"]
+        self.frames.append(self._frame())
+        self.rec.flush()
+        last, previous = None, None
+        for k in range(self.decisions):
+            decision = self.policy.act(state, last)
+            actions = tuple(int(a) for a in decision.actions)
+            kept = previous is not None and actions == previous
+            self.kept.append(kept)
+            message = decision_message(self.world.spec, self.policy.base, k, state, decision)
+            message["kept"] = kept
+            self.rec.json(self.t, "/decision", message)
+            reward = "g of the last decision: " + ("n/a" if last is None else f"{last:+.3f}")
+            how = "kept (threshold-keep)" if kept else "chosen anew"
+            self._caption = [f"decision {k + 1}/{self.decisions}, state {state}, {how}", reward]
+            self._actions = actions
+            result = self.world.step(actions)
+            self.results.append(result)
+            self.t = self._now()
+            self._poses(self._readings())  # after the executor's settling steps: the pose the reward saw
+            self._reward(result)
+            self._scene(actions)
+            self._state(result.state)
+            self.rec.flush()
+            state, last, previous = result.state, float(result.reward), actions
+            if result.terminated or result.truncated:
                 break
-    renderer.close()
-    n_frames = write_mp4(frames, out / "mujoco.mp4", fps=fps)
-    moved = float(np.hypot(*(np.array(box_path[-1]) - box[:2])))
-    error = np.linalg.norm(np.array(est_paths[-1]) - np.array(true_paths[-1]), axis=1)
-    figures.odometry_paths(np.array(box_path), np.array(true_paths), np.array(est_paths), d.robot_names,
-                           goal, obstacles, out / "mujoco_odometry.png",
-                           title=f"MuJoCo world, realistic noise: joint action {actions} from the planar tables")
-    return {"state": int(state), "actions": list(actions), "box_moved_m": moved, "frames": n_frames,
-            "dead_reckoning_error_m": [float(e) for e in error], "simulated_s": len(box_path) * control_dt}
+        self._caption = [f"end: {len(self.results)} decisions, "
+                         + ("goal reached" if self.success else "goal not reached"),
+                         f"g of the last decision: {last:+.3f}"]
+        self._phases = ("idle",) * len(self.names)
+        self.frames.append(self._frame())
+
+    def _reward(self, result: Any) -> None:
+        info = result.info
+        self.rec.json(self.t, "/reward", {
+            "g": float(result.reward), "terms": dict(info["reward_terms"]), "success": bool(info["success"]),
+            "stalled": bool(info["stalled"]), "collision": bool(info["collision"]),
+            "goal_distance": float(info["goal_distance"]), "executed_actions": list(info["actions"]),
+            "duration": float(info["duration"]), "approach_time": info["approach_time"],
+            "path_length": info["path_length"], "moved": info["moved"], "docked": info["docked"],
+            "approach_contacts": info["approach_contacts"], "localization_error": info["localization_error"],
+            "heading_error": info["heading_error"], "terminated": bool(result.terminated),
+            "truncated": bool(result.truncated)})
+
+    # ---------------------------------------------------------------------------------------- outcome
+    @property
+    def success(self) -> bool:
+        return bool(self.results and self.results[-1].info["success"])
+
+    def outcome(self) -> dict[str, Any]:
+        """The round's numbers: decisions, success, simulated time, contacts, switches, localization error."""
+        contacts = {"robot_robot": 0, "robot_box": 0, "robot_obstacle": 0, "push_robot_robot": 0}
+        for r in self.results:
+            for kind in contacts:
+                contacts[kind] += int(r.info["approach_contacts"][kind])
+        acts = [tuple(r.info["actions"]) for r in self.results]
+        last = self.results[-1].info
+        return {"decisions": len(self.results), "success": self.success,
+                "ended": "goal" if self.success else ("stall" if last["stalled"] else
+                                                      "round cap" if self.results[-1].truncated else "decision cap"),
+                "simulated_s": float(self.world.simulated_time),
+                "decision_durations_s": [float(r.info["duration"]) for r in self.results],
+                "joint_actions": [list(a) for a in acts], "kept": self.kept,
+                "action_switches": int(sum(x != y for a, b in zip(acts, acts[1:]) for x, y in zip(a, b))),
+                "rewards": [float(r.reward) for r in self.results],
+                "approach_collisions": {k: contacts[k] for k in ("robot_robot", "robot_box", "robot_obstacle")},
+                "push_robot_robot": contacts["push_robot_robot"],
+                "box_collisions": int(sum(bool(r.info["collision"]) for r in self.results)),
+                "goal_distance_m": {"start": float(np.hypot(*(np.asarray(self.world.layout.box_pose[:2])
+                                                               - self.world.layout.goal))),
+                                    "end": float(last["goal_distance"])},
+                "localization_error_m": [float(v) for v in last["localization_error"]],
+                "control_steps": self.steps, "frames": len(self.frames)}
 
 
-def main(out: str | Path | None = None, rounds: int = 1000, seconds: float = 8.0) -> int:
-    if rounds < 1:
-        raise ConfigError(f"--rounds must be >= 1, got {rounds}")
-    if not 0.5 <= seconds <= 120:
-        raise ConfigError(f"--seconds must lie in [0.5, 120], got {seconds}")
+def _figures(out: Path, rnd: DemoRound, layout: Any) -> None:
+    """Fig. 3 and Fig. 4 of the round from its recording (box poses at the decisions), and the odometry figure."""
+    from analysis import figures, figures_round
+
+    recorded = figures_round.load_round(out / "mujoco.mcap")
+    at = np.concatenate([[0.0], recorded.decision_t[1:], [rnd.t]])  # the start, then the end of each decision
+    index = np.clip(np.searchsorted(recorded.box_t, at - 1e-9), 0, len(recorded.box_t) - 1)
+    recorded = recorded._replace(box_t=recorded.box_t[index], box_poses=recorded.box_poses[index])
+    figures_round.trajectory(recorded, out / "mujoco_trajectory.png", title="MuJoCo world, planar SQKF tables")
+    figures_round.action_history(recorded, out / "mujoco_switching.png",
+                                 title="MuJoCo world: pushing location of each robot per decision (threshold-keep)")
+    figures.odometry_paths(np.array(rnd.box_path), np.array(rnd.true_paths), np.array(rnd.est_paths),
+                           rnd.names, layout.goal, layout.discs, out / "mujoco_odometry.png",
+                           title="MuJoCo world, realistic noise: true (solid) and dead-reckoned (dashed) paths")
+
+
+def _mujoco(out: Path, config: Any, qtables: Path, options: DemoOptions) -> dict[str, Any]:
+    import dataclasses
+
+    from analysis.evaluate import experiment_task
+    from analysis.io.recording import Recorder
+    from analysis.video import CameraViews, frame_schedule, write_mp4
+    from sqkf import GreedyPolicy, ThresholdKeepPolicy
+    from tasks.layout import LayoutStream
+    from tasks.mujoco.control.executor import ExecutorConfig
+    from tasks.mujoco.decision_world import KEEP_TOLERANCE, MujocoDecisionWorld
+
+    task = experiment_task(config.task)
+    policy = ThresholdKeepPolicy(GreedyPolicy.from_file(str(qtables), task.spec), options.threshold)
+    executor = dataclasses.replace(ExecutorConfig(keep_tolerance=KEEP_TOLERANCE), push_duration=float(options.seconds))
+    world = MujocoDecisionWorld(task=task, preset="realistic", state="sensed", executor=executor)
+    layout = LayoutStream(task, options.seed, "evaluation").take(1)[0]
+    views = CameraViews(world.env, options.width, options.height, options.camera, None)
+    frame_every = frame_schedule(options.fps, float(options.speedup), float(world.env.task.config.control_timestep))
+    meta = {"demo": asdict(options), "train": config.to_dict(), "world": {
+        "preset": "realistic", "state": "sensed", "push_duration_s": float(options.seconds),
+        "task": "analysis.evaluate.experiment_task (one obstacle on the path)"}}
+    with Recorder(out / "mujoco.mcap", config=meta, seed=options.seed) as rec:
+        rnd = DemoRound(world, policy, rec, views, frame_every, options.decisions)
+        rnd.play(np.random.default_rng(options.seed), layout)
+        counts = rec.counts
+    write_mp4(rnd.frames, out / "mujoco.mp4", fps=options.fps)
+    _figures(out, rnd, layout)
+    return {**rnd.outcome(), "recording_messages": counts, "video": {
+        "frames": len(rnd.frames), "width": options.width, "height": options.height, "fps": options.fps,
+        "speedup": float(options.speedup), "camera": options.camera}}
+
+
+# ------------------------------------------------------------------------------------------------ entry
+
+def _print_summary(out: Path, planar: dict[str, Any], mujoco: dict[str, Any], wall: dict[str, float]) -> None:
+    g = planar["evaluation_100_layouts"]["greedy"]
+    c = mujoco["approach_collisions"]
+    print(f"\nplanar world: {planar['rounds']} training rounds, success {planar['last_rounds_success']:.2f} "
+          f"over the last {min(200, planar['rounds'])}; greedy on 100 new layouts {g['success_rate']:.2f}")
+    reached = "goal reached" if mujoco["success"] else "goal not reached"
+    print(f"MuJoCo world: {mujoco['decisions']} decisions, {reached}"
+          f" (ended: {mujoco['ended']}), {mujoco['simulated_s']:.1f} s simulated; joint actions "
+          + " ".join(str(tuple(a)) for a in mujoco["joint_actions"]))
+    print(f"  box to goal {mujoco['goal_distance_m']['start']:.2f} m -> {mujoco['goal_distance_m']['end']:.2f} m; "
+          f"approach collisions robot-robot {c['robot_robot']}, robot-box {c['robot_box']}, robot-obstacle "
+          f"{c['robot_obstacle']}; {mujoco['action_switches']} action switches; localization error "
+          + ", ".join(f"{e:.2f}" for e in mujoco["localization_error_m"]) + " m")
+    print(f"\nwrote {out}/ in {wall['total_s']:.0f} s (training {wall['train_s']:.0f} s, MuJoCo round, video and "
+          f"figures {wall['mujoco_s']:.0f} s):")
+    width = max(len(str(out / name)) for name, _ in OUTPUTS)
+    for name, what in OUTPUTS:
+        print(f"  {str(out / name):<{width}}  {what}")
+
+
+def main(out: str | Path | None = None, rounds: int = 1000, seconds: float = 4.0, decisions: int = 5,
+         seed: int = 0, size: tuple[int, int] = (640, 480), fps: int = 10, speedup: float = 10.0,
+         camera: str = "tracking", threshold: float = 0.0) -> int:
+    """Run the demo into `out` (default ``runs/demo__<time>``); see the module docstring and :class:`DemoOptions`.
+
+    Raises:
+        ConfigError: A bad option, or `out` exists and is not empty (before anything is written).
+    """
+    options = DemoOptions(rounds=rounds, decisions=decisions, seconds=seconds, seed=seed, width=size[0],
+                          height=size[1], fps=fps, speedup=speedup, camera=camera, threshold=threshold)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
     out = Path(out) if out else Path("runs") / f"demo__{stamp}"
-    if out.exists() and any(out.iterdir()):
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise ConfigError(f"demo directory {str(out)!r} already exists and is not empty; choose another --out")
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    print(f"[1/2] planar world: training SQKF for {rounds} rounds")
-    qtables, planar = _planar(out, rounds)
-    g = planar["evaluation"]["greedy"]
-    print(f"      greedy evaluation over 100 new layouts: success rate {g['success_rate']:.2f}, "
-          f"{g['mean_steps']:.1f} steps per round")
-    print(f"[2/2] MuJoCo world: {seconds:.0f} s of pushing with the first decision of the planar tables")
-    mujoco = _mujoco(out, qtables, seconds)
-    print(f"      joint action {tuple(mujoco['actions'])} in state {mujoco['state']}: box moved "
-          f"{mujoco['box_moved_m']:.2f} m; dead-reckoning error "
-          + ", ".join(f"{e * 1000:.0f} mm" for e in mujoco["dead_reckoning_error_m"]))
-    summary = {"planar": planar, "mujoco": mujoco, "wall_s": time.perf_counter() - t0}
+    print(f"[1/2] planar world: training SQKF for {options.rounds} rounds", flush=True)
+    config, qtables, planar = _train(out, options)
+    t1 = time.perf_counter()
+    print(f"[2/2] MuJoCo world: up to {options.decisions} decisions of the trained tables (threshold-keep), "
+          f"carried out by the drive controllers; recording and filming", flush=True)
+    mujoco = _mujoco(out, config, qtables, options)
+    wall = {"train_s": t1 - t0, "mujoco_s": time.perf_counter() - t1, "total_s": time.perf_counter() - t0}
+    summary = {"options": asdict(options), "planar": planar, "mujoco": mujoco, "wall": wall,
+               "files": {name: what for name, what in OUTPUTS}}
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    print(f"\nwrote {out}/ in {summary['wall_s']:.0f} s:")
-    for name in ("train/learning_curve.png", "train/filter_trace.png", "planar_rollout.png", "mujoco.mp4",
-                 "mujoco.mcap", "mujoco_odometry.png", "summary.json"):
-        print(f"  {out / name}")
+    _print_summary(out, planar, mujoco, wall)
     return 0
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid size {text!r} (accepted: WIDTHxHEIGHT, e.g. 640x480)") from None
+    return w, h
+
+
+def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``demo`` to the ``sqkf`` parser's subparsers."""
+    d = DemoOptions()
+    p = subparsers.add_parser("demo", help="the main job: train briefly, let the robots carry out the tables in "
+                              "physics, write a recording, a video and figures",
+                              description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", default=None, help="run directory (default: runs/demo__{time})")
+    p.add_argument("--rounds", type=int, default=d.rounds, help=f"planar training rounds (default: {d.rounds})")
+    p.add_argument("--decisions", type=int, default=d.decisions,
+                   help=f"decisions of the MuJoCo round at most, 1..20 (default: {d.decisions})")
+    p.add_argument("--seconds", type=float, default=d.seconds,
+                   help=f"push duration of each MuJoCo decision step [s] (default: {d.seconds:g})")
+    p.add_argument("--seed", type=int, default=d.seed, help=f"seed of training and round (default: {d.seed})")
+    p.add_argument("--size", type=_size, default=(d.width, d.height), metavar="WxH",
+                   help=f"video frame size in pixels, both even (default: {d.width}x{d.height})")
+    p.add_argument("--fps", type=int, default=d.fps, help=f"video frames per second (default: {d.fps})")
+    p.add_argument("--speedup", type=float, default=d.speedup,
+                   help=f"video plays this many times faster than simulated time (default: {d.speedup:g})")
+    p.add_argument("--camera", default=d.camera, help="video camera: overhead, tracking or both (default: tracking)")
+    p.set_defaults(func=lambda a: main(out=a.out, rounds=a.rounds, seconds=a.seconds, decisions=a.decisions,
+                                       seed=a.seed, size=a.size, fps=a.fps, speedup=a.speedup, camera=a.camera))
+    return p
+
+
+def cli(argv: list[str] | None = None) -> int:
+    """``python -m analysis.demo ...``: the same as ``sqkf demo ...`` with every option."""
+    import os
+
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"  # headless offscreen rendering
+
+    class Parser(argparse.ArgumentParser):
+        def error(self, message: str) -> None:  # type: ignore[override]
+            print(f"{self.prog}: error: {message}; see --help", file=sys.stderr)
+            sys.exit(2)
+
+    parser = Parser(prog="sqkf")
+    register(parser.add_subparsers(dest="command", required=True, parser_class=Parser))
+    args = parser.parse_args(["demo", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return int(args.func(args) or 0)
+    except SQKFError as exc:
+        print(f"sqkf demo: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(cli())
