@@ -13,8 +13,8 @@ For one planar run, the study
    planar).
 
 It writes ``transfer.csv``/``transfer.md`` (one row per cell), ``reward_gap.csv``/``reward_gap.md`` and
-``transfer.png`` into ``--out``. The default budget (1 trial per cell, 3 decisions per trial, 1 fine-tuning
-round of 3 decisions, 12 gap steps) runs in a few minutes; the full study is ``--trials 15 --max-steps 0
+``transfer.png`` into ``--out``. The default budget (1 trial per cell, 1 decision per trial, 1 fine-tuning
+round of 1 decision, 6 gap steps) is a smoke run of every part; the full study is ``--trials 15 --max-steps 0
 --finetune-rounds 20 --gap-steps 300``.
 """
 
@@ -117,8 +117,8 @@ def gap_table(rows: list[dict[str, float]]) -> list[dict[str, Any]]:
     return out
 
 
-def transfer(planar_run: str | Path, out: str | Path, trials: int = 1, max_steps: int = 3, finetune_rounds: int = 1,
-             gap_steps: int = 12, seed: int = 10_000, progress: bool = False) -> dict[str, Any]:
+def transfer(planar_run: str | Path, out: str | Path, trials: int = 1, max_steps: int = 1, finetune_rounds: int = 1,
+             gap_steps: int = 6, seed: int = 10_000, progress: bool = False) -> dict[str, Any]:
     """Run the study (module docstring) and write its tables and figure into `out`; return the tables."""
     from analysis.evaluate import evaluate_mujoco
 
