@@ -155,3 +155,16 @@ def test_finetune_resumes_exactly_after_sigkill(planar_run, tmp_path):
     with np.load(full / "qtables.npz") as a, np.load(killed / "qtables.npz") as b:
         for k in a.files:
             assert np.array_equal(a[k], b[k]), k
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (("--trials", "0"), "--trials must be an integer >= 1"),
+    (("--gap-steps", "0"), "--gap-steps must be an integer >= 1"),
+])
+def test_bad_transfer_input_is_one_line_and_writes_nothing(planar_run, tmp_path, extra, needle):
+    out = tmp_path / "out"
+    proc = sqkf("transfer", str(planar_run), "--out", str(out), *extra, cwd=tmp_path)
+    _assert_one_line_error(proc, "sqkf transfer: error:", needle)
+    proc = sqkf("transfer", str(tmp_path), "--out", str(out), cwd=tmp_path)
+    _assert_one_line_error(proc, "is not a finished run directory")
+    assert not out.exists()
