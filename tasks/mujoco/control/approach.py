@@ -48,6 +48,10 @@ from tasks.mujoco.control.planner import GridPlanner, points_polyline_distance, 
 
 __all__ = ["ApproachConfig", "RobotPlan", "TeamApproach", "approach_point"]
 
+#: A corner-based docking target farther than this from the planned one is taken for a misreading (a peer's
+#: edge seen as the face's corner) and only the face's distance and direction are used [m].
+_SIDEWAYS_TRUST = 0.08
+
 
 @dataclass(frozen=True)
 class ApproachConfig:
@@ -497,7 +501,7 @@ class TeamApproach:
         mover.align.heading = direction
         if target is not None:
             world = pose[:2] + np.array([c * target[0] - s * target[1], s * target[0] + c * target[1]])
-            if np.linalg.norm(world - dock.end) <= 0.15:
+            if np.linalg.norm(world - dock.end) <= _SIDEWAYS_TRUST:
                 dock.retarget(world, direction)
                 return
         dock.retarget(pose[:2] + left * n + (planned - (planned @ n) * n), direction)

@@ -9,8 +9,8 @@ then refitted with every beam of the scan within ``outlier`` of that line, for a
 The line gives the perpendicular distance from the robot's origin to the face and the direction of the face's
 normal in the robot's frame. The face's ends give the robot's place along the face: walking out from the
 straight-ahead beam over the beams on the line, the run of face points ends either at a corner (the next two
-beams read beyond the face's line, or nothing) or where something stands in front of the face (a peer docked
-beside it: the next beam reads short; no end is taken there). A corner, with the known offset of the pushing
+beams read at least 10 cm beyond the face's line, or nothing) or where something stands in front of the face
+or just behind its edge (a peer docked beside it; no end is taken there). A corner, with the known offset of the pushing
 location from that end of the face, places the contact point in the robot's frame. The docking leg is
 re-aimed on each fresh scan (``Leg.retarget``): distance and direction from the line, the sideways place
 from a corner where one is seen.
@@ -24,6 +24,8 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["FaceFix", "LaserMount", "dock_target", "face_ends", "fit_face", "laser_mount"]
+
+_CORNER_DEPTH = 0.1  # beams past a corner read at least this far behind the face's line, or nothing [m]
 
 
 class LaserMount(NamedTuple):
@@ -127,7 +129,7 @@ def face_ends(ranges, mount: LaserMount, fix: FaceFix, outlier: float = 0.025) -
     hit = r < mount.max_range - 1e-3
     resid = (x - (fix.offset + fix.slope * y)) / norm  # > 0: beyond the face's line
     on = hit & (np.abs(resid) <= outlier)
-    beyond = ~hit | (resid > outlier)
+    beyond = ~hit | (resid > _CORNER_DEPTH)  # clearly behind the face's line: past its corner
     centre = int(np.argmin(np.abs(angles)))
     ends = []
     for step in (-1, 1):  # right (negative angles), then left
