@@ -81,6 +81,8 @@ class DemoOptions:
         speedup: The video plays this many times faster than simulated time (1..1000).
         camera: Arena camera of the video: overhead, tracking or both (side by side).
         threshold: Threshold-keep policy: choose anew when the last reward fell below this.
+        state: World-state source of the MuJoCo round: sensed (laser scans and dead reckoning; the obstacle is
+            unknown until a laser sees it) or privileged (ground truth).
     """
 
     rounds: int = 1000
@@ -93,6 +95,7 @@ class DemoOptions:
     speedup: float = 10.0
     camera: str = "tracking"
     threshold: float = 0.0
+    state: str = "sensed"
 
     def __post_init__(self) -> None:
         def integer(v: Any) -> bool:
@@ -118,6 +121,8 @@ class DemoOptions:
             raise ConfigError(f"--speedup must be a number in [1, 1000], got {self.speedup!r}")
         if self.camera not in CAMERAS:
             raise ConfigError(f"unknown camera {self.camera!r}; accepted: {', '.join(CAMERAS)}")
+        if self.state not in ("sensed", "privileged"):
+            raise ConfigError(f"unknown state source {self.state!r}; accepted: sensed, privileged")
         if not number(self.threshold):
             raise ConfigError(f"--threshold must be a finite number, got {self.threshold!r}")
 
@@ -169,13 +174,15 @@ class DemoRound:
         views: An ``analysis.video.CameraViews`` of ``world.env``.
         frame_every: A video frame after every this many control steps.
         decisions: Decisions at most.
+        verbose: Print one line per decision.
     """
 
-    def __init__(self, world: Any, policy: Any, recorder: Any, views: Any, frame_every: int, decisions: int) -> None:
+    def __init__(self, world: Any, policy: Any, recorder: Any, views: Any, frame_every: int, decisions: int,
+                 verbose: bool = False) -> None:
         from analysis.video import attach_control_step_hook
 
         self.world, self.policy, self.rec, self.views = world, policy, recorder, views
-        self.frame_every, self.decisions = int(frame_every), int(decisions)
+        self.frame_every, self.decisions, self.verbose = int(frame_every), int(decisions), bool(verbose)
         self.names = tuple(world.spec.robot_names)
         self.faces = tuple(loc.face for loc in world.task.pushing_locations)
         self.dt = float(world.env.task.config.control_timestep)
@@ -266,7 +273,7 @@ class DemoRound:
         for k in range(self.decisions):
             decision = self.policy.act(state, last)
             actions = tuple(int(a) for a in decision.actions)
-            kept = previous is not None and actions == previous
+            kept = previous is not None and last is not None and last >= self.policy.threshold  # the paper's rule
             self.kept.append(kept)
             message = decision_message(self.world.spec, self.policy.base, k, state, decision)
             message["kept"] = kept
@@ -283,6 +290,12 @@ class DemoRound:
             self._scene(actions)
             self._state(result.state)
             self.rec.flush()
+            if self.verbose:
+                c = result.info["approach_contacts"]
+                print(f"      decision {k + 1}: {'kept' if kept else 'chose'} {actions}, g = {result.reward:+.3f}, "
+                      f"{result.info['duration']:.1f} s simulated, goal {result.info['goal_distance']:.2f} m away, "
+                      f"approach contacts {c['robot_robot']}/{c['robot_box']}/{c['robot_obstacle']} "
+                      "(robot-robot/robot-box/robot-obstacle)", flush=True)
             state, last, previous = result.state, float(result.reward), actions
             if result.terminated or result.truncated:
                 break
@@ -365,15 +378,15 @@ def _mujoco(out: Path, config: Any, qtables: Path, options: DemoOptions) -> dict
     task = experiment_task(config.task)
     policy = ThresholdKeepPolicy(GreedyPolicy.from_file(str(qtables), task.spec), options.threshold)
     executor = dataclasses.replace(ExecutorConfig(keep_tolerance=KEEP_TOLERANCE), push_duration=float(options.seconds))
-    world = MujocoDecisionWorld(task=task, preset="realistic", state="sensed", executor=executor)
+    world = MujocoDecisionWorld(task=task, preset="realistic", state=options.state, executor=executor)
     layout = LayoutStream(task, options.seed, "evaluation").take(1)[0]
     views = CameraViews(world.env, options.width, options.height, options.camera, None)
     frame_every = frame_schedule(options.fps, float(options.speedup), float(world.env.task.config.control_timestep))
     meta = {"demo": asdict(options), "train": config.to_dict(), "world": {
-        "preset": "realistic", "state": "sensed", "push_duration_s": float(options.seconds),
+        "preset": "realistic", "state": options.state, "push_duration_s": float(options.seconds),
         "task": "analysis.evaluate.experiment_task (one obstacle on the path)"}}
     with Recorder(out / "mujoco.mcap", config=meta, seed=options.seed) as rec:
-        rnd = DemoRound(world, policy, rec, views, frame_every, options.decisions)
+        rnd = DemoRound(world, policy, rec, views, frame_every, options.decisions, verbose=True)
         rnd.play(np.random.default_rng(options.seed), layout)
         counts = rec.counts
     write_mp4(rnd.frames, out / "mujoco.mp4", fps=options.fps)
@@ -407,14 +420,15 @@ def _print_summary(out: Path, planar: dict[str, Any], mujoco: dict[str, Any], wa
 
 def main(out: str | Path | None = None, rounds: int = 1000, seconds: float = 4.0, decisions: int = 5,
          seed: int = 0, size: tuple[int, int] = (640, 480), fps: int = 10, speedup: float = 10.0,
-         camera: str = "tracking", threshold: float = 0.0) -> int:
+         camera: str = "tracking", threshold: float = 0.0, state: str = "sensed") -> int:
     """Run the demo into `out` (default ``runs/demo__<time>``); see the module docstring and :class:`DemoOptions`.
 
     Raises:
         ConfigError: A bad option, or `out` exists and is not empty (before anything is written).
     """
     options = DemoOptions(rounds=rounds, decisions=decisions, seconds=seconds, seed=seed, width=size[0],
-                          height=size[1], fps=fps, speedup=speedup, camera=camera, threshold=threshold)
+                          height=size[1], fps=fps, speedup=speedup, camera=camera, threshold=threshold,
+                          state=state)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
     out = Path(out) if out else Path("runs") / f"demo__{stamp}"
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
@@ -462,8 +476,13 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--speedup", type=float, default=d.speedup,
                    help=f"video plays this many times faster than simulated time (default: {d.speedup:g})")
     p.add_argument("--camera", default=d.camera, help="video camera: overhead, tracking or both (default: tracking)")
+    p.add_argument("--state", default=d.state, help="world-state source of the MuJoCo round: sensed (laser, dead "
+                   "reckoning) or privileged (ground truth) (default: sensed)")
+    p.add_argument("--threshold", type=float, default=d.threshold,
+                   help=f"threshold-keep: choose anew when the last reward fell below this (default: {d.threshold:g})")
     p.set_defaults(func=lambda a: main(out=a.out, rounds=a.rounds, seconds=a.seconds, decisions=a.decisions,
-                                       seed=a.seed, size=a.size, fps=a.fps, speedup=a.speedup, camera=a.camera))
+                                       seed=a.seed, size=a.size, fps=a.fps, speedup=a.speedup, camera=a.camera,
+                                       threshold=a.threshold, state=a.state))
     return p
 
 

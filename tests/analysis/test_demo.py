@@ -103,6 +103,7 @@ def test_recording_reads_back_with_every_channel_and_the_round_it_recorded(tiny_
     (["--camera", "side"], "unknown camera 'side'"),
     (["--speedup", "0.5"], "--speedup must be a number in [1, 1000]"),
     (["--fps", "0"], "--fps must be an integer in 1..60"),
+    (["--state", "perceived"], "unknown state source 'perceived'; accepted: sensed, privileged"),
 ])
 def test_bad_options_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, argv, message):
     out = tmp_path / "run"
