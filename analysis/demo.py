@@ -291,11 +291,7 @@ class DemoRound:
             self._state(result.state)
             self.rec.flush()
             if self.verbose:
-                c = result.info["approach_contacts"]
-                print(f"      decision {k + 1}: {'kept' if kept else 'chose'} {actions}, g = {result.reward:+.3f}, "
-                      f"{result.info['duration']:.1f} s simulated, goal {result.info['goal_distance']:.2f} m away, "
-                      f"approach contacts {c['robot_robot']}/{c['robot_box']}/{c['robot_obstacle']} "
-                      "(robot-robot/robot-box/robot-obstacle)", flush=True)
+                self._print_step(k, kept, actions, result)
             state, last, previous = result.state, float(result.reward), actions
             if result.terminated or result.truncated:
                 break
@@ -304,6 +300,16 @@ class DemoRound:
                          f"g of the last decision: {last:+.3f}"]
         self._phases = ("idle",) * len(self.names)
         self.frames.append(self._frame())
+
+    @staticmethod
+    def _print_step(k: int, kept: bool, actions: tuple[int, ...], result: Any) -> None:
+        info = result.info
+        c = info["approach_contacts"]
+        movers = [d for d, m in zip(info["docked"], info["moved"], strict=True) if m]
+        print(f"      decision {k + 1}: {'kept' if kept else 'chose'} {actions}, g = {result.reward:+.3f}, "
+              f"{info['duration']:.1f} s simulated, {sum(movers)}/{len(movers)} moving robots docked, goal "
+              f"{info['goal_distance']:.2f} m away, approach contacts robot-robot {c['robot_robot']}, robot-box "
+              f"{c['robot_box']}, robot-obstacle {c['robot_obstacle']}", flush=True)
 
     def _reward(self, result: Any) -> None:
         info = result.info
@@ -340,6 +346,9 @@ class DemoRound:
                 "rewards": [float(r.reward) for r in self.results],
                 "approach_collisions": {k: contacts[k] for k in ("robot_robot", "robot_box", "robot_obstacle")},
                 "push_robot_robot": contacts["push_robot_robot"],
+                "approaches": int(sum(sum(r.info["moved"]) for r in self.results)),
+                "approaches_docked": int(sum(sum(d and m for d, m in zip(r.info["docked"], r.info["moved"]))
+                                             for r in self.results)),
                 "box_collisions": int(sum(bool(r.info["collision"]) for r in self.results)),
                 "goal_distance_m": {"start": float(np.hypot(*(np.asarray(self.world.layout.box_pose[:2])
                                                                - self.world.layout.goal))),
@@ -409,7 +418,8 @@ def _print_summary(out: Path, planar: dict[str, Any], mujoco: dict[str, Any], wa
           + " ".join(str(tuple(a)) for a in mujoco["joint_actions"]))
     print(f"  box to goal {mujoco['goal_distance_m']['start']:.2f} m -> {mujoco['goal_distance_m']['end']:.2f} m; "
           f"approach collisions robot-robot {c['robot_robot']}, robot-box {c['robot_box']}, robot-obstacle "
-          f"{c['robot_obstacle']}; {mujoco['action_switches']} action switches; localization error "
+          f"{c['robot_obstacle']}; {mujoco['approaches_docked']} of {mujoco['approaches']} approaches docked; "
+          f"{mujoco['action_switches']} action switches; localization error "
           + ", ".join(f"{e:.2f}" for e in mujoco["localization_error_m"]) + " m")
     print(f"\nwrote {out}/ in {wall['total_s']:.0f} s (training {wall['train_s']:.0f} s, MuJoCo round, video and "
           f"figures {wall['mujoco_s']:.0f} s):")

@@ -44,6 +44,8 @@ def test_every_promised_file_is_there_and_listed(tiny_demo):
             assert image.size[0] >= 300 and image.size[1] >= 200, png
     assert summary["mujoco"]["decisions"] == 1
     assert "approach collisions robot-robot" in printed and "s simulated" in printed
+    assert f"{summary['mujoco']['approaches_docked']} of {summary['mujoco']['approaches']} approaches docked" in printed
+    assert "decision 1: chose" in printed
 
 
 def test_video_decodes_to_the_frames_and_size_asked_for(tiny_demo):
