@@ -9,7 +9,10 @@ each step, the state the robots perceive (box pose from their cameras and lasers
 laser returns) is compared with the privileged state of the same moment (the simulated box pose and every
 obstacle of the layout), both through ``tasks.state_encoding``: the goal sector, the obstacle-occupancy
 bits, and the whole state s, each counted separately. A round in which nobody finds the box within the
-search's bound counts as failed and adds no comparisons.
+search's bound counts as failed and adds no comparisons. The ``sensed`` source, fed the same observations,
+is compared beside it: its obstacles come from the same laser logic with the true box (shifted by the
+team's mean localization error), so the difference between the two rows is what the camera-based box
+estimate costs.
 """
 
 from __future__ import annotations
@@ -26,40 +29,61 @@ import numpy as np  # noqa: E402
 from tasks import state_encoding  # noqa: E402
 from tasks.mujoco.decision_world import MujocoDecisionWorld  # noqa: E402
 from tasks.mujoco.perception.state_source import BoxNotFoundError, PerceivedState  # noqa: E402
-from tasks.mujoco.state_sources import PrivilegedState  # noqa: E402
+from tasks.mujoco.state_sources import PrivilegedState, SensedState  # noqa: E402
 
 
-def _states(world: MujocoDecisionWorld, source: PerceivedState, truth: PrivilegedState) -> tuple[int, int]:
-    """(perceived s, privileged s) now."""
+class _Tee:
+    """The world's source: the perceived one, with the sensed one fed the same observations beside it."""
+
+    def __init__(self, perceived: PerceivedState, sensed: SensedState):
+        self.perceived, self.sensed = perceived, sensed
+
+    def reset(self) -> None:
+        self.perceived.reset()
+        self.sensed.reset()
+
+    def observe(self, observation) -> None:
+        self.perceived.observe(observation)
+        self.sensed.observe(observation)
+
+    def box_pose(self) -> np.ndarray:
+        return self.perceived.box_pose()
+
+    def obstacles(self) -> np.ndarray:
+        return self.perceived.obstacles()
+
+
+def _encode(world: MujocoDecisionWorld, source) -> int:
     task = world.task
-    a, b = task.half_extents
-    goal = world.goal
-    perceived = state_encoding.encode_world(source.box_pose(), goal, source.obstacles().tolist(), (a, b),
-                                            task.sensing_radius)
-    privileged = state_encoding.encode_world(truth.box_pose(), goal, truth.obstacles().tolist(), (a, b),
-                                             task.sensing_radius)
-    return perceived, privileged
+    return state_encoding.encode_world(source.box_pose(), world.goal, source.obstacles().tolist(),
+                                       task.half_extents, task.sensing_radius)
+
+
+def _states(world: MujocoDecisionWorld, tee: _Tee, truth: PrivilegedState) -> tuple[int, int, int]:
+    """(perceived s, privileged s, sensed s) now."""
+    return _encode(world, tee.perceived), _encode(world, truth), _encode(world, tee.sensed)
 
 
 def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realistic", progress=print) -> dict:
     """Compare perceived and privileged states over ``rounds`` rounds; returns the counts."""
     world = MujocoDecisionWorld(preset=preset, state="sensed")
     source = PerceivedState(world.env)
-    world.source = source
+    tee = _Tee(source, SensedState(world.env))
+    world.source = tee
     truth = PrivilegedState(world.env)
     rng = np.random.default_rng(seed)
     n = len(world.task.robot_kinds)
-    pairs: list[tuple[int, int]] = []
+    pairs: list[tuple[int, int, int]] = []
     failed = 0
     for r in range(rounds):
         t0 = time.perf_counter()
         try:
             world.reset(rng)
-            pairs.append(_states(world, source, truth))
+            pairs.append(_states(world, tee, truth))
             for _ in range(steps):
                 actions = tuple(int(a) for a in rng.choice(6, size=n, replace=False))
                 result = world.step(actions)
-                pairs.append(_states(world, source, truth))
+                pairs.append(_states(world, tee, truth))
                 if result.terminated or result.truncated:
                     break
         except BoxNotFoundError:
@@ -67,13 +91,18 @@ def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realisti
         progress(f"round {r + 1}/{rounds}: {len(pairs)} comparisons so far, {failed} failed rounds, "
                  f"{time.perf_counter() - t0:.0f} s")
     source.close()
-    p = np.array(pairs, dtype=int).reshape(-1, 2)
+    p = np.array(pairs, dtype=int).reshape(-1, 3)
     goal = p // state_encoding.N_OCCUPANCY
     occ = p % state_encoding.N_OCCUPANCY
-    return {"comparisons": len(p), "failed_rounds": failed, "rounds": rounds,
-            "goal_sector": float(np.mean(goal[:, 0] == goal[:, 1])) if len(p) else float("nan"),
-            "obstacle_sectors": float(np.mean(occ[:, 0] == occ[:, 1])) if len(p) else float("nan"),
-            "state": float(np.mean(p[:, 0] == p[:, 1])) if len(p) else float("nan")}
+    out = {"comparisons": len(p), "failed_rounds": failed, "rounds": rounds}
+    for name, col in (("perceived", 0), ("sensed", 2)):
+        missed = np.array([bin(int(t) & ~int(o)).count("1") for o, t in zip(occ[:, col], occ[:, 1])])
+        extra = np.array([bin(int(o) & ~int(t)).count("1") for o, t in zip(occ[:, col], occ[:, 1])])
+        out[name] = {"goal_sector": float(np.mean(goal[:, col] == goal[:, 1])),
+                     "obstacle_sectors": float(np.mean(occ[:, col] == occ[:, 1])),
+                     "state": float(np.mean(p[:, col] == p[:, 1])),
+                     "missed_bits": int(missed.sum()), "extra_bits": int(extra.sum())}
+    return out
 
 
 def main(argv=None) -> None:
@@ -86,9 +115,13 @@ def main(argv=None) -> None:
     res = run(args.rounds, args.steps, args.seed, args.preset)
     print(f"{res['rounds']} rounds ({res['failed_rounds']} failed: box not found), {res['comparisons']} states "
           f"compared, preset {args.preset}")
-    print(f"goal sector agrees:      {res['goal_sector']:.1%}")
-    print(f"obstacle sectors agree:  {res['obstacle_sectors']:.1%}")
-    print(f"whole state agrees:      {res['state']:.1%}  (goal: at least 95%)")
+    if not res["comparisons"]:
+        return
+    for name in ("perceived", "sensed"):
+        r = res[name]
+        print(f"{name:>9}: goal sector {r['goal_sector']:.1%}, obstacle sectors {r['obstacle_sectors']:.1%}, "
+              f"whole state {r['state']:.1%} agree with privileged (goal: at least 95%); occupied sectors "
+              f"missed {r['missed_bits']}, extra {r['extra_bits']}")
 
 
 if __name__ == "__main__":
