@@ -194,17 +194,20 @@ def evaluate_mujoco(qtables: str | Path, out: str | Path, trials: int = 15, poli
     Each trial starts from the next layout of the evaluation stream of `seed` under :func:`experiment_task`
     (one obstacle on the path; with the ``sensed`` state it is unknown until a laser sees it); `max_steps` > 0
     caps the decisions per trial below the task's own cap (for short studies). Writes
-    ``trials.csv``, ``decisions.csv`` (Fig. 3 data), ``box_path.csv`` and ``summary.json`` into `out`.
+    ``trials.csv``, ``decisions.csv`` (Fig. 3 data) and ``box_path.csv`` into `out` after every trial, and
+    ``summary.json`` at the end.
 
     Raises:
         ConfigError: a missing run directory, ``trials < 1``, an unknown policy, state or preset, a used
             `out`; QTableFileError: tables of another state encoding, action set or task. Nothing is written.
     """
     import dataclasses
+    import json
 
     from analysis.config import TrainConfig, config_from_dict
     from analysis.factory import build_mujoco_world
     from sqkf import GreedyPolicy, ThresholdKeepPolicy, load_q_tables
+    from sqkf.atomic import atomic_write_text
     from tasks.layout import LayoutStream
 
     path = _check_mujoco_args(qtables, out, trials, policy, state, preset, seed)
@@ -225,13 +228,14 @@ def evaluate_mujoco(qtables: str | Path, out: str | Path, trials: int = 15, poli
         rows.append(row)
         decisions += steps
         paths += box_path
+        _write_tables(Path(out), rows, decisions, paths)  # after every trial: a killed run keeps its trials
         if progress:
             import sys
 
             print(f"trial {k}: " + ", ".join(f"{n} {row[n]:.3g}" if isinstance(row[n], float) else f"{n} {row[n]}"
                                              for n in TRIAL_FIELDS[1:]), file=sys.stderr)
     summary = _summary(rows, policy, state, preset, seed, threshold, str(path))
-    _write_experiment(Path(out), rows, decisions, paths, summary)
+    atomic_write_text(Path(out) / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -253,11 +257,10 @@ def _summary(rows: list[dict], policy: str, state: str, preset: str, seed: int, 
             "wall_time_s": float(sum(r["wall_time_s"] for r in rows))}
 
 
-def _write_experiment(out: Path, rows: list[dict], decisions: list[dict], paths: list[tuple],
-                      summary: dict) -> None:
+def _write_tables(out: Path, rows: list[dict], decisions: list[dict], paths: list[tuple]) -> None:
+    """``trials.csv``, ``decisions.csv`` and ``box_path.csv`` of the trials so far, each written atomically."""
     import csv
     import io
-    import json
 
     from sqkf.atomic import atomic_write_text
 
@@ -273,4 +276,3 @@ def _write_experiment(out: Path, rows: list[dict], decisions: list[dict], paths:
     writer.writerow(("trial", "time_s", "box_x", "box_y", "box_yaw"))
     writer.writerows(paths)
     atomic_write_text(out / "box_path.csv", buf.getvalue())
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
