@@ -140,7 +140,7 @@ class MujocoDecisionWorld(DecisionWorld):
         self.env.random_state.seed(int(rng.integers(2**31)))
         self.env.task.layouts = _OneLayout(layout)
         timestep = self.env.reset()
-        self._executor = DecisionStepExecutor(self.env, self.executor_config)
+        self._executor = DecisionStepExecutor(self.env, self.executor_config, timestep)
         self.source.reset()
         self.source.observe(timestep.observation)
         self._layout = layout
@@ -192,7 +192,7 @@ class MujocoDecisionWorld(DecisionWorld):
         """After each control step: contacts, the state source's observations, the box's path."""
         physics = self.env.physics
         self._contacts_of.observe(physics, contacts, executor.sync.started)
-        self.source.observe(timestep.observation)
+        self.source.observe(timestep.observation, executor.corrections)
         box = self._true_box()
         track["yaw"] += math.remainder(float(box[2]) - track["yaw"], 2 * math.pi)
         distance = math.hypot(self._goal[0] - box[0], self._goal[1] - box[1])

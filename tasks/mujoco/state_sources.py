@@ -9,8 +9,9 @@ and the obstacles. A *source* supplies them:
 ``sensed``      what the robots sensed: obstacles exist only once some robot's laser has hit them within
                 its 1.5 m range. Each hit that is not the box, a peer or a wall is put into the world frame
                 from the robot's own dead-reckoned pose and kept on a 5 cm grid; the kept cells are
-                clustered (cells within 15 cm join) into discs. The robots dead-reckon; the box pose is
-                given in their frame (see below).
+                clustered (cells within 15 cm join) into discs; a robot's pose includes the drive
+                controllers' relocalization at its face. The robots dead-reckon; the box pose is given
+                in their frame (see below).
 ==============  ============================================================================================
 
 **The box pose of ``sensed``.** The laser sees at most two faces of the box, mostly hidden behind the
@@ -65,9 +66,10 @@ class WorldStateSource(ABC):
         """Forget what earlier rounds knew (called after each ``env.reset()``); ground truth keeps nothing."""
         return None
 
-    def observe(self, observation) -> None:
-        """Take in one control step's observation (one dict per robot)."""
-        del observation
+    def observe(self, observation, corrections=None) -> None:
+        """Take in one control step's observation (one dict per robot); `corrections` (n, 2) [m] are the drive
+        controllers' shifts of each robot's position estimate from relocalizing at its face (None: none)."""
+        del observation, corrections
 
     def box_pose(self) -> np.ndarray:
         """The box pose (x [m], y [m], yaw [rad]), shape (3,)."""
@@ -120,7 +122,7 @@ class SensedState(WorldStateSource):
         self._last = [None] * len(self._mounts)
         self._discs = None
 
-    def observe(self, observation) -> None:
+    def observe(self, observation, corrections=None) -> None:
         box = None
         for i, obs in enumerate(observation):
             ranges = np.asarray(obs["laser"], dtype=float)
@@ -129,7 +131,10 @@ class SensedState(WorldStateSource):
             self._last[i] = ranges
             if box is None:
                 box = self.box_pose()
-            points = self._hits(ranges, self._mounts[i], np.asarray(obs["pose_estimate"], dtype=float))
+            pose = np.asarray(obs["pose_estimate"], dtype=float)
+            if corrections is not None:
+                pose = pose + (*corrections[i], 0.0)
+            points = self._hits(ranges, self._mounts[i], pose)
             peers = np.asarray(obs["peer_pose_estimates"], dtype=float).reshape(-1, 3)
             points = self._unexplained(points, box, peers, np.delete(self._radii, i))
             if len(points):
