@@ -6,10 +6,11 @@ trained tables in the MuJoCo world, with a recording, a video and the paper's fi
    greedy evaluation on 100 new planar layouts.
 2. **A MuJoCo round** (the sim-to-real transfer, as the paper's real robots): the first layout of the
    evaluation stream of the paper's experiment (``analysis.evaluate.experiment_task``: one obstacle on the
-   box's path), the ``realistic`` noise preset and the ``sensed`` state source (laser scans and dead
-   reckoning; the obstacle is unknown until a laser sees it). The paper's threshold-keep policy plays the
-   planar tables; each decision the drive controllers of ``MujocoDecisionWorld`` carry out (approach,
-   synchronization, push; no hand placement), for at most ``decisions`` decisions or until the round ends.
+   box's path), the ``realistic`` noise preset and, by default, the ``sensed`` state source (laser scans and
+   dead reckoning; the obstacle is unknown until a laser sees it). The paper's threshold-keep policy plays the
+   planar tables; the drive controllers of ``MujocoDecisionWorld`` carry out each decision (approach,
+   synchronization, a push of ``seconds``; no hand placement), for at most ``decisions`` decisions or until
+   the round ends.
 3. **Outputs** of that round: ``mujoco.mcap`` (written as it goes and flushed after every decision; topics
    in :data:`TOPICS`), ``mujoco.mp4`` (the arena camera with an overlay of the time, the decision, each
    robot's location and phase, and the last reward), ``mujoco_trajectory.png`` (paper Fig. 3),
@@ -48,7 +49,7 @@ TOPICS = (
      "each decision"),
     ("/reward", "JSON", "g and its terms, success, duration, approach times, contacts, localization error",
      "each decision"),
-    ("/state", "JSON", "the discrete world state s (state source: sensed)", "start and after each decision"),
+    ("/state", "JSON", "the discrete world state s and its source", "start and after each decision"),
 )
 
 #: What ``main`` writes into the run directory, in the order the summary lists it.

@@ -97,6 +97,18 @@ def test_recording_reads_back_with_every_channel_and_the_round_it_recorded(tiny_
         assert "approach" in seen
 
 
+def test_the_same_seed_gives_the_same_round(tiny_demo, tmp_path, capsys):
+    out, _printed, summary = tiny_demo
+    again = tmp_path / "again"
+    assert demo.cli(["--out", str(again), *TINY]) == 0
+    capsys.readouterr()
+    assert json.loads((again / "summary.json").read_text())["mujoco"] == summary["mujoco"]
+    for frame in ("box", "p3at", "p3dx_1", "p3dx_2"):
+        first, second = read_poses(out / "mujoco.mcap", frame), read_poses(again / "mujoco.mcap", frame)
+        for a, b in zip(first, second, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
 @pytest.mark.parametrize(("argv", "message"), [
     (["--rounds", "0"], "--rounds must be an integer >= 1"),
     (["--decisions", "0"], "--decisions must be an integer in 1..20"),
