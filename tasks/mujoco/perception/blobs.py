@@ -7,8 +7,10 @@ counts as a blob color when its saturation is at least ``min_saturation``, its v
 ``min_value`` and its hue within ``hue_tolerance`` of the color's hue. The defaults sit between the blobs
 (saturation ≥ 0.94) and every other material of the scene: cardboard 0.31, crate 0.45, robots, bins,
 floor and walls below 0.1 (``models.specs``); the nearest hues of two blob colors (red 0°, yellow 53°) are
-53° apart. The renders under the scene's lighting that the tests check (``tests/tasks/mujoco/perception``)
-show the blob pixels at saturation ≥ 0.85 and the box's own at ≤ 0.4.
+53° apart. Checked under the scene's lighting on the 50 random views of the detector test
+(``tests/tasks/mujoco/perception/test_detector.py``, 160 × 120): the 188,087 blob-colored pixels have
+saturation ≥ 0.925 and value ≥ 0.24; every other pixel of value ≥ 0.12 (box, floor, walls, parked robots;
+753,548 of them) has saturation ≤ 0.474.
 
 **Components.** ``scipy.ndimage.label`` (8-connectivity) labels each color's mask; the statistics of every
 component come from ``numpy.bincount`` over its pixels. Components below ``min_area`` pixels are
