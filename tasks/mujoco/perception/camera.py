@@ -2,13 +2,15 @@
 
 One :class:`OnboardCamera` owns one ``mujoco.Renderer`` (one OpenGL context) for its camera and keeps it for
 its whole life: contexts are never rebuilt per frame. Shadows, reflections and the skybox are off unless
-asked for (software rendering pays heavily for them), and so is multisampling: the model's 4 offscreen
-samples roughly double the cost of a frame under Mesa's software renderer and only smooth the blobs' edges,
-which a centroid does not need (the renderer's context is created with ``offsamples`` = ``multisamples``;
+asked for (software rendering pays heavily for them), and so is multisampling: with the model's 4
+offscreen samples a 320 × 240 frame took 33 ms under Mesa's software renderer, without them 19 ms (shadows
+and reflections off in both; the shared 2-core development machine), and samples only smooth the blobs'
+edges, which a centroid does not need (the renderer's context is created with ``offsamples`` = ``multisamples``;
 the model's own setting is restored at once).
 
-Default resolution: 160 × 120, a quarter of the observable's 320 × 240 and the published VC-C4's 4:3, chosen
-for speed (see the README for the accuracy measured at both). The field of view is the model's (the VC-C4's
+Default resolution: 160 × 120, a quarter of the observable's 320 × 240, at the published VC-C4's 4:3, chosen
+for speed (``analysis.benchmarks.perception``); the detector test measures the accuracy at both
+(``test_full_resolution_is_as_accurate``). The field of view is the model's (the VC-C4's
 47.5° horizontal at its widest zoom). Headless rendering uses ``MUJOCO_GL=egl``, which ``tasks.mujoco`` sets
 when no display is present.
 """
