@@ -45,6 +45,8 @@ TOPICS = (
      "start and after each decision"),
     ("/phase", "JSON", "each robot's phase: approach, waiting (synchronization), push, idle", "on every change"),
     ("/slip", "JSON", "each robot's wheel slip ratios", "every control step"),
+    ("/laser/<robot>", "foxglove.LaserScan", "each robot's 180° laser scan in frame <robot>/laser (placed on /tf)",
+     "every new scan (0.2 s)"),
     ("/decision", "JSON", "order, each robot's Δ_i and choice, kept or chosen anew (threshold-keep)",
      "each decision"),
     ("/reward", "JSON", "g and its terms, success, duration, approach times, contacts, localization error",
@@ -198,6 +200,8 @@ class DemoRound:
         self._caption: list[str] = []
         self._actions: tuple[int, ...] = ()
         self._phases: tuple[str, ...] = ()
+        self._mounts: list[Any] = []
+        self._scans: list[np.ndarray | None] = []
         attach_control_step_hook(world, self._on_control_step)
 
     # ---------------------------------------------------------------------------------------- per control step
@@ -224,10 +228,24 @@ class DemoRound:
         """The robots' current dead-reckoned poses, as the observations carry them."""
         return [{"pose_estimate": np.array(rb.readings.pose_estimate)} for rb in self.world.env.task.robots]
 
+    def _lasers(self, observation: Any) -> None:
+        """Each robot's laser scan when it is new (the laser runs slower than the control steps)."""
+        for i, (name, obs) in enumerate(zip(self.names, observation, strict=True)):
+            ranges = np.asarray(obs["laser"], dtype=float)
+            if self._scans[i] is not None and np.array_equal(ranges, self._scans[i]):
+                continue
+            self._scans[i] = ranges
+            mount = self._mounts[i]
+            self.rec.frame_transform(self.t, f"{name}/laser", mount.x, mount.y, mount.yaw, parent=name)
+            no_return = ranges >= mount.max_range - 1e-6
+            self.rec.laser_scan(self.t, f"{name}/laser", np.where(no_return, np.inf, ranges), -math.pi / 2,
+                                math.pi / 2, topic=f"/laser/{name}")
+
     def _on_control_step(self, timestep: Any) -> None:
         self.steps += 1
         self.t = self._now()
         self._poses(timestep.observation)
+        self._lasers(timestep.observation)
         executor = getattr(self.world, "_executor", None)
         phases = tuple(_phase(executor, i) for i in range(len(self.names)))
         if phases != self._phases:
@@ -256,12 +274,16 @@ class DemoRound:
     def play(self, rng: np.random.Generator, layout: Any) -> None:
         """Reset the world to `layout` with `rng` and play the round; everything goes to the recorder."""
         from analysis.io.planar_recording import decision_message
+        from tasks.mujoco.control.docking import laser_mount
 
         state = self.world.reset(rng, layout)
         self.policy.reset()
         self._t0 = float(self.world.env.physics.data.time)
         self.t = 0.0
-        task = self.world.env.task
+        task, physics = self.world.env.task, self.world.env.physics
+        max_range = float(task.config.sensing.laser_max_range)
+        self._mounts = [laser_mount(physics, rb, max_range) for rb in task.robots]
+        self._scans = [None] * len(self.names)
         self._actions = tuple(int(a) for a in task.episode_parameters["pushing_locations"])
         self._phases = ("idle",) * len(self.names)
         self._poses(self._readings())

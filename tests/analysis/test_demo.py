@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 from analysis import demo
-from analysis.io.recording import info, read_json, read_messages, read_poses
+from analysis.io.recording import info, read_json, read_laser_scans, read_messages, read_poses
 from analysis.video import write_mp4
 
 TINY = ["--rounds", "30", "--decisions", "1", "--seconds", "1", "--size", "128x96", "--speedup", "40"]
@@ -63,7 +63,7 @@ def test_recording_reads_back_with_every_channel_and_the_round_it_recorded(tiny_
     out, _printed, summary = tiny_demo
     names = ("p3at", "p3dx_1", "p3dx_2")
     expected = {"/tf", "/scene", "/phase", "/slip", "/decision", "/reward", "/state",
-                *(f"/estimate/{n}" for n in names)}
+                *(f"/estimate/{n}" for n in names), *(f"/laser/{n}" for n in names)}
     summary_info = info(out / "mujoco.mcap")
     assert summary_info.complete
     counts = {c.topic: c.messages for c in summary_info.channels}
@@ -75,7 +75,13 @@ def test_recording_reads_back_with_every_channel_and_the_round_it_recorded(tiny_
     assert decoded == counts
     k = summary["mujoco"]["decisions"]
     assert counts["/decision"] == counts["/reward"] == k and counts["/state"] == counts["/scene"] == k + 1
-    assert counts["/tf"] == 4 * counts["/slip"] and counts["/estimate/p3at"] == counts["/slip"]
+    scans = sum(counts[f"/laser/{n}"] for n in names)
+    assert counts["/tf"] == 4 * counts["/slip"] + scans and counts["/estimate/p3at"] == counts["/slip"]
+    # the laser runs at 5 Hz, the control steps at 10 Hz: about one new scan every other step
+    assert 0.3 * counts["/slip"] < counts["/laser/p3at"] < 0.7 * counts["/slip"]
+    _t, ranges, angles = read_laser_scans(out / "mujoco.mcap", "/laser/p3dx_1")
+    assert ranges.shape[1] == 181 and angles == pytest.approx((-math.pi / 2, math.pi / 2))
+    assert np.isinf(ranges).any() and (ranges[np.isfinite(ranges)] < 1.5).all()
     # the box pose recorded after the step is the one the reward measured: its distance to the goal matches
     _t, rewards = read_json(out / "mujoco.mcap", "/reward")
     _t, xyz, _yaw = read_poses(out / "mujoco.mcap", "box")
