@@ -42,9 +42,9 @@ class _Tee:
         self.perceived.reset()
         self.sensed.reset()
 
-    def observe(self, observation) -> None:
-        self.perceived.observe(observation)
-        self.sensed.observe(observation)
+    def observe(self, observation, corrections=None) -> None:
+        self.perceived.observe(observation, corrections)
+        self.sensed.observe(observation, corrections)
 
     def box_pose(self) -> np.ndarray:
         return self.perceived.box_pose()

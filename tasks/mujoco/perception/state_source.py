@@ -2,8 +2,9 @@
 the laser returns that neither the perceived box, a peer nor a wall explains.
 
 Interface (``tasks.mujoco.state_sources.WorldStateSource``): ``reset()`` after each ``env.reset()``,
-``observe(observation)`` after each control step, ``box_pose()`` (3,) and ``obstacles()`` (k, 3) discs
-(x [m], y [m], radius [m]), all in the world frame.
+``observe(observation, corrections)`` after each control step (``corrections``: the drive controllers'
+shifts of the robots' position estimates from relocalizing at their faces, applied to the poses used),
+``box_pose()`` (3,) and ``obstacles()`` (k, 3) discs (x [m], y [m], radius [m]), all in the world frame.
 
 - **Box.** ``box_pose()`` perceives when the simulation time moved since the last perception (so once per
   decision, and between decisions every ``refresh`` of simulated time): each robot renders its onboard
@@ -67,6 +68,7 @@ class PerceivedState(SensedState):
         self.perceivers = [RobotPerceiver(rb, physics, camera) for rb in task.robots]
         self.search_config = search or SearchConfig()
         self._observation = None
+        self._corrections = None
         self._estimate: np.ndarray | None = None
         self._perceived_at = -1.0
         self._in_observe = False
@@ -79,21 +81,30 @@ class PerceivedState(SensedState):
     def reset(self) -> None:
         super().reset()
         self._observation = None
+        self._corrections = None
         self._estimate = None
         self._perceived_at = -1.0
         self.views = [None] * len(self.perceivers)
         self.shared = [None] * len(self.perceivers)
         self.search_time = 0.0
 
-    def observe(self, observation) -> None:
+    def observe(self, observation, corrections=None) -> None:
         self._observation = observation
+        self._corrections = corrections
         if self._estimate is None:
             return  # no box known yet: no laser hit can be told from it
         self._in_observe = True
         try:
-            super().observe(observation)
+            super().observe(observation, corrections)
         finally:
             self._in_observe = False
+
+    def _pose(self, i: int) -> np.ndarray:
+        """Robot ``i``'s position estimate, shifted by the drive controllers' correction where given."""
+        pose = np.asarray(self._observation[i]["pose_estimate"], dtype=float)
+        if self._corrections is not None:
+            pose = pose + (*self._corrections[i], 0.0)
+        return pose
 
     def perceive(self) -> bool:
         """Every robot looks now; returns whether any saw the box or tracked it with its laser (the team
@@ -103,7 +114,7 @@ class PerceivedState(SensedState):
         obs = self._observation
         views, lines = [], []
         for i, perceiver in enumerate(self.perceivers):
-            pose = np.asarray(obs[i]["pose_estimate"], dtype=float)
+            pose = self._pose(i)
             view = perceiver.observe(data, np.asarray(obs[i]["laser"], dtype=float))
             self.views[i] = view
             self.shared[i] = None
@@ -131,7 +142,7 @@ class PerceivedState(SensedState):
             for _ in range(max(1, round(0.5 / dt))):  # look every 0.5 s
                 actions = [search_command(elapsed, np.asarray(o["laser"], dtype=float), rb.wheel_radius,
                                           rb.track_width, cfg) for o, rb in zip(self._observation, robots)]
-                self.observe(env.step(actions).observation)
+                self.observe(env.step(actions).observation, self._corrections)
                 elapsed += dt
                 self.search_time += dt
         return self.perceive()
