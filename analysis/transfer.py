@@ -111,7 +111,7 @@ def gap_table(rows: list[dict[str, float]]) -> list[dict[str, Any]]:
     for term in TERMS:
         m = np.array([r[f"mujoco_{term}"] for r in rows], dtype=float)
         p = np.array([r[f"planar_{term}"] for r in rows], dtype=float)
-        corr = float(np.corrcoef(m, p)[0, 1]) if len(m) > 1 and m.std() > 0 and p.std() > 0 else math.nan
+        corr = float(np.corrcoef(m, p)[0, 1]) if len(m) > 1 and np.ptp(m) > 1e-12 and np.ptp(p) > 1e-12 else math.nan
         out.append({"term": term, "steps": len(m), "correlation": corr, "mean_difference": float(np.mean(m - p)),
                     "mujoco_mean": float(m.mean()), "planar_mean": float(p.mean())})
     return out
