@@ -117,6 +117,8 @@ class MujocoDecisionWorld(DecisionWorld):
         self._stall = self._rules.stall_detector()
         self._contacts_of = ContactClassifier(self.env)
         self._executor: DecisionStepExecutor | None = None
+        #: Called with each control step's time step during ``step`` (recording, video), or None.
+        self.on_control_step = None
         self._layout: Layout | None = None
         self._done = True
         self._steps = 0
@@ -200,6 +202,8 @@ class MujocoDecisionWorld(DecisionWorld):
         track["count"] += 1
         if track["count"] % _PATH_EVERY == 0:
             track["path"].append((float(box[0]), float(box[1]), track["yaw"]))
+        if self.on_control_step is not None:
+            self.on_control_step(timestep)
 
     def _info(self, terms, reached, stalled, contacts: StepContacts, key, t, d1, report, track) -> dict:
         errors = self.env.task.pose_errors(self.env.physics)
