@@ -72,7 +72,10 @@ def test_one_decision_step_carries_out_the_actions(world):
     start = world.env.task.episode_parameters["pushing_locations"]
     actions = tuple(int(a) for a in start)  # keep the start places: no approach, all push at once
     assert actions == (1, 2, 0)
+    seen = []
+    world.on_control_step = seen.append
     result = world.step(actions)
+    world.on_control_step = None
     info = result.info
     assert set(PLANAR_INFO) <= set(info)
     assert np.all(np.isnan(info["difference_rewards"]))
@@ -80,6 +83,8 @@ def test_one_decision_step_carries_out_the_actions(world):
     assert info["actions"] == actions and info["step"] == 1
     assert not any(info["moved"]) and all(info["docked"])
     assert info["duration"] >= world.executor_config.push_duration
+    dt = world.env.task.config.control_timestep  # the executor's final braking steps call no hook
+    assert round(world.executor_config.push_duration / dt) <= len(seen) <= round(info["duration"] / dt)
     assert set(info["approach_contacts"]) == {"robot_robot", "robot_box", "robot_obstacle", "push_robot_robot"}
     moved = np.hypot(*(np.asarray(info["box_pose"][:2]) - layout.box_pose[:2]))
     assert moved > 0.3, "the rear face and both right-face places push the box forward and to the left"
