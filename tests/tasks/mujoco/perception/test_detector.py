@@ -48,8 +48,9 @@ def test_face_and_pose_on_50_random_views(env, perceiver):
 
     Asserted: an identified face always faces the robot, median errors <= 5 cm and <= 3 deg, no error above
     10 cm, and the fully visible face identified in at least 75% of the views that have one. The issue's
-    goal is 98%: over 300 views (seed 99) the detector reaches 99/124 = 80% (111/124 = 90% where another
-    visible face is identified instead, with the right pose); see the report of issue 11.
+    goal is 98%: over 300 views (``test_identification_over_300_views``, an experiment) the detector reaches
+    99/124 = 80% under ``perfect`` (111/124 = 90% counting views where another visible face gives the right
+    pose instead).
     """
     full_views = identified = 0
     errors = []
@@ -131,3 +132,36 @@ def test_full_resolution_is_as_accurate(env):
         assert len(errors) >= 5 and np.median(pos) <= 0.05 and np.degrees(np.median(yaw)) <= 3.0
     finally:
         p.close()
+
+
+@pytest.mark.experiment
+@pytest.mark.parametrize("preset", ["perfect", "realistic"])
+def test_identification_over_300_views(preset):
+    """300 random views (seed 99): how often the fully visible face is identified (strict), and how often the
+    box is seen with the right pose (within 10 cm and 10 deg) from another visible face instead (lenient).
+    The issue's goal for the strict rate is 98%; what is reached is printed and bounded from below."""
+    env = scripted_env(preset)
+    p = RobotPerceiver(env.task.robots[LOOKER], env.physics)
+    full_views = strict = lenient = 0
+    errors = []
+    try:
+        for box, robot in _random_views(300, seed=99):
+            obs = p.observe(env.physics.data.ptr, place_view(env, box, robot))
+            full = fully_visible_faces(p, box, robot)
+            faces = {f.match.face for f in obs.faces}
+            if obs.seen:
+                assert faces <= facing_faces(box, robot)
+                errors.append(_errors(obs, box, robot))
+            if full:
+                full_views += 1
+                strict += bool(obs.seen and full & faces)
+                lenient += bool(obs.seen and errors[-1][0] < 0.1 and errors[-1][1] < math.radians(10.0))
+    finally:
+        p.close()
+    pos, yaw = np.array(errors).T
+    print(f"\n{preset}: fully visible {full_views}/300, strict {strict} ({strict / full_views:.0%}), "
+          f"lenient {lenient} ({lenient / full_views:.0%}); seen {len(errors)}/300; position p50/p90/max "
+          f"{np.round(np.percentile(pos, (50, 90, 100)) * 100, 2)} cm, yaw "
+          f"{np.round(np.degrees(np.percentile(yaw, (50, 90, 100))), 2)} deg")
+    assert strict >= 0.7 * full_views and lenient >= 0.75 * full_views
+    assert np.median(pos) <= 0.05 and np.degrees(np.median(yaw)) <= 3.0
