@@ -21,7 +21,10 @@ Why not mink's differential IK with ``CollisionAvoidanceLimit``: its velocity so
 that a differential drive cannot follow, so once projected onto (v, ω) its collision guarantee is gone, and
 the limit acts only within its detection distance, so a robot can be led into a dead end behind the box.
 A path planned for the turning disc, followed with turns in place, keeps the guarantee exactly, and the
-margins absorb the pose estimates' error.
+margins absorb the pose estimates' error. mink does serve as a safety net on the travel legs
+(``collision_filter``): each requested twist passes through ``CollisionFilter``, one differential-IK step on
+the unicycle's own (ω, v) joints, so its solution is a twist the robot can follow and no footprint closes on
+the box, an obstacle, a wall or a peer inside the filter's margin, whatever the pose estimates did to the path.
 
 **Order (priority rule).** Moving robots never cross. A waiting robot starts only when its whole route,
 docking leg included, keeps ``pair_margin`` beyond the two discs from what every moving robot still has to
@@ -36,11 +39,12 @@ plans again later. Robots that keep their location do not move.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from sqkf.errors import ConfigError
+from tasks.mujoco.control.collision_filter import CollisionFilter
 from tasks.mujoco.control.docking import LaserMount, dock_target, face_ends, fit_face
 from tasks.mujoco.control.geometry import Footprint, Scene, rectangle
 from tasks.mujoco.control.maneuvers import Leg, MotionLimits, Turn, wrap
@@ -76,6 +80,8 @@ class ApproachConfig:
         lateral_fix_until: The laser corrects the sideways place only while more than this is left of the
             docking leg [m].
         admit_every: Control steps between attempts to start a waiting robot (also whenever one arrives).
+        collision_filter: Pass the twists of the travel legs (not the undocking, the docking or the push)
+            through mink's collision filter (``collision_filter.CollisionFilter``).
     """
 
     approach_distances: tuple[float, ...] = (0.6, 0.8, 1.0, 0.45, 0.3, 0.2)
@@ -92,6 +98,7 @@ class ApproachConfig:
     realign_threshold: float = 0.015
     lateral_fix_until: float = 0.25
     admit_every: int = 5
+    collision_filter: bool = True
 
     def __post_init__(self) -> None:
         if not self.approach_distances or not all(
@@ -105,6 +112,8 @@ class ApproachConfig:
                 raise ConfigError(f"ApproachConfig.{name} must be a finite number > 0, got {value!r}")
         if not (isinstance(self.admit_every, int) and self.admit_every >= 1):
             raise ConfigError(f"ApproachConfig.admit_every must be an integer >= 1, got {self.admit_every!r}")
+        if not isinstance(self.collision_filter, bool):
+            raise ConfigError(f"ApproachConfig.collision_filter must be a bool, got {self.collision_filter!r}")
 
 
 def approach_point(pushing_pose, distance: float) -> np.ndarray:
@@ -158,6 +167,7 @@ class _Mover:
         self.observe: _Observe | None = None  # the look at the face from the approach pose
         self.tight = False  # no sideways step at the approach pose
         self.state = "undock"  # undock, waiting, moving, parked, docked, failed
+        self.transit: list = []  # the travel legs, whose twists pass through the collision filter
 
 
 class TeamApproach:
@@ -169,10 +179,11 @@ class TeamApproach:
         config: Approach settings.
         lasers: One ``LaserMount`` per robot (None: dock on dead reckoning).
         standoff: Gap between the bumper and the face at the pushing pose [m].
+        dt: The control period [s]; the collision filter needs it (None: no filter).
     """
 
     def __init__(self, footprints: list[Footprint], arena_half: float, config: ApproachConfig | None = None,
-                 lasers: list[LaserMount] | None = None, standoff: float = 0.05):
+                 lasers: list[LaserMount] | None = None, standoff: float = 0.05, dt: float | None = None):
         self.footprints = list(footprints)
         self.config = config or ApproachConfig()
         self.arena_half = float(arena_half)
@@ -185,6 +196,9 @@ class TeamApproach:
         self._undocking = False
         self._steps = 0
         self.launches = 0
+        self.dt = dt
+        self.filter = (CollisionFilter(self.footprints, self.arena_half, dt)
+                       if self.config.collision_filter and dt is not None else None)
 
     # --- set-up --------------------------------------------------------------------------------------------
 
@@ -205,6 +219,9 @@ class TeamApproach:
         self._order = [int(i) for i in order if int(i) in self.targets]
         self.box_rect = np.asarray(box_rect, dtype=float)
         self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+        if self.filter is not None and len(self.obstacles) > self.filter.config.max_obstacles:
+            self.filter = CollisionFilter(self.footprints, self.arena_half, self.dt,
+                                          replace(self.filter.config, max_obstacles=len(self.obstacles)))
         self._movers = {i: _Mover() for i in self._order}
         self.launches = 0
         self._steps = 0
@@ -346,8 +363,9 @@ class TeamApproach:
         mover.align = Turn(plan.target[2], self.config.motion)
         mover.observe = _Observe(patience=0 if plan.tight else 5)
         mover.tight = plan.tight
-        mover.queue = self._legs(plan.path) + [Turn(plan.target[2], self.config.motion), mover.observe, mover.dock,
-                                               mover.align]
+        mover.transit = self._legs(plan.path)
+        mover.queue = mover.transit + [Turn(plan.target[2], self.config.motion), mover.observe, mover.dock,
+                                       mover.align]
         mover.state = "moving"
         self.launches += 1
 
@@ -418,7 +436,8 @@ class TeamApproach:
         cell = int(np.flatnonzero(ok)[np.argmin(costs[ok])])
         path = self.planner.path_to_cell(scene, view[blocker][:2], cell, pred, fp.radius + cfg.margin)
         mover = self._movers[blocker]
-        mover.queue, mover.state, mover.dock = self._legs(path), "moving", None
+        mover.transit = self._legs(path)
+        mover.queue, mover.state, mover.dock = list(mover.transit), "moving", None
         self.launches += 1
         return True
 
@@ -445,7 +464,7 @@ class TeamApproach:
                     arrived = True
             if not self.finished and (arrived or self._steps % self.config.admit_every == 0):
                 self._admit(views)
-        out = {}
+        out, transit = {}, []
         for i, mover in self._movers.items():
             if not mover.queue:
                 out[i] = (0.0, 0.0)
@@ -460,8 +479,14 @@ class TeamApproach:
                     self._realign(i, mover, pose, lasers[i])
                     maneuver.done = True
             out[i] = maneuver.step(pose)
+            if any(maneuver is leg for leg in mover.transit):
+                transit.append(i)
             if maneuver.done:
                 mover.queue.pop(0)
+        if self.filter is not None and transit:
+            poses = np.array([views[j][j] for j in range(len(self.footprints))], dtype=float)
+            discs = self.obstacles[self.obstacles[:, 2] > 0]
+            out.update(self.filter.filter(poses, {i: out[i] for i in transit}, self.box_rect, discs))
         return out
 
     def _realign(self, i: int, mover: _Mover, pose, ranges) -> None:

@@ -112,7 +112,8 @@ class DecisionStepExecutor:
         self.arena_half = d.arena_size / 2
         self.box_half = (d.box_length / 2, d.box_width / 2)
         standoff = float(getattr(task.config, "robot_standoff", 0.05))
-        self.approach = TeamApproach(self.footprints, self.arena_half, self.config.approach, self.lasers, standoff)
+        self.approach = TeamApproach(self.footprints, self.arena_half, self.config.approach, self.lasers, standoff,
+                                     dt=self.dt)
         self.sync = PushSynchronizer(self.n, self.config.sync_timeout)
         self.locations: list[int] | None = None
         self._timestep = None
