@@ -22,9 +22,10 @@ that a differential drive cannot follow, so once projected onto (v, ω) its coll
 the limit acts only within its detection distance, so a robot can be led into a dead end behind the box.
 A path planned for the turning disc, followed with turns in place, keeps the guarantee exactly, and the
 margins absorb the pose estimates' error. mink does serve as a safety net on the travel legs
-(``collision_filter``): each requested twist passes through ``CollisionFilter``, one differential-IK step on
-the unicycle's own (ω, v) joints, so its solution is a twist the robot can follow and no footprint closes on
-the box, an obstacle, a wall or a peer inside the filter's margin, whatever the pose estimates did to the path.
+(``collision_filter``): each requested twist that drives (v ≠ 0) passes through ``CollisionFilter``, one
+differential-IK step on the unicycle's own (ω, v) joints, so its solution is a twist the robot can follow and
+no footprint closes on the box, an obstacle, a wall or a peer inside the filter's margin, whatever the pose
+estimates did to the path.
 
 **Order (priority rule).** Moving robots never cross. A waiting robot starts only when its whole route,
 docking leg included, keeps ``pair_margin`` beyond the two discs from what every moving robot still has to
@@ -479,7 +480,9 @@ class TeamApproach:
                     self._realign(i, mover, pose, lasers[i])
                     maneuver.done = True
             out[i] = maneuver.step(pose)
-            if any(maneuver is leg for leg in mover.transit):
+            # A turn in place (v = 0) stays within the disc the plan cleared and is not filtered: a footprint
+            # corner swinging inside the filter's margin would block the turn for good.
+            if out[i][0] != 0.0 and any(maneuver is leg for leg in mover.transit):
                 transit.append(i)
             if maneuver.done:
                 mover.queue.pop(0)
