@@ -131,6 +131,8 @@ def _state_message(spec: Any, state: int) -> dict[str, Any]:
     msg: dict[str, Any] = {"state": int(state), "encoding": spec.state_encoding}
     if spec.state_encoding == state_encoding.NAME:
         msg["goal_sector"], msg["occupancy_bits"] = state_encoding.decode(int(state))
+    elif spec.state_encoding == state_encoding.NEAR_NAME:
+        msg["goal_sector"], msg["occupancy_bits"], msg["obstacle_near"] = state_encoding.decode_near(int(state))
     return msg
 
 

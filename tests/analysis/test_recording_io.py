@@ -135,7 +135,8 @@ def test_reader_api_returns_the_recorded_numbers(tmp_path):
     assert first["mu_b"] == 0.0 and first["sigma_w2"] == 0.1  # the warm-up values of paper III.C
     assert set(filters[0]["local_rewards"]) == set(world.spec.robot_names)
     _, states = read_json(path, "/state")
-    assert all(s["state"] == 256 * s["goal_sector"] + s["occupancy_bits"] for s in states)
+    assert all(s["state"] == 2048 * s["obstacle_near"] + 256 * s["goal_sector"] + s["occupancy_bits"]
+               for s in states)
 
     meta = read_metadata(path)
     run = meta["sqkf/run"]

@@ -44,13 +44,16 @@ def test_pushing_locations_table():
 
 
 def test_spec():
-    spec = BoxPushingTask().spec
-    assert spec.n_states == 2048
+    spec = BoxPushingTask().spec  # the default encoding: the paper-like state plus a near-obstacle bit
+    assert spec.n_states == 4096
     assert spec.n_robots == 3
     assert spec.action_sets == ((0, 1, 2, 3, 4, 5),) * 3
     assert spec.omega == frozenset()
-    assert spec.state_encoding == state_encoding.NAME == "goal8_obstacle8"
-    assert spec.state_encoding_version == state_encoding.VERSION == 1
+    assert (spec.state_encoding, spec.state_encoding_version) == ("goal8_obstacle8_near1", 1)
+    old = BoxPushingTask(state_encoding="goal8_obstacle8").spec
+    assert old.n_states == 2048
+    assert old.state_encoding == state_encoding.NAME == "goal8_obstacle8"
+    assert old.state_encoding_version == state_encoding.VERSION == 1
 
 
 @pytest.mark.parametrize(

@@ -55,13 +55,13 @@ def test_is_a_decision_world_with_the_task_spec():
     assert isinstance(world, DecisionWorld)
     assert world.name == "planar"
     spec = world.spec
-    assert spec.n_states == 2048
+    assert spec.n_states == 4096
     assert spec.n_robots == 3
     assert spec.action_sets == ((0, 1, 2, 3, 4, 5),) * 3
     assert spec.omega == frozenset()
-    assert (spec.state_encoding, spec.state_encoding_version) == ("goal8_obstacle8", 1)
+    assert (spec.state_encoding, spec.state_encoding_version) == ("goal8_obstacle8_near1", 1)
     state = world.reset(_rng())
-    assert 0 <= state < 2048
+    assert 0 <= state < 4096
 
 
 def test_symmetric_push_translates_without_rotation():
@@ -159,7 +159,7 @@ def test_random_rollouts_never_penetrate_and_terms_sum_to_reward():
             assert math.isclose(sum(terms.values()), result.reward, abs_tol=1e-12)
             assert set(terms) == {"progress", "rotation", "collision", "goal", "time", "stall", "noise"}
             assert not _penetrates(world)
-            assert 0 <= result.state < 2048
+            assert 0 <= result.state < world.spec.n_states
             if result.done:
                 world.reset(rng)
 
