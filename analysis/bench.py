@@ -136,4 +136,9 @@ def main(which: str = "default", quick: bool = False) -> int:
 
         print("\n[mujoco]")
         mujoco_task.main([])
+    if which in ("sweep", "all"):
+        from analysis.benchmarks import sweep
+
+        print("\n[sweep]")
+        sweep.main(["--cells", "2", "--rounds", "20"] if quick else [])
     return 0

@@ -12,7 +12,7 @@ from sqkf.qtable_file import QTableFile, load_q_tables
 from sqkf.spec import TaskSpec
 from sqkf.team import valid_joint_actions
 
-_SEQUENTIAL = ("sqkf", "sequential_q")
+_SEQUENTIAL = ("sqkf", "sqkf_credit", "sequential_q")
 _INDEPENDENT = ("independent_q", "independent_q_chang")
 
 
