@@ -521,10 +521,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def cli(argv: list[str] | None = None) -> int:
     """``python -m analysis.demo ...``: the same as ``sqkf demo ...`` with every option."""
-    import os
 
-    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-        os.environ["MUJOCO_GL"] = "egl"  # headless offscreen rendering
 
     class Parser(argparse.ArgumentParser):
         def error(self, message: str) -> None:  # type: ignore[override]

@@ -11,8 +11,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-# Offscreen rendering works headless through EGL (Mesa's software renderer where there is no GPU). MuJoCo
-# picks its GL backend when it is first imported, so the default is set here, before any model is loaded.
+# The one place that chooses the headless rendering default (DESIGN §5). Offscreen rendering works without a
+# display through EGL (Mesa's software renderer where there is no GPU); a user's own MUJOCO_GL wins. MuJoCo and
+# dm_control pick their GL backend when first imported, so every package that renders (tasks.mujoco, analysis,
+# the tests) imports `models` before them.
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
 

@@ -1,6 +1,3 @@
 """MuJoCo picks its GL backend at first import: default to EGL (headless) before any test module loads it."""
 
-import os
-
-if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-    os.environ["MUJOCO_GL"] = "egl"
+import models  # noqa: F401  (sets the headless MUJOCO_GL default before any test module imports MuJoCo)

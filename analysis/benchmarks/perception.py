@@ -26,9 +26,6 @@ import math
 import os
 import time
 
-if not os.environ.get("DISPLAY"):
-    os.environ.setdefault("MUJOCO_GL", "egl")
-
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 

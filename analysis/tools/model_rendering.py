@@ -9,10 +9,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-
-if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-    os.environ["MUJOCO_GL"] = "egl"
 
 import matplotlib
 

@@ -18,11 +18,7 @@ estimate costs.
 from __future__ import annotations
 
 import argparse
-import os
 import time
-
-if not os.environ.get("DISPLAY"):
-    os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 

@@ -14,11 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 from pathlib import Path
-
-if not os.environ.get("DISPLAY"):
-    os.environ.setdefault("MUJOCO_GL", "egl")
 
 import matplotlib  # noqa: E402
 

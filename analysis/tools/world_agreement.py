@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from itertools import combinations
 from typing import NamedTuple
@@ -160,7 +159,6 @@ class MujocoPusher:
     """The MuJoCo world set up for scripted pushes (nominal physics, perfect sensing, no obstacles)."""
 
     def __init__(self) -> None:
-        os.environ.setdefault("MUJOCO_GL", "egl")
         from tasks.mujoco import make_env
         from tasks.mujoco.config import Randomization
 

@@ -18,12 +18,7 @@ Layout: ``environment`` (the dm_env environment and its fast stepping), ``task``
 
 from __future__ import annotations
 
-import os
-
-# Headless by default (DESIGN §5): EGL, which Mesa provides without a GPU; a user's own setting wins.
-if not os.environ.get("DISPLAY"):
-    os.environ.setdefault("MUJOCO_GL", "egl")
-
+import models  # noqa: F401  (sets the headless MUJOCO_GL default before dm_control imports MuJoCo)
 from tasks.mujoco.actions import ActionError
 from tasks.mujoco.config import LOCALIZATION_MODES, MujocoTaskConfig, Randomization
 from tasks.mujoco.environment import make_env, make_task

@@ -4,11 +4,7 @@ and nothing else in view (box, robots, obstacles, arena) is saturated enough to 
 from __future__ import annotations
 
 import math
-import os
 from collections import Counter
-
-if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-    os.environ["MUJOCO_GL"] = "egl"
 
 import matplotlib.colors  # noqa: E402
 import mujoco  # noqa: E402
@@ -18,12 +14,6 @@ from scipy import ndimage  # noqa: E402
 
 from models import specs as S  # noqa: E402
 from models.compose import Placement, compose  # noqa: E402
-
-# MuJoCo chose its GL backend at its first import; GLFW without a display aborts the process.
-pytestmark = pytest.mark.skipif(
-    mujoco.GLContext.__module__.endswith("glfw") and not os.environ.get("DISPLAY"),
-    reason="mujoco was imported with the GLFW backend and no display; set MUJOCO_GL=egl",
-)
 
 SATURATION_MIN = 0.6  # blob pixels render near 0.9; the most saturated neutral part (robot red) near 0.48
 VALUE_MIN = 0.3

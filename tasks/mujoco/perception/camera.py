@@ -11,7 +11,7 @@ the model's own setting is restored at once).
 Default resolution: 160 × 120, a quarter of the observable's 320 × 240, at the published VC-C4's 4:3, chosen
 for speed (``analysis.benchmarks.perception``); the detector test measures the accuracy at both
 (``test_full_resolution_is_as_accurate``). The field of view is the model's (the VC-C4's
-47.5° horizontal at its widest zoom). Headless rendering uses ``MUJOCO_GL=egl``, which ``tasks.mujoco`` sets
+47.5° horizontal at its widest zoom). Headless rendering uses ``MUJOCO_GL=egl``, which ``models`` sets
 when no display is present.
 """
 
