@@ -142,8 +142,9 @@ def _evaluate_mujoco(args: argparse.Namespace) -> int:
                         preset=args.preset, seed=args.seed, threshold=args.threshold,
                         wheel_friction=args.wheel_friction, max_steps=args.max_steps, progress=not args.no_progress)
     c, t = s["approach_collisions"], s["completion_time_s"]
+    span = f"{t['min']:.0f}-{t['max']:.0f} s (simulated)" if s["successes"] else "none"
     print(f"{s['successes']} of {s['trials']} trials reached the goal; completion time of the successes "
-          f"{t['min']:.0f}-{t['max']:.0f} s (simulated); {s['decisions']} decisions, {s['action_switches']} "
+          f"{span}; {s['decisions']} decisions, {s['action_switches']} "
           f"action switches; approach collisions: robot-robot {c['robot_robot']}, robot-box {c['robot_box']}, "
           f"robot-obstacle {c['robot_obstacle']}; box collisions {s['box_collisions']}; mean final localization "
           f"error {s['mean_localization_error_m']:.3f} m; wall time {s['wall_time_s']:.0f} s")

@@ -245,8 +245,8 @@ def _summary(rows: list[dict], policy: str, state: str, preset: str, seed: int, 
     times = [r["completion_time_s"] for r in ok]
     return {"qtables": qtables, "policy": policy, "state": state, "preset": preset, "seed": seed,
             "threshold": threshold, "trials": len(rows), "successes": len(ok),
-            "completion_time_s": {"min": min(times, default=float("nan")), "max": max(times, default=float("nan")),
-                                  "mean": float(np.mean(times)) if times else float("nan")},
+            "completion_time_s": {"min": min(times, default=None), "max": max(times, default=None),
+                                  "mean": float(np.mean(times)) if times else None},  # None: no success
             "decisions": int(sum(r["decisions"] for r in rows)),
             "action_switches": int(sum(r["action_switches"] for r in rows)),
             "approach_collisions": {k: int(sum(r[k] for r in rows)) for k in ("robot_robot", "robot_box",
