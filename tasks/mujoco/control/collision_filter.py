@@ -157,12 +157,18 @@ class CollisionFilter:
         """The collision limit between every robot's footprint and every other shape, less each robot's
         exempted geoms (``exempt[i]``, names from ``geom_names``); built once per exemption set."""
         exempt = exempt or {}
+        for i, names in exempt.items():
+            unknown = set(names) - set(self.geom_names)
+            if not (isinstance(i, (int, np.integer)) and 0 <= int(i) < self.n) or unknown:
+                raise ConfigError(f"exempt must map a robot index 0..{self.n - 1} to shape names from "
+                                  f"{self.geom_names}, got {i!r}: {sorted(map(str, names))}")
         key = tuple(frozenset(exempt.get(i, ())) for i in range(self.n))
         if key not in self._limits:
             pairs = []
             for i in range(self.n):
+                # A peer pair is exempt where either robot exempts the other (mink drops the duplicates).
                 others = [g for name in self.geom_names if name != f"robot{i}" and name not in key[i]
-                          and not (name.startswith("robot") and int(name[5:]) < i)  # each peer pair once
+                          and not (name.startswith("robot") and f"robot{i}" in key[int(name[5:])])
                           for g in self.groups[name]]
                 if others:
                     pairs.append((self.groups[f"robot{i}"], others))
@@ -174,7 +180,7 @@ class CollisionFilter:
                 collision_detection_distance=cfg.detection_distance)
         return self._limits[key]
 
-    def _check(self, poses, twists, box_rect, obstacles, exempt):
+    def _check(self, poses, twists, box_rect, obstacles):
         poses = np.asarray(poses, dtype=float)
         if poses.shape != (self.n, 3) or not np.all(np.isfinite(poses)):
             raise ConfigError(f"poses must be finite ({self.n}, 3) (x [m], y [m], yaw [rad]), got shape "
@@ -192,11 +198,6 @@ class CollisionFilter:
         if len(obs) > self.config.max_obstacles or not np.all(np.isfinite(obs)) or np.any(obs[:, 2] <= 0):
             raise ConfigError(f"obstacles must be at most {self.config.max_obstacles} finite discs (x, y, "
                               f"radius > 0) [m], got {len(obs)}")
-        for i, names in (exempt or {}).items():
-            unknown = set(names) - set(self.geom_names)
-            if not (isinstance(i, (int, np.integer)) and 0 <= int(i) < self.n) or unknown:
-                raise ConfigError(f"exempt must map a robot index 0..{self.n - 1} to geom names from "
-                                  f"{self.geom_names}, got {i!r}: {sorted(map(str, names))}")
         return poses, box, obs
 
     def _place(self, poses, box, obs) -> None:
@@ -235,7 +236,8 @@ class CollisionFilter:
             The filtered (v [m/s], ω [rad/s]) of each robot in ``twists``; (0, 0) where the QP has no
             solution (``last_status`` says "failed").
         """
-        poses, box, obs = self._check(poses, twists, box_rect, obstacles, exempt)
+        poses, box, obs = self._check(poses, twists, box_rect, obstacles)
+        limit = self.limit(exempt)
         if not twists:
             self.last_status = "idle"
             return {}
@@ -249,7 +251,7 @@ class CollisionFilter:
         freeze = mink.DofFreezingTask(self.model, dof_indices=self._pose_dofs + idle)
         try:
             vel = mink.solve_ik(self.configuration, [self._posture], self.dt, self.config.solver,
-                                limits=[self.limit(exempt)], constraints=[freeze])
+                                limits=[limit], constraints=[freeze])
         except mink.NoSolutionFound:
             self.last_status = "failed"
             return {int(i): (0.0, 0.0) for i in twists}

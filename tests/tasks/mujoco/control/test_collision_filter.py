@@ -56,6 +56,10 @@ def test_geom_pairs_hold_robot_box_obstacle_wall_and_peer_pairs(flt):
     exempted = {_names(flt, p) for p in flt.limit({0: {"box"}}).geom_id_pairs}
     assert not any(a.startswith("robot0") and b == "box" for a, b in exempted)
     assert ("robot1", "box") in exempted and ("robot0", "obstacle0") in exempted
+    peers = {_names(flt, p) for p in flt.limit({1: {"robot0"}}).geom_id_pairs}
+    assert not any(a.startswith("robot0") and b.startswith("robot1") for a, b in peers)
+    assert ("robot0", "robot2") in peers and ("robot1", "robot2") in peers
+    assert len(flt.limit().geom_id_pairs) == 3 * 5 * 13 + 3 * 25  # 5 geoms per robot, 13 shapes, 3 peer pairs
 
 
 # Robot 0 drives straight ahead at 0.5 m/s at each kind of shape; robots 1 and 2 stand still.
