@@ -13,7 +13,6 @@ import numpy as np
 
 from sqkf.errors import ConfigError
 from sqkf.spec import TaskSpec
-from tasks import state_encoding
 from tasks.box_task import N_PUSHING_LOCATIONS, BoxPushingTask
 from tasks.interface import DecisionWorld, StepResult
 from tasks.layout import Layout, sample_layout
@@ -49,7 +48,7 @@ class _OneLayout:
 class MujocoDecisionWorld(DecisionWorld):
     """Three Pioneers push the box in MuJoCo; each decision step is an approach, a synchronization and a push.
 
-    **Spec.** The planar world's for the same task definition: |S| = 2048 (``tasks.state_encoding``),
+    **Spec.** The planar world's for the same task definition: |S| of its encoding (``task.encoding``),
     Λ_i = the 6 pushing locations per robot, Ω empty.
 
     **Start.** ``reset(rng, layout)`` builds the round from `layout` (from a ``tasks.layout.LayoutStream``:
@@ -259,8 +258,8 @@ class MujocoDecisionWorld(DecisionWorld):
         x, y, yaw = (float(v) for v in self.source.box_pose())
         a, b = self.task.half_extents
         discs = [tuple(d) for d in self.source.obstacles().tolist()]
-        return state_encoding.encode_pose(x, y, yaw, self._goal[0], self._goal[1], discs, a, b,
-                                          self.task.sensing_radius)
+        return self.task.encoding.encode_pose(x, y, yaw, self._goal[0], self._goal[1], discs, a, b,
+                                              self.task.sensing_radius)
 
     def _check_actions(self, actions) -> tuple[int, ...]:
         try:

@@ -43,6 +43,31 @@ def test_reset_uses_the_shared_layout(world):
         [(o.kind, round(o.x, 6), round(o.y, 6)) for o in layout.obstacles]
 
 
+@pytest.mark.parametrize("encoding", ["goal8_obstacle8_near1", "goal8_obstacle8"])
+def test_start_state_equals_the_planar_worlds_in_the_selected_encoding(encoding):
+    # Same layouts, ground-truth state: both worlds encode the start with the task's selected encoding.
+    import dataclasses
+
+    world = MujocoDecisionWorld(preset="perfect", state="privileged")
+    task = dataclasses.replace(world.task, state_encoding=encoding)
+    world = MujocoDecisionWorld(task=task, preset="perfect", state="privileged")
+    planar = PlanarWorld(task=task)
+    from tasks.layout import Layout, Obstacle
+
+    layouts = LayoutStream(task, 5).take(2)
+    x, y, yaw = layouts[0].box_pose  # and a bin 0.2 m beside the box's long face, inside the near radius
+    d = task.box_width / 2 + 0.2 + 0.25
+    near = Obstacle("bin", x - d * math.sin(yaw), y + d * math.cos(yaw), 0.0, 0.25)
+    layouts.append(Layout(layouts[0].box_pose, layouts[0].goal, (near,)))
+    states = []
+    for layout in layouts:
+        s_mujoco = world.reset(np.random.default_rng(0), layout)
+        assert 0 <= s_mujoco < task.encoding.n_states
+        assert s_mujoco == planar.reset(np.random.default_rng(0), layout)
+        states.append(s_mujoco)
+    assert (states[-1] >= 2048) == (encoding == "goal8_obstacle8_near1")  # the near bit, where encoded
+
+
 @pytest.mark.parametrize("actions, needle", [
     ((0, 1), "one action per robot"),
     ((0, 1, 6), "pushing locations 0..5"),
