@@ -36,7 +36,7 @@ from tasks.planar.config import PlanarConfig
 WORLDS = ("planar", "mujoco")
 """Worlds that `sqkf train` can train in: the planar world, and the MuJoCo world for short fine-tuning."""
 
-STATE_SOURCES = ("privileged", "sensed")
+STATE_SOURCES = ("privileged", "sensed", "perceived")
 """World-state sources of the MuJoCo world (``tasks.mujoco.state_sources.STATE_SOURCES``; a test keeps
 them equal, this copy keeps the config free of MuJoCo imports)."""
 

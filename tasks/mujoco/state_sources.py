@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 
 import numpy as np
 
@@ -200,7 +201,17 @@ def _cluster_discs(cells: np.ndarray) -> np.ndarray:
 
 
 #: Accepted world-state sources by name (the plug-in point: a ``perceived`` source joins here).
-SOURCES: dict[str, type[WorldStateSource]] = {"privileged": PrivilegedState, "sensed": SensedState}
+def _perceived(env) -> WorldStateSource:
+    # Imported when chosen: the camera source subclasses SensedState, so a module-level import would be circular.
+    from tasks.mujoco.perception.state_source import PerceivedState
+
+    return PerceivedState(env)
+
+
+#: Name -> factory (a source class, or a function of the environment). ``perceived`` raises
+#: ``tasks.mujoco.perception.state_source.BoxNotFoundError`` when the robots' bounded search never finds the box.
+SOURCES: dict[str, Callable[..., WorldStateSource]] = {"privileged": PrivilegedState, "sensed": SensedState,
+                                                       "perceived": _perceived}
 STATE_SOURCES = tuple(SOURCES)
 
 

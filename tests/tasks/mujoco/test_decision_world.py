@@ -171,3 +171,10 @@ def test_contacts_are_told_apart(world):
     pushing = StepContacts(3)
     classify.observe(physics, pushing, [False] * 3)
     assert not pushing.robot_box.any(), "a robot that was never clear of the box in the step is not counted"
+
+
+def test_perceived_source_is_registered(world):
+    from tasks.mujoco.perception.state_source import PerceivedState
+
+    assert "perceived" in WORLD_SOURCES
+    assert isinstance(make_state_source("perceived", world.env), PerceivedState)
