@@ -7,7 +7,6 @@ and the command exits with status 2 without leaving half-written files.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -110,9 +109,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         raise ConfigError(f"unknown variant(s) {', '.join(unknown)}; accepted: {', '.join(VARIANTS)}")
     base = make_config(load_config_file(args.config) if args.config else {}, **_config_values(args, exclude))
     result = compare(base, args.seeds, args.out, jobs=args.jobs, variants=args.variants,
-                     progress=not args.no_progress)
+                     progress=not args.no_progress, conditions=args.conditions, eval_layouts=base.eval_layouts,
+                     threshold=args.threshold)
     print(result["table"])
-    print(f"figure: {Path(args.out) / 'curves.png'}  table: {Path(args.out) / 'table.md'}")
+    print(f"figure: {Path(args.out) / 'curves.png'}  table: {Path(args.out) / 'table.md'}  "
+          f"conditions: {Path(args.out) / 'conditions.md'}")
     return 0
 
 
@@ -164,40 +165,10 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_plot(args: argparse.Namespace) -> int:
-    import json
-
-    import numpy as np
-
-    from analysis.compare import read_metrics
-    from analysis.train import load_run_config, run_figures
-    from sqkf.errors import ConfigError
-
-    run = Path(args.run_dir)
-    config = load_run_config(run, action="plot")
-    if not (run / "metrics.csv").is_file() or not (run / "trace.npz").is_file():
-        raise ConfigError(f"{str(run)!r} holds no metrics.csv and trace.npz: is the run complete?")
-    out = Path(args.out) if args.out else run
-    out.mkdir(parents=True, exist_ok=True)
-    with np.load(run / "trace.npz", allow_pickle=False) as f:
-        trace = {k: f[k] for k in f.files}
-    summary = run / "summary.json"
-    names = json.loads(summary.read_text()).get("robot_names", ()) if summary.is_file() else ()
-    run_figures(out, config, read_metrics(run), trace, names)
-    print(f"wrote {out / 'learning_curve.png'} and {out / 'filter_trace.png'}")
-    return 0
-
-
 def _cmd_bench(args: argparse.Namespace) -> int:
     from analysis import bench
 
     return bench.main(args.which, quick=args.quick)
-
-
-def _cmd_demo(args: argparse.Namespace) -> int:
-    from analysis import demo
-
-    return demo.main(out=args.out, rounds=args.rounds, seconds=args.seconds)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -223,6 +194,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=10, help="number of seeds (default: 10)")
     p.add_argument("--jobs", type=int, default=None, help="parallel runs (default: all cores)")
     p.add_argument("--variants", nargs="+", default=None, help="subset of variants (default: all)")
+    from analysis.compare import CONDITIONS
+
+    p.add_argument("--conditions", nargs="+", default=["none"], choices=CONDITIONS,
+                   help="noise conditions, each run on the same paired seeds (default: none)")
+    p.add_argument("--threshold", type=float, default=0.0,
+                   help="threshold-keep rule of the evaluation: choose anew below this reward (default: 0)")
     p.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_compare)
@@ -266,37 +243,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no per-cell lines")
     p.set_defaults(func=_cmd_transfer)
 
-    p = sub.add_parser("plot", help="draw a run directory's learning curve and filter trace")
-    p.add_argument("run_dir", help="a completed run directory")
-    p.add_argument("--out", default=None, help="folder for the PNGs (default: the run directory)")
-    p.set_defaults(func=_cmd_plot)
-
     p = sub.add_parser("bench", help="benchmarks, printed side by side with their baselines")
     p.add_argument("which", nargs="?", default="default",
-                   choices=("default", "planar", "train", "kalman", "physics", "mujoco", "all"),
+                   choices=("default", "planar", "train", "kalman", "physics", "mujoco", "sweep", "all"),
                    help="default: planar + train + kalman (the planar world's goals)")
     p.add_argument("--quick", action="store_true", help="shorter runs (for smoke tests; numbers are noisier)")
     p.set_defaults(func=_cmd_bench)
 
-    p = sub.add_parser("demo", help="the main job: train briefly, run the physics world, write figures, "
-                       "a video and a recording")
-    p.add_argument("--out", default=None, help="run directory (default: runs/demo__{time})")
-    p.add_argument("--rounds", type=int, default=1000, help="planar training rounds (default: 1000)")
-    p.add_argument("--seconds", type=float, default=8.0, help="simulated seconds in the MuJoCo world")
-    p.set_defaults(func=_cmd_demo)
+    from analysis import demo, plot_cli, recording_cli, sweep_cli, video_cli
 
-    from analysis import recording_cli, sweep_cli
-
+    demo.register(sub)
+    plot_cli.register(sub)
     recording_cli.register(sub)
     sweep_cli.register(sub)
+    video_cli.register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-        os.environ["MUJOCO_GL"] = "egl"  # headless offscreen rendering via EGL (Mesa software renderer)
+    from analysis.plot_cli import legacy_argv  # `sqkf plot RUN` still redraws a run's own figures
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(legacy_argv(sys.argv[1:] if argv is None else list(argv)))
     try:
         return int(args.func(args) or 0)
     except SQKFError as exc:

@@ -110,6 +110,14 @@ class TrainConfig:
     """Rounds between atomic checkpoints (0 checkpoints only at the end)."""
     trace_steps: int = 2000
     """Decision steps at the end of the run whose global, estimated and difference rewards are kept."""
+    bootstrap: str = "reachable"
+    """Max of eq. (2) for the sequential learners: reachable (over the index tuples Delta allows; our reading of
+    the paper) or all_tuples (the max as printed, over every tuple including unreachable ones)."""
+    eval_every: int = 500
+    """Rounds between evaluations of greedy and threshold-keep play on fixed unseen layouts (planar world;
+    0: none). Written to evaluation.csv; training is the same with or without it."""
+    eval_layouts: int = 100
+    """Evaluation layouts per policy and evaluation, >= 1."""
     task: BoxPushingTask = field(default_factory=BoxPushingTask)
     """The task definition shared by both worlds (arena, box, goal, obstacles, round rules, reward weights)."""
     planar: PlanarConfig = field(default_factory=PlanarConfig)
@@ -145,6 +153,14 @@ class TrainConfig:
             raise ConfigError(f"chang_sigma2 must be > 0, got {self.chang_sigma2}")
         if self.checkpoint_every < 0 or self.trace_steps < 0:
             raise ConfigError("checkpoint_every and trace_steps must be >= 0")
+        from sqkf.sequential import BOOTSTRAPS
+
+        if self.bootstrap not in BOOTSTRAPS:
+            raise ConfigError(f"unknown bootstrap {self.bootstrap!r}; accepted: {', '.join(BOOTSTRAPS)}")
+        if self.eval_every < 0:
+            raise ConfigError(f"eval_every must be >= 0 (0: no evaluation), got {self.eval_every}")
+        if self.eval_layouts < 1:
+            raise ConfigError(f"eval_layouts must be >= 1, got {self.eval_layouts}")
 
     def to_dict(self) -> dict[str, Any]:
         """The whole config as nested dicts (what ``config.json`` records)."""

@@ -6,8 +6,9 @@ trained tables in the MuJoCo world, with a recording, a video and the paper's fi
    greedy evaluation on 100 new planar layouts.
 2. **A MuJoCo round** (the sim-to-real transfer, as the paper's real robots): the first layout of the
    evaluation stream of the paper's experiment (``analysis.evaluate.experiment_task``: one obstacle on the
-   box's path), the ``realistic`` noise preset and, by default, the ``sensed`` state source (laser scans and
-   dead reckoning; the obstacle is unknown until a laser sees it). The paper's threshold-keep policy plays the
+   box's path), the ``realistic`` noise preset and, by default, the ``privileged`` state source (ground-truth box,
+   obstacles and poses; ``--state sensed`` uses laser scans and dead reckoning instead, where today's controllers
+   dock far less reliably after a push). The paper's threshold-keep policy plays the
    planar tables; the drive controllers of ``MujocoDecisionWorld`` carry out each decision (approach,
    synchronization, a push of ``seconds``; no hand placement), for at most ``decisions`` decisions or until
    the round ends.
@@ -98,7 +99,7 @@ class DemoOptions:
     speedup: float = 10.0
     camera: str = "tracking"
     threshold: float = 0.0
-    state: str = "sensed"
+    state: str = "privileged"
 
     def __post_init__(self) -> None:
         def integer(v: Any) -> bool:
@@ -453,7 +454,7 @@ def _print_summary(out: Path, planar: dict[str, Any], mujoco: dict[str, Any], wa
 
 def main(out: str | Path | None = None, rounds: int = 1000, seconds: float = 4.0, decisions: int = 5,
          seed: int = 0, size: tuple[int, int] = (640, 480), fps: int = 10, speedup: float = 10.0,
-         camera: str = "tracking", threshold: float = 0.0, state: str = "sensed") -> int:
+         camera: str = "tracking", threshold: float = 0.0, state: str = "privileged") -> int:
     """Run the demo into `out` (default ``runs/demo__<time>``); see the module docstring and :class:`DemoOptions`.
 
     Raises:
@@ -510,7 +511,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help=f"video plays this many times faster than simulated time (default: {d.speedup:g})")
     p.add_argument("--camera", default=d.camera, help="video camera: overhead, tracking or both (default: tracking)")
     p.add_argument("--state", default=d.state, help="world-state source of the MuJoCo round: sensed (laser, dead "
-                   "reckoning) or privileged (ground truth) (default: sensed)")
+                   "reckoning) or privileged (ground truth) (default: privileged)")
     p.add_argument("--threshold", type=float, default=d.threshold,
                    help=f"threshold-keep: choose anew when the last reward fell below this (default: {d.threshold:g})")
     p.set_defaults(func=lambda a: main(out=a.out, rounds=a.rounds, seconds=a.seconds, decisions=a.decisions,

@@ -38,6 +38,8 @@ def learner_params(config: TrainConfig) -> dict[str, object]:
     """The learner keyword arguments of `config` (paper symbols: epsilon, mu, tau)."""
     params: dict[str, object] = {"epsilon": config.learning_rate, "mu": config.discount, "tau0": config.tau0,
                                  "tau_decay": config.tau_decay, "tau_min": config.tau_min}
+    if config.learner in ("sqkf", "sequential_q", "sqkf_credit"):
+        params.update(bootstrap=config.bootstrap)
     if config.learner == "sqkf":
         params.update(key_mode=config.key_mode, window=config.noise_window)
     elif config.learner == "independent_q_chang":

@@ -166,6 +166,11 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
     rng = np.random.default_rng(config.seed)
     layouts = LayoutStream(config.task, config.seed)
     learner = build_learner(config, world.spec, rng)
+    evaluation = None
+    if config.eval_every and config.world == "planar":  # its own world, layouts and noise: training is unchanged
+        from analysis.periodic_evaluation import PeriodicEvaluation
+
+        evaluation = PeriodicEvaluation(config, config.eval_every, config.eval_layouts)
     n = world.spec.n_robots
     metrics = {name: np.zeros(config.rounds, dtype=np.int64 if name in ("steps", "success", "conflicts")
                               else np.float64) for name in METRICS}
@@ -191,6 +196,8 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
             for name in METRICS:
                 metrics[name][:start_round] = ckpt["metrics"][name][:start_round]
             trace.load(ckpt["trace"])
+            if evaluation is not None and "evaluation" in ckpt:
+                evaluation.load(ckpt["evaluation"])
     else:
         _check_new_run_dir(run_dir)
         if config.init_qtables:
@@ -202,7 +209,8 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
         tree = {"round": completed, "decision_steps": decision_steps, "rng": json.dumps(rng.bit_generator.state),
                 "layout_rng": json.dumps(layouts.rng.bit_generator.state),
                 "wall_time": wall_before + time.perf_counter() - t0, "learner": learner.state_dict(),
-                "metrics": {k: v[:completed] for k, v in metrics.items()}, "trace": trace.state()}
+                "metrics": {k: v[:completed] for k, v in metrics.items()}, "trace": trace.state(),
+                "evaluation": evaluation.state() if evaluation is not None else {}}
         save_checkpoint(run_dir / CHECKPOINT, tree)
 
     bar = None
@@ -240,6 +248,8 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
         trace.extend(g, r_hat, d)
         decision_steps += steps
         done = rnd + 1
+        if evaluation is not None:
+            evaluation(learner, done)
         if bar is not None:
             bar.update(1)
             if done % 100 == 0:
@@ -251,6 +261,8 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
         bar.close()
     wall = wall_before + time.perf_counter() - t0
     checkpoint(config.rounds)
+    if evaluation is not None:
+        evaluation.write_csv(run_dir / "evaluation.csv")
     _write_outputs(run_dir, config, world, learner, metrics, trace, wall, decision_steps, write_figures)
     return TrainResult(run_dir, config, metrics, wall, decision_steps, learner.q_table_entries())
 
