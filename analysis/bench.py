@@ -72,7 +72,7 @@ def bench_planar(rounds: int = 2000, repeats: int = 3, key_mode: str = "state") 
     alternating runs of each."""
     from analysis.config import TrainConfig
 
-    config = TrainConfig(rounds=rounds, checkpoint_every=0, key_mode=key_mode)
+    config = TrainConfig(rounds=rounds, checkpoint_every=0, key_mode=key_mode, eval_every=0)  # training alone
     world_rate, rate, steps = 0.0, 0.0, 0
     for _ in range(repeats):
         world_rate = max(world_rate, _world_alone(config, rounds)[0])
@@ -99,7 +99,7 @@ def bench_train(rounds: int = 10_000) -> dict[str, float]:
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        result = train(TrainConfig(rounds=rounds), Path(tmp) / "run", progress=False)
+        result = train(TrainConfig(rounds=rounds, eval_every=0), Path(tmp) / "run", progress=False)  # training alone
         wall = time.perf_counter() - t0
     return {"wall_s": wall, "loop_s": result.wall_time, "rounds": rounds, "decision_steps": result.decision_steps}
 
