@@ -184,3 +184,14 @@ def test_bad_world_and_seed_are_config_errors():
         DecisionParallelEnv(object())
     with pytest.raises(ConfigError, match="seed"):
         DecisionAECEnv(PlanarWorld()).reset(seed=-1)
+
+
+def test_api_tests_pass_on_the_mujoco_decision_world():
+    # The physics world behind the same wrappers: a few cycles (each decision drives the robots in MuJoCo), short
+    # pushes to keep it quick.
+    from tasks.mujoco.control.executor import ExecutorConfig
+    from tasks.mujoco.decision_world import MujocoDecisionWorld
+
+    world = MujocoDecisionWorld(preset="perfect", state="privileged", executor=ExecutorConfig(push_duration=0.5))
+    parallel_api_test(DecisionParallelEnv(world), num_cycles=2)
+    api_test(DecisionAECEnv(world), num_cycles=2)
