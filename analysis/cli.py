@@ -120,13 +120,23 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from analysis.evaluate import evaluate
     from analysis.train import load_run_config
+    from sqkf.errors import ConfigError
 
     if args.world == "mujoco":
         return _evaluate_mujoco(args)
 
     run = Path(args.qtables)
+    if args.record is not None:
+        if not (run.is_dir() and (run / "config.json").is_file()):
+            raise ConfigError(f"--record needs a run directory (config.json, qtables.npz), got {str(run)!r}")
+        if Path(args.record).suffix != ".mcap" or Path(args.record).exists():
+            raise ConfigError(f"--record must name a new .mcap file, got {args.record!r}")
     config = load_run_config(run) if run.is_dir() and (run / "config.json").is_file() else None
     result = evaluate(args.qtables, rounds=args.rounds, seed=args.seed, threshold=args.threshold, config=config)
+    if args.record is not None:
+        from analysis.io.planar_recording import record_run_round
+
+        print(f"recorded one greedy round: {record_run_round(run, Path(args.record), args.seed)}")
     for name, r in result.items():
         print(f"{name:>15}: success rate {r['success_rate']:.3f}, {r['mean_steps']:.1f} steps per round, "
               f"{r['action_changes_per_round']:.1f} formation changes per round")
@@ -211,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the evaluation layout stream, disjoint from every training stream (default: 10000)")
     p.add_argument("--threshold", type=float, default=0.0,
                    help="threshold-keep rule: choose anew when the last reward fell below this (default: 0)")
+    p.add_argument("--record", default=None, metavar="FILE.mcap",
+                   help="planar world: also record one greedy round of the run's tables to this MCAP file")
     p.add_argument("--world", default="planar", choices=("planar", "mujoco"),
                    help="planar: greedy and threshold-keep success rates; mujoco: the paper's experiment, the "
                    "robots' controllers carry out the decisions in physics (default: planar)")

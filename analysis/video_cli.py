@@ -51,34 +51,6 @@ def _checked_out(args: argparse.Namespace, default: Path) -> Path:
     return out
 
 
-def _planar_round(run: Path, recording: Path, seed: int, learn: bool) -> Path:
-    """Play one round with `run`'s tables and record it; returns the recording.
-
-    `learn`: the run's learner continues from its final checkpoint (Boltzmann choice, learning, filters
-    recorded on ``/filter``); otherwise the greedy policy of its tables plays.
-    """
-    import numpy as np
-
-    from analysis.factory import build_learner, build_world
-    from analysis.io.planar_recording import record_round
-    from analysis.train import init_learner, load_run_config
-    from sqkf import GreedyPolicy
-
-    config = load_run_config(run, action="render")
-    if not (run / "qtables.npz").is_file():
-        raise ConfigError(f"{str(run)!r} holds no qtables.npz: is the run complete?")
-    world = build_world(config)
-    rng = np.random.default_rng(seed)
-    if learn:
-        player = build_learner(config, world.spec, rng)
-        init_learner(player, run, world.spec)
-    else:
-        player = GreedyPolicy.from_file(str(run / "qtables.npz"), world.spec)
-    recording.parent.mkdir(parents=True, exist_ok=True)
-    record_round(world, player, rng, recording, learn=learn, seed=seed, config=config)
-    return recording
-
-
 class _KeepLast:
     """Pass frames through, keeping the last one (for ``--still``)."""
 
@@ -187,7 +159,9 @@ def cmd_video(args: argparse.Namespace) -> int:
 
         if source.is_dir():
             out = _checked_out(args, source / "video_planar.mp4")
-            recording = _planar_round(source, out.with_suffix(".mcap"), args.seed, args.learn)
+            from analysis.io.planar_recording import record_run_round
+
+            recording = record_run_round(source, out.with_suffix(".mcap"), args.seed, args.learn)
         else:
             out = _checked_out(args, source.with_suffix(".mp4"))
             recording = source

@@ -264,3 +264,30 @@ def record_round(world: Any, learner: Any, rng: np.random.Generator, path: str |
             state, done, success = result.state, result.done, bool(result.terminated)
         counts = rec.counts
     return RoundRecording(Path(path), k, success, np.asarray(poses), counts)
+
+
+def record_run_round(run: Path, recording: Path, seed: int, learn: bool = False) -> Path:
+    """Play one planar round with a run directory's tables and record it to `recording`; returns its path.
+
+    `learn`: the run's learner continues from its final checkpoint (Boltzmann choice, learning, filters
+    recorded on ``/filter``); otherwise the greedy policy of its tables plays.
+    """
+    import numpy as np
+
+    from analysis.factory import build_learner, build_world
+    from analysis.train import init_learner, load_run_config
+    from sqkf import GreedyPolicy
+
+    config = load_run_config(run, action="record")
+    if not (run / "qtables.npz").is_file():
+        raise RecordingError(f"{str(run)!r} holds no qtables.npz: is the run complete?")
+    world = build_world(config)
+    rng = np.random.default_rng(seed)
+    if learn:
+        player = build_learner(config, world.spec, rng)
+        init_learner(player, run, world.spec)
+    else:
+        player = GreedyPolicy.from_file(str(run / "qtables.npz"), world.spec)
+    recording.parent.mkdir(parents=True, exist_ok=True)
+    record_round(world, player, rng, recording, learn=learn, seed=seed, config=config)
+    return recording

@@ -398,3 +398,19 @@ def test_greedy_policy_from_trained_tables_records_its_order_and_no_filter(tmp_p
     with pytest.raises(RecordingError, match="learn=True"):
         record_round(world, policy, np.random.default_rng(6), tmp_path / "x.mcap")
     assert not (tmp_path / "x.mcap").exists()
+
+
+def test_evaluate_records_a_greedy_round_of_a_run(tmp_path):
+    from analysis.cli import main
+    from analysis.config import TrainConfig
+    from analysis.train import train
+
+    run = tmp_path / "run"
+    train(TrainConfig(rounds=20, seed=1, eval_every=0, checkpoint_every=0), run, progress=False, write_figures=False)
+    out = tmp_path / "greedy.mcap"
+    assert main(["evaluate", str(run), "--rounds", "5", "--record", str(out)]) == 0
+    _, rewards = read_json(out, "/reward")
+    _, states = read_json(out, "/state")
+    assert len(rewards) >= 1 and len(states) == len(rewards) + 1
+    assert main(["evaluate", str(run), "--rounds", "5", "--record", str(out)]) == 2  # never overwrites
+    assert main(["evaluate", str(run), "--rounds", "5", "--record", str(tmp_path / "x.txt")]) == 2
