@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from sqkf.atomic import atomic_write_text
-from sqkf.errors import ConfigError, SQKFError
+from sqkf.errors import ConfigError
 
 #: Topics of ``mujoco.mcap``: (topic, schema, content, rate).
 TOPICS = (
@@ -522,21 +522,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def cli(argv: list[str] | None = None) -> int:
     """``python -m analysis.demo ...``: the same as ``sqkf demo ...`` with every option."""
+    from analysis.subcommand import run_standalone
 
-
-    class Parser(argparse.ArgumentParser):
-        def error(self, message: str) -> None:  # type: ignore[override]
-            print(f"{self.prog}: error: {message}; see --help", file=sys.stderr)
-            sys.exit(2)
-
-    parser = Parser(prog="sqkf")
-    register(parser.add_subparsers(dest="command", required=True, parser_class=Parser))
-    args = parser.parse_args(["demo", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args) or 0)
-    except SQKFError as exc:
-        print(f"sqkf demo: error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone("demo", register, argv)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ import json
 import sys
 from pathlib import Path
 
-from sqkf.errors import ConfigError, SQKFError
+from sqkf.errors import ConfigError
 
 SUBCOMMANDS = ("run", "curves", "trajectory", "actions", "filter", "table-size")
 
@@ -230,20 +230,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m analysis.plot_cli ...``: the same as ``sqkf plot ...``."""
+    from analysis.subcommand import run_standalone
 
-    class Parser(argparse.ArgumentParser):
-        def error(self, message: str) -> None:  # type: ignore[override]
-            print(f"{self.prog}: error: {message}; see --help", file=sys.stderr)
-            sys.exit(2)
-
-    parser = Parser(prog="sqkf")
-    register(parser.add_subparsers(dest="command", required=True, parser_class=Parser))
-    args = parser.parse_args(legacy_argv(["plot", *(sys.argv[1:] if argv is None else argv)]))
-    try:
-        return int(args.func(args) or 0)
-    except SQKFError as exc:
-        print(f"sqkf plot: error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone("plot", register, argv, rewrite=legacy_argv)
 
 
 if __name__ == "__main__":

@@ -10,8 +10,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from sqkf.errors import SQKFError
-
 
 def default_recovered_path(src: Path) -> Path:
     """``run.mcap`` → ``run.recovered.mcap`` beside it."""
@@ -58,20 +56,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m analysis.recording_cli recover|info FILE``: the same as ``sqkf recording ...``."""
+    from analysis.subcommand import run_standalone
 
-    class Parser(argparse.ArgumentParser):
-        def error(self, message: str) -> None:  # type: ignore[override]
-            print(f"{self.prog}: error: {message}; see --help", file=sys.stderr)
-            sys.exit(2)
-
-    parser = Parser(prog="sqkf")
-    register(parser.add_subparsers(dest="command", required=True, parser_class=Parser))
-    args = parser.parse_args(["recording", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args) or 0)
-    except SQKFError as exc:
-        print(f"sqkf recording: error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone("recording", register, argv)
 
 
 if __name__ == "__main__":

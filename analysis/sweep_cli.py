@@ -32,7 +32,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from sqkf.errors import ConfigError, SQKFError
+from sqkf.errors import ConfigError
 
 FILE_KEYS = ("learners", "seeds", "last", "base", "grid")
 """Top-level keys of a sweep file."""
@@ -155,20 +155,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m analysis.sweep_cli ...``: the same as ``sqkf sweep ...``."""
+    from analysis.subcommand import run_standalone
 
-    class Parser(argparse.ArgumentParser):
-        def error(self, message: str) -> None:  # type: ignore[override]
-            print(f"{self.prog}: error: {message}; see --help", file=sys.stderr)
-            sys.exit(2)
-
-    parser = Parser(prog="sqkf")
-    register(parser.add_subparsers(dest="command", required=True, parser_class=Parser))
-    args = parser.parse_args(["sweep", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args) or 0)
-    except SQKFError as exc:
-        print(f"sqkf sweep: error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone("sweep", register, argv)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from sqkf.errors import ConfigError, SQKFError
+from sqkf.errors import ConfigError
 
 WORLDS = ("planar", "mujoco")
 
@@ -220,21 +220,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m analysis.video_cli ...``: the same as ``sqkf video ...``."""
+    from analysis.subcommand import run_standalone
 
-
-    class Parser(argparse.ArgumentParser):
-        def error(self, message: str) -> None:  # type: ignore[override]
-            print(f"{self.prog}: error: {message}; see --help", file=sys.stderr)
-            sys.exit(2)
-
-    parser = Parser(prog="sqkf")
-    register(parser.add_subparsers(dest="command", required=True, parser_class=Parser))
-    args = parser.parse_args(["video", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args) or 0)
-    except SQKFError as exc:
-        print(f"sqkf video: error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone("video", register, argv)
 
 
 if __name__ == "__main__":
