@@ -43,7 +43,7 @@ from numba import njit
 
 from sqkf._validate import non_negative, positive, positive_int
 from sqkf.errors import ConfigError
-from sqkf.local_reward import LocalRewardModel
+from sqkf.local_reward import LocalRewardModel, filters_state_dict, load_filters_state_dict
 from sqkf.noise import MIN_WINDOW, NoiseParameterEstimator
 from sqkf.sequential import SequentialQLearner
 from sqkf.spec import TaskSpec
@@ -299,15 +299,10 @@ class CreditLocalReward(LocalRewardModel):
         return [f.update(state * m[i] + action_indices[i], g) for i, f in enumerate(self.filters)]
 
     def state_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for i, f in enumerate(self.filters):
-            out.update({f"filter{i}/{k}": v for k, v in f.state_dict().items()})
-        return out
+        return filters_state_dict(self.filters)
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        for i, f in enumerate(self.filters):
-            p = f"filter{i}/"
-            f.load_state_dict({k[len(p):]: v for k, v in state.items() if k.startswith(p)})
+        load_filters_state_dict(self.filters, state)
 
 
 class CreditSQKFLearner(SequentialQLearner):

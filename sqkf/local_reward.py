@@ -75,12 +75,22 @@ class KalmanLocalReward(LocalRewardModel):
         return [f.update(state * m[i] + action_indices[i], g) for i, f in enumerate(self.filters)]
 
     def state_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for i, f in enumerate(self.filters):
-            out.update({f"filter{i}/{k}": v for k, v in f.state_dict().items()})
-        return out
+        return filters_state_dict(self.filters)
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        for i, f in enumerate(self.filters):
-            p = f"filter{i}/"
-            f.load_state_dict({k[len(p):]: v for k, v in state.items() if k.startswith(p)})
+        load_filters_state_dict(self.filters, state)
+
+
+def filters_state_dict(filters: Sequence[Any]) -> dict[str, Any]:
+    """The state of a list of filters as one flat dict, keys prefixed ``filter<i>/``."""
+    out: dict[str, Any] = {}
+    for i, f in enumerate(filters):
+        out.update({f"filter{i}/{k}": v for k, v in f.state_dict().items()})
+    return out
+
+
+def load_filters_state_dict(filters: Sequence[Any], state: dict[str, Any]) -> None:
+    """Restore each filter from a dict made by :func:`filters_state_dict`."""
+    for i, f in enumerate(filters):
+        p = f"filter{i}/"
+        f.load_state_dict({k[len(p):]: v for k, v in state.items() if k.startswith(p)})

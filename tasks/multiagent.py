@@ -101,7 +101,26 @@ class _Robots:
                     "difference_reward": float(diffs[i])} for i, a in enumerate(self.names)}
 
 
-class DecisionParallelEnv(ParallelEnv):
+class _DecisionSpaces:
+    """What both wrappers share: the agents' spaces from their `_Robots`, and nothing to render or release."""
+
+    _r: _Robots
+
+    def observation_space(self, agent: str) -> spaces.Space:
+        return self._r.observation_spaces[agent]
+
+    def render(self) -> None:
+        """Nothing to draw at the decision level (``sqkf video`` renders episodes)."""
+        return None
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+    def action_space(self, agent: str) -> spaces.Space:
+        return self._r.action_spaces[agent]
+
+
+class DecisionParallelEnv(_DecisionSpaces, ParallelEnv):
     """All robots choose a pushing location at once; conflicts are resolved by the rule in the module doc.
 
     Args:
@@ -116,19 +135,6 @@ class DecisionParallelEnv(ParallelEnv):
         self.possible_agents = list(self._r.names)
         self.agents: list[str] = []
         self._state: int | None = None
-
-    def observation_space(self, agent: str) -> spaces.Space:
-        return self._r.observation_spaces[agent]
-
-    def render(self) -> None:
-        """Nothing to draw at the decision level (``sqkf video`` renders episodes)."""
-        return None
-
-    def close(self) -> None:
-        """Nothing to release."""
-
-    def action_space(self, agent: str) -> spaces.Space:
-        return self._r.action_spaces[agent]
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         s = np.array([self._state], dtype=np.int64)
@@ -188,7 +194,7 @@ class DecisionParallelEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
 
-class DecisionAECEnv(AECEnv):
+class DecisionAECEnv(_DecisionSpaces, AECEnv):
     """The robots choose one after another (paper Section II); each sees the earlier robots' choices.
 
     Args:
@@ -214,19 +220,6 @@ class DecisionAECEnv(AECEnv):
         self._state = 0
         self._choices: list[int | None] = [None] * self._r.n
         self._pos = 0
-
-    def observation_space(self, agent: str) -> spaces.Space:
-        return self._r.observation_spaces[agent]
-
-    def render(self) -> None:
-        """Nothing to draw at the decision level (``sqkf video`` renders episodes)."""
-        return None
-
-    def close(self) -> None:
-        """Nothing to release."""
-
-    def action_space(self, agent: str) -> spaces.Space:
-        return self._r.action_spaces[agent]
 
     def available_mask(self, agent: str) -> np.ndarray:
         """Δ_i as a mask (m,): the agent's Λ_i without the locations other robots took so far in this step."""
