@@ -13,8 +13,8 @@ trained tables in the MuJoCo world, with a recording, a video and the paper's fi
    synchronization, a push of ``seconds``; no hand placement), for at most ``decisions`` decisions or until
    the round ends.
 3. **Outputs** of that round: ``mujoco.mcap`` (written as it goes and flushed after every decision; topics
-   in :data:`TOPICS`), ``mujoco.mp4`` (the arena camera with an overlay of the time, the decision, each
-   robot's location and phase, and the last reward), ``mujoco_trajectory.png`` (paper Fig. 3),
+   in ``analysis.io.mujoco_recording``), ``mujoco.mp4`` (the arena camera with an overlay of the time, the
+   decision, each robot's location and phase, and the last reward), ``mujoco_trajectory.png`` (paper Fig. 3),
    ``mujoco_switching.png`` (paper Fig. 4), ``mujoco_odometry.png`` (true against dead-reckoned paths) and
    ``summary.json``; a printed table of where each file went and the round's outcome.
 
@@ -37,23 +37,6 @@ import numpy as np
 
 from sqkf.atomic import atomic_write_text
 from sqkf.errors import ConfigError
-
-#: Topics of ``mujoco.mcap``: (topic, schema, content, rate).
-TOPICS = (
-    ("/tf", "foxglove.FrameTransform", "box and each robot's true pose in world", "every control step (0.1 s)"),
-    ("/estimate/<robot>", "foxglove.PoseInFrame", "each robot's dead-reckoned pose estimate", "every control step"),
-    ("/scene", "foxglove.SceneUpdate", "arena, goal, obstacles, box, pushing locations, robot footprints",
-     "start and after each decision"),
-    ("/phase", "JSON", "each robot's phase: approach, waiting (synchronization), push, idle", "on every change"),
-    ("/slip", "JSON", "each robot's wheel slip ratios", "every control step"),
-    ("/laser/<robot>", "foxglove.LaserScan", "each robot's 180° laser scan in frame <robot>/laser (placed on /tf)",
-     "every new scan (0.2 s)"),
-    ("/decision", "JSON", "order, each robot's Δ_i and choice, kept or chosen anew (threshold-keep)",
-     "each decision"),
-    ("/reward", "JSON", "g and its terms, success, duration, approach times, contacts, localization error",
-     "each decision"),
-    ("/state", "JSON", "the discrete world state s and its source", "start and after each decision"),
-)
 
 #: What ``main`` writes into the run directory, in the order the summary lists it.
 OUTPUTS = (
@@ -150,26 +133,11 @@ def _train(out: Path, options: DemoOptions) -> tuple[Any, Path, dict[str, Any]]:
 
 # ------------------------------------------------------------------------------------------------ MuJoCo
 
-class _SceneWorld:
-    """What ``analysis.io.planar_recording.scene_entities`` reads of a world, for the MuJoCo round's layout."""
-
-    def __init__(self, world: Any, layout: Any) -> None:
-        self.task, self.spec, self.goal, self.obstacles = world.task, world.spec, tuple(layout.goal), layout.obstacles
-
-
-def _phase(executor: Any, i: int) -> str:
-    """Robot i's phase in the decision step under way: push, waiting (docked, synchronization), approach, idle."""
-    if executor is None:
-        return "idle"
-    if bool(executor.sync.started[i]):
-        return "push"
-    if i in executor.approach.targets and not executor.approach.docked(i):
-        return "approach"
-    return "waiting"
-
-
 class DemoRound:
     """One MuJoCo round of the threshold-keep policy, recorded and filmed inside its control steps.
+
+    The recording is :class:`analysis.io.mujoco_recording.MujocoRoundRecorder`'s (shared with ``sqkf
+    evaluate`` and ``sqkf train``); the video frames are taken in the same control-step hook.
 
     Args:
         world: A ``MujocoDecisionWorld``.
@@ -183,146 +151,75 @@ class DemoRound:
 
     def __init__(self, world: Any, policy: Any, recorder: Any, views: Any, frame_every: int, decisions: int,
                  verbose: bool = False) -> None:
-        from analysis.video import attach_control_step_hook
+        from analysis.io.mujoco_recording import MujocoRoundRecorder
 
-        self.world, self.policy, self.rec, self.views = world, policy, recorder, views
+        self.world, self.policy, self.views = world, policy, views
         self.frame_every, self.decisions, self.verbose = int(frame_every), int(decisions), bool(verbose)
         self.names = tuple(world.spec.robot_names)
         self.faces = tuple(loc.face for loc in world.task.pushing_locations)
-        self.dt = float(world.env.task.config.control_timestep)
-        self.t = self._t0 = 0.0
-        self.steps = 0
+        self.recording = MujocoRoundRecorder(world, recorder, keep_paths=True)
         self.frames: list[np.ndarray] = []
-        self.box_path: list[np.ndarray] = []  # (2,) per control step
-        self.true_paths: list[np.ndarray] = []  # (n, 2)
-        self.est_paths: list[np.ndarray] = []  # (n, 2)
         self.results: list[Any] = []
         self.kept: list[bool] = []
         self._caption: list[str] = []
         self._actions: tuple[int, ...] = ()
-        self._phases: tuple[str, ...] = ()
-        self._mounts: list[Any] = []
-        self._scans: list[np.ndarray | None] = []
-        attach_control_step_hook(world, self._on_control_step)
 
-    # ---------------------------------------------------------------------------------------- per control step
-    def _now(self) -> float:
-        """Simulation time since the round's reset [s] (the executor's idle and settling steps included)."""
-        return max(0.0, float(self.world.env.physics.data.time) - self._t0)
+    @property
+    def t(self) -> float:
+        """Simulation time since the round's reset [s]."""
+        return self.recording.t
 
-    def _poses(self, observation: Any) -> None:
-        task, physics = self.world.env.task, self.world.env.physics
-        box = task.box_pose(physics)
-        truth = task.true_poses(physics)
-        est = np.array([np.asarray(o["pose_estimate"], dtype=float) for o in observation])
-        self.rec.frame_transform(self.t, "box", float(box[0]), float(box[1]), float(box[2]))
-        for name, p, q in zip(self.names, truth, est, strict=True):
-            self.rec.frame_transform(self.t, name, float(p[0]), float(p[1]), float(p[2]))
-            self.rec.pose_in_frame(self.t, f"/estimate/{name}", float(q[0]), float(q[1]), float(q[2]))
-        self.rec.json(self.t, "/slip", {n: np.asarray(r, dtype=float) for n, r in
-                                        zip(self.names, task.slip_ratios(physics), strict=True)})
-        self.box_path.append(np.asarray(box[:2], dtype=float))
-        self.true_paths.append(np.asarray(truth[:, :2], dtype=float))
-        self.est_paths.append(est[:, :2])
+    @property
+    def steps(self) -> int:
+        """Control steps so far."""
+        return self.recording.control_steps
 
-    def _readings(self) -> list[dict[str, np.ndarray]]:
-        """The robots' current dead-reckoned poses, as the observations carry them."""
-        return [{"pose_estimate": np.array(rb.readings.pose_estimate)} for rb in self.world.env.task.robots]
-
-    def _lasers(self, observation: Any) -> None:
-        """Each robot's laser scan when it is new (the laser runs slower than the control steps)."""
-        for i, (name, obs) in enumerate(zip(self.names, observation, strict=True)):
-            ranges = np.asarray(obs["laser"], dtype=float)
-            if self._scans[i] is not None and np.array_equal(ranges, self._scans[i]):
-                continue
-            self._scans[i] = ranges
-            mount = self._mounts[i]
-            self.rec.frame_transform(self.t, f"{name}/laser", mount.x, mount.y, mount.yaw, parent=name)
-            no_return = ranges >= mount.max_range - 1e-6
-            self.rec.laser_scan(self.t, f"{name}/laser", np.where(no_return, np.inf, ranges), -math.pi / 2,
-                                math.pi / 2, topic=f"/laser/{name}")
-
-    def _on_control_step(self, timestep: Any) -> None:
-        self.steps += 1
-        self.t = self._now()
-        self._poses(timestep.observation)
-        self._lasers(timestep.observation)
-        executor = getattr(self.world, "_executor", None)
-        phases = tuple(_phase(executor, i) for i in range(len(self.names)))
-        if phases != self._phases:
-            self._phases = phases
-            self.rec.json(self.t, "/phase", dict(zip(self.names, phases, strict=True)))
+    def _on_control_step(self, _timestep: Any) -> None:
+        """After the recorder's own work in the same hook: a video frame every `frame_every` control steps."""
         if self.steps % self.frame_every == 0:
             self.frames.append(self._frame())
 
     def _frame(self) -> np.ndarray:
         lines = [f"t = {self.t:5.1f} s   {self._caption[0]}"] if self._caption else [f"t = {self.t:5.1f} s"]
-        for name, a, phase in zip(self.names, self._actions, self._phases or ("idle",) * len(self.names)):
+        for name, a, phase in zip(self.names, self._actions, self.recording.phases, strict=False):
             lines.append(f"{name}: location {a} ({self.faces[a]}), {phase}")
         lines += self._caption[1:]
         return self.views.frame(lines)
 
-    # ---------------------------------------------------------------------------------------- per decision
-    def _scene(self, actions: tuple[int, ...] | None) -> None:
-        from analysis.io.planar_recording import scene_entities
-
-        self.rec.scene_update(self.t, scene_entities(_SceneWorld(self.world, self.world.layout), actions))
-
-    def _state(self, state: int) -> None:
-        self.rec.json(self.t, "/state", {"state": int(state), "encoding": self.world.spec.state_encoding,
-                                        "source": self.world.state_source})
-
     def play(self, rng: np.random.Generator, layout: Any) -> None:
         """Reset the world to `layout` with `rng` and play the round; everything goes to the recorder."""
-        from analysis.io.planar_recording import decision_message
-        from tasks.mujoco.control.docking import laser_mount
-
         state = self.world.reset(rng, layout)
         self.policy.reset()
-        self._t0 = float(self.world.env.physics.data.time)
-        self.t = 0.0
-        task, physics = self.world.env.task, self.world.env.physics
-        max_range = float(task.config.sensing.laser_max_range)
-        self._mounts = [laser_mount(physics, rb, max_range) for rb in task.robots]
-        self._scans = [None] * len(self.names)
-        self._actions = tuple(int(a) for a in task.episode_parameters["pushing_locations"])
-        self._phases = ("idle",) * len(self.names)
-        self._poses(self._readings())
-        self._scene(self._actions)
-        self._state(state)
+        self.world.on_control_step = self._on_control_step  # the recorder calls it after its own work
+        self.recording.start(state)
+        self._actions = tuple(int(a) for a in self.world.env.task.episode_parameters["pushing_locations"])
         self._caption = [f"start, state {state}"]
         self.frames.append(self._frame())
-        self.rec.flush()
         last, previous = None, None
-        for k in range(self.decisions):
-            decision = self.policy.act(state, last)
-            actions = tuple(int(a) for a in decision.actions)
-            kept = previous is not None and last is not None and last >= self.policy.threshold  # the paper's rule
-            self.kept.append(kept)
-            message = decision_message(self.world.spec, self.policy.base, k, state, decision)
-            message["kept"] = kept
-            self.rec.json(self.t, "/decision", message)
-            reward = "g of the last decision: " + ("n/a" if last is None else f"{last:+.3f}")
-            how = "kept (threshold-keep)" if kept else "chosen anew"
-            self._caption = [f"decision {k + 1}/{self.decisions}, state {state}, {how}", reward]
-            self._actions = actions
-            result = self.world.step(actions)
-            self.results.append(result)
-            self.t = self._now()
-            self._poses(self._readings())  # after the executor's settling steps: the pose the reward saw
-            self._reward(result)
-            self._scene(actions)
-            self._state(result.state)
-            self.rec.flush()
-            if self.verbose:
-                self._print_step(k, kept, actions, result)
-            state, last, previous = result.state, float(result.reward), actions
-            if result.terminated or result.truncated:
-                break
+        try:
+            for k in range(self.decisions):
+                decision = self.policy.act(state, last)
+                actions = tuple(int(a) for a in decision.actions)
+                kept = previous is not None and last is not None and last >= self.policy.threshold  # the paper's
+                self.kept.append(kept)
+                self.recording.decision(k, state, decision, self.policy.base, kept=kept)
+                reward = "g of the last decision: " + ("n/a" if last is None else f"{last:+.3f}")
+                how = "kept (threshold-keep)" if kept else "chosen anew"
+                self._caption = [f"decision {k + 1}/{self.decisions}, state {state}, {how}", reward]
+                self._actions = actions
+                result = self.world.step(actions)
+                self.results.append(result)
+                self.recording.result(result)
+                if self.verbose:
+                    self._print_step(k, kept, actions, result)
+                state, last, previous = result.state, float(result.reward), actions
+                if result.terminated or result.truncated:
+                    break
+        finally:
+            self.recording.stop()
         self._caption = [f"end: {len(self.results)} decisions, "
                          + ("goal reached" if self.success else "goal not reached"),
                          f"g of the last decision: {last:+.3f}"]
-        self._phases = ("idle",) * len(self.names)
         self.frames.append(self._frame())
 
     @staticmethod
@@ -334,18 +231,6 @@ class DemoRound:
               f"{info['duration']:.1f} s simulated, {sum(movers)}/{len(movers)} moving robots docked, goal "
               f"{info['goal_distance']:.2f} m away, approach contacts robot-robot {c['robot_robot']}, robot-box "
               f"{c['robot_box']}, robot-obstacle {c['robot_obstacle']}", flush=True)
-
-    def _reward(self, result: Any) -> None:
-        info = result.info
-        self.rec.json(self.t, "/reward", {
-            "g": float(result.reward), "terms": dict(info["reward_terms"]), "success": bool(info["success"]),
-            "stalled": bool(info["stalled"]), "collision": bool(info["collision"]),
-            "goal_distance": float(info["goal_distance"]), "executed_actions": list(info["actions"]),
-            "duration": float(info["duration"]), "approach_time": info["approach_time"],
-            "path_length": info["path_length"], "moved": info["moved"], "docked": info["docked"],
-            "approach_contacts": info["approach_contacts"], "localization_error": info["localization_error"],
-            "heading_error": info["heading_error"], "terminated": bool(result.terminated),
-            "truncated": bool(result.truncated)})
 
     # ---------------------------------------------------------------------------------------- outcome
     @property
@@ -386,14 +271,13 @@ def _figures(out: Path, rnd: DemoRound, layout: Any) -> None:
     from analysis import figures, figures_round
 
     recorded = figures_round.load_round(out / "mujoco.mcap")
-    at = np.concatenate([[0.0], recorded.decision_t[1:], [rnd.t]])  # the start, then the end of each decision
-    index = np.clip(np.searchsorted(recorded.box_t, at - 1e-9), 0, len(recorded.box_t) - 1)
-    recorded = recorded._replace(box_t=recorded.box_t[index], box_poses=recorded.box_poses[index])
     figures_round.trajectory(recorded, out / "mujoco_trajectory.png", title="MuJoCo world, planar SQKF tables")
     figures_round.action_history(recorded, out / "mujoco_switching.png",
                                  title="MuJoCo world: pushing location of each robot per decision (threshold-keep)")
-    figures.odometry_paths(np.array(rnd.box_path), np.array(rnd.true_paths), np.array(rnd.est_paths),
-                           rnd.names, layout.goal, layout.discs, out / "mujoco_odometry.png",
+    paths = rnd.recording
+    figures.odometry_paths(np.array(paths.box_path)[:, :2], np.array(paths.true_paths)[:, :, :2],
+                           np.array(paths.est_paths)[:, :, :2], rnd.names, layout.goal, layout.discs,
+                           out / "mujoco_odometry.png",
                            title="MuJoCo world, realistic noise: true (solid) and dead-reckoned (dashed) paths")
 
 

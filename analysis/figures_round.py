@@ -1,9 +1,15 @@
 """Figures of one recorded round: the box's trajectory (paper Fig. 3) and the robots' action history (Fig. 4).
 
-Both read an MCAP recording with the topic layout of :mod:`analysis.io.planar_recording`: the box pose in
-``world`` on ``/tf``, the scene (arena walls, goal, obstacles, box, pushing locations) in the first
-``/scene`` message, and one ``/decision`` per decision step. A MuJoCo round recorded on the same topics
-draws the same way. :func:`load_round` turns the file into numpy arrays; the figures take its result.
+Both read an MCAP recording of one round, planar (:mod:`analysis.io.planar_recording`) or MuJoCo
+(:mod:`analysis.io.mujoco_recording`): the box pose in ``world`` on ``/tf``, the scene (arena walls, goal,
+obstacles, box, pushing locations) in the first ``/scene`` message, and one ``/decision`` per decision step.
+:func:`load_round` turns the file into numpy arrays; the figures take its result.
+
+**Box poses at the decisions.** A planar recording holds one box pose per decision; a MuJoCo one holds one
+per control step. :func:`load_round` samples the box on ``/tf`` at each ``/decision``'s time and at the end
+of the last step (the time of the last ``/reward``, else of the last pose), taking the last pose at or before
+each of those times, which for a planar recording is exactly its poses; the whole path stays in
+``RecordedRound.path_t`` and ``path_poses``.
 """
 
 from __future__ import annotations
@@ -46,7 +52,7 @@ class RecordedRound(NamedTuple):
         locations: (6, 2) contact points of the pushing locations in the box frame [m].
         normals: (6, 2) inward push normals of the pushing locations (box frame).
         faces: Face name of each pushing location.
-        box_t: (K+1,) times of the box poses [s].
+        box_t: (K+1,) times of the box poses [s]: each decision's and the end of the last step.
         box_poses: (K+1, 3) box x [m], y [m], yaw [rad] after reset and after each decision step.
         robot_names: Robot names in world order.
         actions: (K, n) the pushing location each robot took at each decision step (world order).
@@ -54,6 +60,9 @@ class RecordedRound(NamedTuple):
         decision_t: (K,) times of the decisions [s].
         rewards: (K,) global reward g of each step (NaN where the recording has no /reward).
         success: The box reached the goal at the last step.
+        path_t: (M,) times of every recorded box pose [s] (M = K+1 for a planar recording, one per control
+            step and decision for a MuJoCo one).
+        path_poses: (M, 3) every recorded box pose.
     """
 
     path: Path
@@ -73,6 +82,8 @@ class RecordedRound(NamedTuple):
     decision_t: np.ndarray
     rewards: np.ndarray
     success: bool
+    path_t: np.ndarray | None = None
+    path_poses: np.ndarray | None = None
 
 
 def _first_scene(path: Path) -> Any:
@@ -122,22 +133,36 @@ def load_round(path: str | Path) -> RecordedRound:
     """
     path = Path(path)
     parts = _scene_parts(_first_scene(path))
-    box_t, xyz, yaw = read_poses(path, "box")
+    path_t, xyz, yaw = read_poses(path, "box")
+    path_poses = np.column_stack([xyz[:, :2], yaw])
     decision_t, decisions = read_json(path, "/decision")
     names = tuple(decisions[0]["choice"])
     actions = np.array([[int(d["choice"][n]) for n in names] for d in decisions], dtype=int)
     orders = np.array([d.get("order_index", list(range(len(names)))) for d in decisions], dtype=int)
     try:
-        _t, rewards = read_json(path, "/reward")
+        reward_t, rewards = read_json(path, "/reward")
         g = np.array([np.nan if r.get("g") is None else float(r["g"]) for r in rewards])
         success = bool(rewards[-1].get("success", False))
+        end = float(reward_t[-1])
     except RecordingError:
-        g, success = np.full(len(decisions), np.nan), False
+        g, success, end = np.full(len(decisions), np.nan), False, float(path_t[-1])
     if g.size != len(decisions):
         g = np.resize(g, len(decisions)) if g.size else np.full(len(decisions), np.nan)
-    return RecordedRound(path, box_t=box_t, box_poses=np.column_stack([xyz[:, :2], yaw]), robot_names=names,
-                         actions=actions, orders=orders, decision_t=decision_t, rewards=g, success=success,
-                         **parts)
+    box_t, box_poses = poses_at(path_t, path_poses, np.append(decision_t, max(end, float(decision_t[-1]))))
+    return RecordedRound(path, box_t=box_t, box_poses=box_poses, robot_names=names, actions=actions,
+                         orders=orders, decision_t=decision_t, rewards=g, success=success, path_t=path_t,
+                         path_poses=path_poses, **parts)
+
+
+def poses_at(t: np.ndarray, poses: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(times, poses) of the last pose at or before each time in `at` (the first pose for earlier times).
+
+    Times are compared on the recording's nanosecond grid, so a pose written at a decision's own time counts.
+    """
+    ns = np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+    at_ns = np.round(np.asarray(at, dtype=float) * 1e9).astype(np.int64)
+    index = np.clip(np.searchsorted(ns, at_ns, side="right") - 1, 0, len(ns) - 1)
+    return np.asarray(t)[index], np.asarray(poses)[index]
 
 
 def _box_corners(pose: np.ndarray, size: tuple[float, float]) -> np.ndarray:
@@ -204,7 +229,8 @@ def trajectory(rnd: RecordedRound, path: str | Path, title: str = "", size_px: t
         every: Draw every `every`-th decision (>= 1).
 
     Returns:
-        The (closed) figure; its line with gid ``box_path`` holds the box centres (K+1, 2) [m].
+        The (closed) figure; its line with gid ``box_path`` holds the box centres (K+1, 2) [m] and, for a
+        MuJoCo round, the one with gid ``box_track`` the centre at every recorded pose.
     """
     fig, ax = plt.subplots(figsize=(size_px[0] / 120, size_px[1] / 120), dpi=120, layout="constrained")
     draw_scene(ax, rnd)
@@ -215,6 +241,9 @@ def trajectory(rnd: RecordedRound, path: str | Path, title: str = "", size_px: t
         if k % max(1, 5 * every) == 0:
             ax.annotate(str(k), poses[k, :2], textcoords="offset points", xytext=(6, 6), fontsize=7, color="0.15")
     draw_box(ax, rnd, poses[-1], None, cmap(1.0), fill=True)
+    if rnd.path_poses is not None and len(rnd.path_poses) > len(poses):  # a MuJoCo round: the box's whole path
+        ax.plot(rnd.path_poses[:, 0], rnd.path_poses[:, 1], color="tab:brown", lw=0.7, alpha=0.8, gid="box_track",
+                label="box centre, every control step")
     ax.plot(poses[:, 0], poses[:, 1], color="0.3", lw=0.8, ls="--", marker=".", ms=3, gid="box_path",
             label="box centre at each decision (number: step)")
     for i, name in enumerate(rnd.robot_names):  # legend entries of the push arrows

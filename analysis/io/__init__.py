@@ -1,4 +1,5 @@
-"""Files a run writes and reads back: MCAP recordings (Foxglove schemas) and the recorder of planar rounds."""
+"""Files a run writes and reads back: MCAP recordings (Foxglove schemas) and the recorders of planar and MuJoCo
+rounds (:mod:`analysis.io.planar_recording`, :mod:`analysis.io.mujoco_recording`)."""
 
 from analysis.io.recording import (
     ChannelInfo,
@@ -8,6 +9,7 @@ from analysis.io.recording import (
     RecordingError,
     RecordingInfo,
     RecoveryReport,
+    check_new_recording,
     info,
     read_json,
     read_laser_scans,
@@ -25,6 +27,7 @@ __all__ = [
     "RecordingError",
     "RecordingInfo",
     "RecoveryReport",
+    "check_new_recording",
     "info",
     "read_json",
     "read_laser_scans",

@@ -65,6 +65,25 @@ class RecordingError(ConfigError):
 
 # ------------------------------------------------------------------------------------------------ helpers
 
+def check_new_recording(path: str | Path, option: str = "--record") -> Path:
+    """`path` as a new recording's file, checked before anything runs: a ``.mcap`` name, in an existing
+    folder, not yet there (a recording never replaces a file).
+
+    Raises:
+        RecordingError: One line naming `option`, what was wrong and what is accepted.
+    """
+    p = Path(path)
+    if p.suffix != ".mcap":
+        raise RecordingError(f"{option} must name a new .mcap file, got {str(path)!r} (not .mcap)")
+    if not p.parent.is_dir():
+        raise RecordingError(f"{option} {str(path)!r}: folder {str(p.parent)!r} does not exist; "
+                             "accepted: a new .mcap file in an existing folder")
+    if p.exists():
+        raise RecordingError(f"{option} {str(path)!r} already exists; accepted: a new .mcap file "
+                             "(recordings are never overwritten)")
+    return p
+
+
 def library_versions() -> dict[str, str]:
     """Installed version of each library in :data:`VERSIONED_LIBRARIES` ("not installed" when absent)."""
     out = {}

@@ -62,7 +62,7 @@ def test_video_decodes_to_the_frames_and_size_asked_for(tiny_demo):
 def test_recording_reads_back_with_every_channel_and_the_round_it_recorded(tiny_demo):
     out, _printed, summary = tiny_demo
     names = ("p3at", "p3dx_1", "p3dx_2")
-    expected = {"/tf", "/scene", "/phase", "/slip", "/decision", "/reward", "/state",
+    expected = {"/tf", "/scene", "/phase", "/slip", "/decision", "/reward", "/state", "/estimate/box",
                 *(f"/estimate/{n}" for n in names), *(f"/laser/{n}" for n in names)}
     summary_info = info(out / "mujoco.mcap")
     assert summary_info.complete
@@ -74,7 +74,9 @@ def test_recording_reads_back_with_every_channel_and_the_round_it_recorded(tiny_
         decoded[topic] = decoded.get(topic, 0) + 1
     assert decoded == counts
     k = summary["mujoco"]["decisions"]
-    assert counts["/decision"] == counts["/reward"] == k and counts["/state"] == counts["/scene"] == k + 1
+    assert counts["/decision"] == counts["/reward"] == k
+    assert counts["/state"] == counts["/scene"] == counts["/estimate/box"] == k + 1
+    assert counts["/slip"] == summary["mujoco"]["control_steps"] + k + 1
     scans = sum(counts[f"/laser/{n}"] for n in names)
     assert counts["/tf"] == 4 * counts["/slip"] + scans and counts["/estimate/p3at"] == counts["/slip"]
     # the laser runs at 5 Hz, the control steps at 10 Hz: about one new scan every other step
