@@ -88,9 +88,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
     else:
         config = make_config(load_config_file(args.config) if args.config else {}, **flags)
         run_dir = Path(args.run_dir) if args.run_dir else default_run_dir(config, args.out)
-    result = train(config, run_dir, resume=bool(args.resume), progress=not args.no_progress)
+    result = train(config, run_dir, resume=bool(args.resume), progress=not args.no_progress, record=args.record,
+                   record_round=args.record_round)
     last = result.metrics["success"][-min(1000, config.rounds):]
     print(f"run directory: {result.run_dir}")
+    if args.record is not None:
+        print(f"recording: {args.record}")
     print(f"{result.decision_steps} decision steps in {result.wall_time:.1f} s; "
           f"success rate over the last {last.size} rounds: {last.mean():.3f}")
     return 0
@@ -127,10 +130,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     run = Path(args.qtables)
     if args.record is not None:
+        from analysis.io.recording import check_new_recording
+
         if not (run.is_dir() and (run / "config.json").is_file()):
             raise ConfigError(f"--record needs a run directory (config.json, qtables.npz), got {str(run)!r}")
-        if Path(args.record).suffix != ".mcap" or Path(args.record).exists():
-            raise ConfigError(f"--record must name a new .mcap file, got {args.record!r}")
+        check_new_recording(args.record)
     config = load_run_config(run) if run.is_dir() and (run / "config.json").is_file() else None
     result = evaluate(args.qtables, rounds=args.rounds, seed=args.seed, threshold=args.threshold, config=config)
     if args.record is not None:
@@ -151,7 +155,8 @@ def _evaluate_mujoco(args: argparse.Namespace) -> int:
     out = args.out or f"runs/evaluate__mujoco__{args.seed}__{datetime.now(UTC).strftime('%Y%m%dT%H%M%S')}"
     s = evaluate_mujoco(args.qtables, out, trials=args.trials, policy=args.policy, state=args.state,
                         preset=args.preset, seed=args.seed, threshold=args.threshold,
-                        wheel_friction=args.wheel_friction, max_steps=args.max_steps, progress=not args.no_progress)
+                        wheel_friction=args.wheel_friction, max_steps=args.max_steps, progress=not args.no_progress,
+                        record=args.record, record_trial=args.record_trial)
     c, t = s["approach_collisions"], s["completion_time_s"]
     span = f"{t['min']:.0f}-{t['max']:.0f} s (simulated)" if s["successes"] else "none"
     print(f"{s['successes']} of {s['trials']} trials reached the goal; completion time of the successes "
@@ -160,6 +165,8 @@ def _evaluate_mujoco(args: argparse.Namespace) -> int:
           f"robot-obstacle {c['robot_obstacle']}; box collisions {s['box_collisions']}; mean final localization "
           f"error {s['mean_localization_error_m']:.3f} m; wall time {s['wall_time_s']:.0f} s")
     print(f"tables: {Path(out) / 'trials.csv'}, {Path(out) / 'decisions.csv'}, {Path(out) / 'box_path.csv'}")
+    if args.record is not None:
+        print(f"recording of trial {args.record_trial}: {args.record}")
     return 0
 
 
@@ -195,6 +202,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "OUT/{world}__{variant}__{seed}__{time}, variant e.g. sqkf[state])")
     p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a killed run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--record", default=None, metavar="FILE.mcap",
+                   help="--world mujoco: record one round, as it is played, to this new MCAP file")
+    p.add_argument("--record-round", type=int, default=None, metavar="N",
+                   help="the round --record receives, 0-based (default: the last)")
     p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("compare", help="every learner on the same seeds, in parallel",
@@ -222,7 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threshold", type=float, default=0.0,
                    help="threshold-keep rule: choose anew when the last reward fell below this (default: 0)")
     p.add_argument("--record", default=None, metavar="FILE.mcap",
-                   help="planar world: also record one greedy round of the run's tables to this MCAP file")
+                   help="also record a round to this new MCAP file: planar, one greedy round of the run's tables; "
+                   "mujoco, the trial --record-trial as it is played")
     p.add_argument("--world", default="planar", choices=("planar", "mujoco"),
                    help="planar: greedy and threshold-keep success rates; mujoco: the paper's experiment, the "
                    "robots' controllers carry out the decisions in physics (default: planar)")
@@ -237,6 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fixed wheel-floor friction; 0 keeps the randomized range (default: 0)")
     m.add_argument("--max-steps", type=int, default=0,
                    help="cap on decisions per trial below the task's own (0: the task's, 100)")
+    m.add_argument("--record-trial", type=int, default=0, metavar="K",
+                   help="the trial --record receives, 0-based (default: 0, the first)")
     m.add_argument("--out", default=None, help="output directory (default: runs/evaluate__mujoco__SEED__TIME)")
     m.add_argument("--no-progress", action="store_true", help="no per-trial lines on stderr")
     p.set_defaults(func=_cmd_evaluate)

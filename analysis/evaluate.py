@@ -114,9 +114,10 @@ def experiment_task(task: Any) -> Any:
 
 
 def _check_mujoco_args(qtables: str | Path, out: str | Path, trials: int, policy: str, state: str, preset: str,
-                       seed: int) -> Path:
+                       seed: int, record: str | Path | None = None, record_trial: int = 0) -> Path:
     """The Q-table file of `qtables`, after every argument has been checked (nothing is written before)."""
     from analysis.config import NOISE_PRESETS, STATE_SOURCES
+    from analysis.io.recording import check_new_recording
 
     path = Path(qtables)
     if not path.exists():
@@ -135,6 +136,11 @@ def _check_mujoco_args(qtables: str | Path, out: str | Path, trials: int, policy
         raise ConfigError(f"unknown noise preset {preset!r}; accepted: {', '.join(NOISE_PRESETS)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
+    if record is not None:
+        check_new_recording(record)
+        if isinstance(record_trial, bool) or not isinstance(record_trial, int) or not 0 <= record_trial < trials:
+            raise ConfigError(f"--record-trial must be an integer in 0..{trials - 1} (a trial of --trials "
+                              f"{trials}), got {record_trial!r}")
     out = Path(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise ConfigError(f"output directory {str(out)!r} already exists and is not empty; choose another --out")
@@ -142,14 +148,20 @@ def _check_mujoco_args(qtables: str | Path, out: str | Path, trials: int, policy
 
 
 def mujoco_trial(world: Any, policy: Any, rng: np.random.Generator, layout: Any, trial: int,
-                 threshold_keep: bool) -> tuple[dict, list[dict], list[tuple]]:
-    """One trial in the MuJoCo world: its row of ``trials.csv``, its decisions and its box path (t, x, y, yaw)."""
+                 threshold_keep: bool, recording: Any = None) -> tuple[dict, list[dict], list[tuple]]:
+    """One trial in the MuJoCo world: its row of ``trials.csv``, its decisions and its box path (t, x, y, yaw).
+
+    `recording`: an ``analysis.io.mujoco_recording.MujocoRoundRecorder`` that records the trial as it goes
+    (each decision with ``kept`` under the threshold-keep rule), or None.
+    """
     import time
 
     start = time.perf_counter()
     state = world.reset(rng, layout)
     if hasattr(policy, "reset"):
         policy.reset()
+    if recording is not None:
+        recording.start(state)
     last, previous, switches = None, None, 0
     contacts = {"robot_robot": 0, "robot_box": 0, "robot_obstacle": 0, "push_robot_robot": 0}
     decisions: list[dict] = []
@@ -158,7 +170,12 @@ def mujoco_trial(world: Any, policy: Any, rng: np.random.Generator, layout: Any,
     collisions, t = 0, 0.0
     while True:
         decision = policy.act(state, last) if threshold_keep else policy.act(state)
+        if recording is not None:
+            extra = {"kept": previous is not None and last >= policy.threshold} if threshold_keep else {}
+            recording.decision(len(decisions), state, decision, getattr(policy, "base", policy), **extra)
         result = world.step(decision.actions)
+        if recording is not None:
+            recording.result(result)
         info = result.info
         if previous is not None:
             switches += sum(a != b for a, b in zip(info["actions"], previous))
@@ -188,7 +205,8 @@ def mujoco_trial(world: Any, policy: Any, rng: np.random.Generator, layout: Any,
 
 def evaluate_mujoco(qtables: str | Path, out: str | Path, trials: int = 15, policy: str = "threshold",
                     state: str = "sensed", preset: str = "realistic", seed: int = 10_000, threshold: float = 0.0,
-                    wheel_friction: float = 0.0, max_steps: int = 0, progress: bool = False) -> dict[str, Any]:
+                    wheel_friction: float = 0.0, max_steps: int = 0, progress: bool = False,
+                    record: str | Path | None = None, record_trial: int = 0) -> dict[str, Any]:
     """The paper's experiment: planar-trained (or fine-tuned) Q-tables carried out by the robots in physics.
 
     Each trial starts from the next layout of the evaluation stream of `seed` under :func:`experiment_task`
@@ -197,9 +215,15 @@ def evaluate_mujoco(qtables: str | Path, out: str | Path, trials: int = 15, poli
     ``trials.csv``, ``decisions.csv`` (Fig. 3 data) and ``box_path.csv`` into `out` after every trial, and
     ``summary.json`` at the end.
 
+    `record`: a new ``.mcap`` file that receives trial `record_trial` (0-based; default the first), recorded
+    as it is played (``analysis.io.mujoco_recording``); the other trials are not recorded, and recording
+    changes none of the trials' numbers.
+
     Raises:
         ConfigError: a missing run directory, ``trials < 1``, an unknown policy, state or preset, a used
-            `out`; QTableFileError: tables of another state encoding, action set or task. Nothing is written.
+            `out`, a `record` path that is not a new ``.mcap`` file in an existing folder, or a
+            `record_trial` outside the trials; QTableFileError: tables of another state encoding, action
+            set or task. Nothing is written.
     """
     import dataclasses
     import json
@@ -210,7 +234,7 @@ def evaluate_mujoco(qtables: str | Path, out: str | Path, trials: int = 15, poli
     from sqkf.atomic import atomic_write_text
     from tasks.layout import LayoutStream
 
-    path = _check_mujoco_args(qtables, out, trials, policy, state, preset, seed)
+    path = _check_mujoco_args(qtables, out, trials, policy, state, preset, seed, record, record_trial)
     saved = load_q_tables(path).header.get("metadata", {}).get("config")
     config = config_from_dict(saved, source=str(path)) if isinstance(saved, dict) else TrainConfig()
     settings = dataclasses.replace(config.mujoco, state=state, preset=preset, wheel_friction=float(wheel_friction))
@@ -223,8 +247,15 @@ def evaluate_mujoco(qtables: str | Path, out: str | Path, trials: int = 15, poli
     layouts = LayoutStream(task, seed, "evaluation").take(trials)
     rng = np.random.default_rng(seed)
     rows, decisions, paths = [], [], []
+    arguments = {"qtables": str(path), "trials": trials, "policy": policy, "state": state, "preset": preset,
+                 "seed": seed, "threshold": threshold, "wheel_friction": wheel_friction, "max_steps": max_steps,
+                 "record_trial": record_trial}
     for k, layout in enumerate(layouts):
-        row, steps, box_path = mujoco_trial(world, chosen, rng, layout, k, policy == "threshold")
+        if record is not None and k == record_trial:
+            row, steps, box_path = _recorded_trial(world, chosen, rng, layout, k, policy == "threshold", record,
+                                                   {"evaluate": arguments, "train": config.to_dict()}, seed)
+        else:
+            row, steps, box_path = mujoco_trial(world, chosen, rng, layout, k, policy == "threshold")
         rows.append(row)
         decisions += steps
         paths += box_path
@@ -237,6 +268,21 @@ def evaluate_mujoco(qtables: str | Path, out: str | Path, trials: int = 15, poli
     summary = _summary(rows, policy, state, preset, seed, threshold, str(path))
     atomic_write_text(Path(out) / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _recorded_trial(world: Any, policy: Any, rng: np.random.Generator, layout: Any, trial: int,
+                    threshold_keep: bool, record: str | Path, meta: dict[str, Any], seed: int
+                    ) -> tuple[dict, list[dict], list[tuple]]:
+    """:func:`mujoco_trial`, recorded into the new MCAP file `record` as it is played."""
+    from analysis.io.mujoco_recording import MujocoRoundRecorder, recording_metadata
+    from analysis.io.recording import Recorder
+
+    with Recorder(record, config=recording_metadata(world, trial=trial, **meta), seed=seed) as rec:
+        recording = MujocoRoundRecorder(world, rec)
+        try:
+            return mujoco_trial(world, policy, rng, layout, trial, threshold_keep, recording)
+        finally:
+            recording.stop()
 
 
 def _summary(rows: list[dict], policy: str, state: str, preset: str, seed: int, threshold: float,

@@ -21,7 +21,9 @@ keeps no state across rounds: each ``reset`` re-seeds its wheel-level episode fr
 round is a deterministic function of that generator's state at the round boundary, and a run killed mid-round
 restarts that round from its layout exactly. ``--init-qtables RUN`` starts the learner from a finished run's
 final learner state (tables, filters, temperature, robot order) after checking its tables against the
-world's spec and the learner.
+world's spec and the learner. ``--record FILE.mcap`` records one round of a MuJoCo run as it is played
+(``--record-round N``, 0-based; default the last round): poses, scene, scans, decisions, rewards and the
+learner's filter estimates (``analysis.io.mujoco_recording``); recording changes nothing of the run.
 """
 
 from __future__ import annotations
@@ -152,15 +154,93 @@ def init_learner(learner: Any, source: str | Path, spec: Any) -> None:
     learner.load_state_dict(flat(load_checkpoint(ckpt)["learner"]))
 
 
+def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layout: Any, recording: Any = None
+                        ) -> tuple[list[float], list[np.ndarray], list[np.ndarray], int, Any]:
+    """One learning round from `layout`: (g per step, r_i per step, d_i per step, conflicts, last StepResult).
+
+    `recording`: an ``analysis.io.mujoco_recording.MujocoRoundRecorder`` that records the round as it goes
+    (decisions, rewards and the learner's filters), or None.
+    """
+    state = world.reset(rng, layout)
+    if recording is not None:
+        recording.start(state)
+    conflicts = 0
+    rewards: list[float] = []
+    local: list[np.ndarray] = []  # the round's r_i and d_i, reduced once per round (cheaper than per step)
+    diff: list[np.ndarray] = []
+    while True:
+        decision = learner.act(state)
+        if recording is not None:
+            recording.decision(len(rewards), state, decision, learner)
+        result = world.step(decision.actions)
+        # Learn from what was executed: action noise may replace a chosen location (a failed approach).
+        executed = result.info.get("actions", decision.actions)
+        learned = learner.learn(state, executed, result.reward, result.state, result.terminated)
+        if recording is not None:
+            recording.result(result, learner=learner, local_rewards=learned.local_rewards)
+        rewards.append(result.reward)
+        local.append(learned.local_rewards)
+        diff.append(result.info["difference_rewards"])
+        conflicts += decision.conflicts
+        state = result.state
+        if result.terminated or result.truncated:
+            return rewards, local, diff, conflicts, result
+
+
+def _recorded_round(world: Any, learner: Any, rng: np.random.Generator, layout: Any, record: Path,
+                    config: TrainConfig, rnd: int) -> tuple[list[float], list[np.ndarray], list[np.ndarray], int, Any]:
+    """:func:`play_learning_round` of round `rnd`, recorded into the new MCAP file `record` as it is played."""
+    from analysis.io.mujoco_recording import MujocoRoundRecorder, recording_metadata
+    from analysis.io.recording import Recorder
+
+    with Recorder(record, config=recording_metadata(world, train=config.to_dict(), round=rnd),
+                  seed=config.seed) as rec:
+        recording = MujocoRoundRecorder(world, rec)
+        try:
+            return play_learning_round(world, learner, rng, layout, recording)
+        finally:
+            recording.stop()
+
+
+def _check_record(config: TrainConfig, record: str | Path | None, record_round: int | None) -> int | None:
+    """The round `record` receives (None without `record`), after checking both (before anything runs)."""
+    from analysis.io.recording import check_new_recording
+
+    if record is None:
+        return None
+    if config.world != "mujoco":
+        raise ConfigError("--record on sqkf train needs --world mujoco (planar rounds are recorded by "
+                          "`sqkf evaluate RUN --record FILE.mcap` and `sqkf video`)")
+    check_new_recording(record)
+    rnd = config.rounds - 1 if record_round is None else record_round
+    if isinstance(rnd, bool) or not isinstance(rnd, int) or not 0 <= rnd < config.rounds:
+        raise ConfigError(f"--record-round must be an integer in 0..{config.rounds - 1} (a round of --rounds "
+                          f"{config.rounds}), got {record_round!r}")
+    return rnd
+
+
 def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True,
-          write_figures: bool = True) -> TrainResult:
+          write_figures: bool = True, record: str | Path | None = None, record_round: int | None = None
+          ) -> TrainResult:
     """Train `config.learner` in `config.world` for `config.rounds` rounds, writing into `run_dir`.
 
     Args:
         resume: Continue from `run_dir`'s checkpoint. Its saved config must equal `config` in every field.
         progress: Show a progress bar on stderr.
         write_figures: Write the PNG figures at the end (off for large sweeps that plot their own).
+        record: MuJoCo world only: a new ``.mcap`` file that receives one round, recorded as it is played
+            (``analysis.io.mujoco_recording``; decisions, rewards and the learner's filters on ``/filter``).
+            Recording changes nothing of the run.
+        record_round: The round `record` receives, 0-based (default: the last, ``rounds - 1``, whose tables
+            are the most fine-tuned). A resumed run can only record a round it has still to play.
+
+    Raises:
+        ConfigError: A used `run_dir` (without `resume`), a config that differs from the resumed run's, or
+            a bad `record` (not a new ``.mcap`` file in an existing folder, not the MuJoCo world) or
+            `record_round`; all before any physics.
     """
+    record_round = _check_record(config, record, record_round)
+    record = None if record is None else Path(record)
     run_dir = Path(run_dir)
     world = build_world(config)
     rng = np.random.default_rng(config.seed)
@@ -198,6 +278,9 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
             trace.load(ckpt["trace"])
             if evaluation is not None and "evaluation" in ckpt:
                 evaluation.load(ckpt["evaluation"])
+        if record_round is not None and record_round < start_round:
+            raise ConfigError(f"--record-round {record_round}: {str(run_dir)!r} resumes at round {start_round}, "
+                              "so that round was already played; accepted: a round still to play")
     else:
         _check_new_run_dir(run_dir)
         if config.init_qtables:
@@ -223,24 +306,11 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
     conflicts_m, error_m = metrics["conflicts"], metrics["filter_error"]
     t0 = time.perf_counter()
     for rnd in range(start_round, config.rounds):
-        state = world.reset(rng, layouts.next())
-        conflicts = 0
-        rewards: list[float] = []
-        local: list[np.ndarray] = []  # the round's r_i and d_i, reduced once per round (cheaper than per step)
-        diff: list[np.ndarray] = []
-        while True:
-            decision = learner.act(state)
-            result = world.step(decision.actions)
-            # Learn from what was executed: action noise may replace a chosen location (a failed approach).
-            executed = result.info.get("actions", decision.actions)
-            learned = learner.learn(state, executed, result.reward, result.state, result.terminated)
-            rewards.append(result.reward)
-            local.append(learned.local_rewards)
-            diff.append(result.info["difference_rewards"])
-            conflicts += decision.conflicts
-            state = result.state
-            if result.terminated or result.truncated:
-                break
+        if record is not None and rnd == record_round:
+            rewards, local, diff, conflicts, result = _recorded_round(world, learner, rng, layouts.next(), record,
+                                                                      config, rnd)
+        else:
+            rewards, local, diff, conflicts, result = play_learning_round(world, learner, rng, layouts.next())
         g, r_hat, d = np.array(rewards), np.array(local, dtype=float), np.array(diff, dtype=float)
         steps = len(rewards)
         steps_m[rnd], success_m[rnd], return_m[rnd] = steps, result.info["success"], g.sum()
