@@ -18,8 +18,9 @@ from tasks.interface import DecisionWorld, StepResult
 from tasks.layout import Layout, sample_layout
 from tasks.mujoco.config import MujocoTaskConfig, Randomization
 from tasks.mujoco.contacts import ContactClassifier, StepContacts
-from tasks.mujoco.control.executor import DecisionStepExecutor, ExecutorConfig
+from tasks.mujoco.control.executor import DecisionStepExecutor, ExecutorConfig, StepReport
 from tasks.mujoco.environment import make_env
+from tasks.mujoco.perception.state_source import BoxNotFoundError
 from tasks.mujoco.sensors.noise import preset_names
 from tasks.mujoco.state_sources import make_state_source
 from tasks.reward import global_reward
@@ -74,12 +75,21 @@ class MujocoDecisionWorld(DecisionWorld):
     **Info.** The planar world's keys (``reward_terms``, ``difference_rewards`` all NaN: physics has no
     counterfactual, ``success``, ``stalled``, ``box_pose``, ``collision``, ``actions``, ``step``,
     ``goal_distance``), plus ``duration`` (simulated seconds of the step), ``approach_time`` and
-    ``path_length`` (per robot [s], [m]), ``moved`` and ``docked`` (per robot), ``approach_contacts``
+    ``path_length`` (per robot [s], [m]), ``moved`` and ``docked`` (per robot), ``fell_back`` (per robot: its
+    chosen location proved unreachable, and it went back to the one it came from and pushed there),
+    ``approach_contacts``
     (robots that touched a peer, the box before pushing, an obstacle: ``robot_robot``, ``robot_box``,
     ``robot_obstacle``; and ``push_robot_robot``, peers touching while both pushed),
     ``localization_error`` (per robot dead-reckoning position error [m] after the step), ``heading_error``
-    [rad], ``box_path`` ((k, 3) box poses every second of the step) and
-    ``known_obstacles`` (the source's discs (k, 3)).
+    [rad], ``box_path`` ((k, 3) box poses every second of the step),
+    ``known_obstacles`` (the source's discs (k, 3)) and ``failure`` (None, or why the round failed before its
+    end: ``"box_not_found"``).
+
+    **Box not found.** Where the state source cannot give the box pose (``sensed`` and ``perceived`` raise
+    ``tasks.mujoco.perception.state_source.BoxNotFoundError`` when the robots' lasers never confirmed their
+    docked start, or their bounded search never saw the box), the round ends as a failed one: the step that
+    meets it (the first one, where ``reset`` met it; ``reset`` then returns state 0) is truncated, carries no
+    motion, no success, and ``info["failure"] = "box_not_found"``; nothing raises.
 
     Args:
         task: The shared task definition.
@@ -152,13 +162,25 @@ class MujocoDecisionWorld(DecisionWorld):
         self._steps = 0
         self.simulated_time = 0.0
         self._done = False
-        return self._state()
+        self._failure: str | None = None
+        try:
+            return self._state()
+        except BoxNotFoundError:
+            self._failure = "box_not_found"  # the first step ends the round (see the class docs)
+            return 0
 
     def step(self, actions: Sequence[int]) -> StepResult:
         """Carry out one pushing location per robot (world robot order): approach, synchronize, push."""
         if self._done:
             raise RuntimeError("call reset() before step(): the round has not started or has ended")
         key = self._check_actions(actions)
+        if self._failure is None:
+            try:
+                box_estimate = self.source.box_pose()
+            except BoxNotFoundError:
+                self._failure = "box_not_found"
+        if self._failure is not None:
+            return self._failed_step(key)
         x0, y0, yaw0 = self._box
         d0 = math.hypot(self._goal[0] - x0, self._goal[1] - y0)
         contacts = StepContacts(self._n)
@@ -168,7 +190,8 @@ class MujocoDecisionWorld(DecisionWorld):
         def on_step(timestep) -> None:
             self._on_control_step(timestep, executor, contacts, track)
 
-        report = executor.execute(list(key), self.source.box_pose(), self.source.obstacles(), on_step=on_step)
+        report = executor.execute(list(key), box_estimate, self.source.obstacles(), on_step=on_step,
+                                  live_obstacles=self.source.obstacles)
         contacts.robot_box &= np.array(report.moved, dtype=bool)  # a robot that kept its place never approached
         box = self._true_box()
         x1, y1 = float(box[0]), float(box[1])
@@ -185,9 +208,27 @@ class MujocoDecisionWorld(DecisionWorld):
         self._box = (x1, y1, yaw1)
         self.simulated_time += report.duration
         terminated, truncated = self._rules.outcome(reached, stalled, t)
+        try:
+            state = self._state()
+        except BoxNotFoundError:
+            self._failure, state, truncated = "box_not_found", 0, not terminated
         self._done = terminated or truncated
         info = self._info(terms, reached, stalled, contacts, key, t, d1, report, track)
-        return StepResult(self._state(), terms.total, terminated, truncated, info)
+        return StepResult(state, terms.total, terminated, truncated, info)
+
+    def _failed_step(self, key) -> StepResult:
+        """End the round at once, without physics, as a failed one (``info["failure"]`` says why)."""
+        x, y, yaw = self._box
+        d = math.hypot(self._goal[0] - x, self._goal[1] - y)
+        self._steps += 1
+        terms = global_reward(self.task.reward_weights, d, d, 0.0, False, False, 0.0, False)
+        report = StepReport(moved=[False] * self._n, docked=[False] * self._n, approach_time=[0.0] * self._n,
+                            path_length=[0.0] * self._n, synchronized=[False] * self._n, pushed=[False] * self._n,
+                            duration=0.0, approach_duration=0.0, launches=0, fell_back=[False] * self._n)
+        track = {"path": [], "yaw": yaw}
+        info = self._info(terms, False, False, StepContacts(self._n), key, self._steps, d, report, track)
+        self._done = True
+        return StepResult(0, terms.total, False, True, info)
 
     def _on_control_step(self, timestep, executor, contacts: StepContacts, track: dict) -> None:
         """After each control step: contacts, the state source's observations, the box's path."""
@@ -222,11 +263,13 @@ class MujocoDecisionWorld(DecisionWorld):
             "path_length": [float(v) for v in report.path_length],
             "moved": list(report.moved),
             "docked": list(report.docked),
+            "fell_back": list(report.fell_back),
             "approach_contacts": contacts.counts(),
             "localization_error": np.hypot(errors[:, 0], errors[:, 1]),
             "heading_error": np.abs(errors[:, 2]),
             "box_path": np.array(track["path"] + [(x, y, yaw)], dtype=float).reshape(-1, 3),
             "known_obstacles": self.source.obstacles(),
+            "failure": self._failure,
         }
 
     # ------------------------------------------------------------------ views

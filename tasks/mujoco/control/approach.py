@@ -7,6 +7,10 @@ A moving robot's manoeuvre has three parts:
 1. **Undock.** A robot standing at a face backs straight out (its swept footprint checked against the box,
    its peers and the obstacles) until the disc that holds its footprint is clear of everything by the safety
    margin, so it may turn. All movers undock together: at distinct faces they back away from each other.
+   A robot that the push left against a peer or the box backs out as long as it comes no closer to them;
+   where still nobody can start, the robots that cannot turn yet back out again from where all stand now
+   (``undock_retries``). A robot whose new location proves unreachable (the push left it against a wall
+   or an obstacle) goes back to the location it came from where no robot takes it now, before it gives up.
 2. **Travel.** A collision-free path (``planner.GridPlanner``) for that disc to the *approach pose*, which lies
    ``approach_distances[0]`` out along the face normal from the pushing pose (farther or shorter, in the
    order of ``approach_distances``, where an obstacle, a wall or a docked peer leaves no room). The robot
@@ -49,7 +53,7 @@ from tasks.mujoco.control.collision_filter import CollisionFilter
 from tasks.mujoco.control.docking import LaserMount, dock_target, face_ends, fit_face
 from tasks.mujoco.control.geometry import Footprint, Scene, rectangle
 from tasks.mujoco.control.maneuvers import Leg, MotionLimits, Turn, wrap
-from tasks.mujoco.control.planner import GridPlanner, points_polyline_distance, polyline_distance
+from tasks.mujoco.control.planner import GridPlanner, points_polyline_distance, polyline_distance, segment_clear
 
 __all__ = ["ApproachConfig", "RobotPlan", "TeamApproach", "approach_point"]
 
@@ -83,6 +87,8 @@ class ApproachConfig:
         admit_every: Control steps between attempts to start a waiting robot (also whenever one arrives).
         collision_filter: Pass the twists of the travel legs (not the undocking, the docking or the push)
             through mink's collision filter (``collision_filter.CollisionFilter``).
+        undock_retries: Where nobody can start or make way, the robots still too close to turn back out again
+            from where all stand now, at most this many times per step, before they give up.
     """
 
     approach_distances: tuple[float, ...] = (0.6, 0.8, 1.0, 0.45, 0.3, 0.2)
@@ -100,6 +106,7 @@ class ApproachConfig:
     lateral_fix_until: float = 0.25
     admit_every: int = 5
     collision_filter: bool = True
+    undock_retries: int = 3
 
     def __post_init__(self) -> None:
         if not self.approach_distances or not all(
@@ -111,6 +118,9 @@ class ApproachConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"ApproachConfig.{name} must be a finite number > 0, got {value!r}")
+        if isinstance(self.undock_retries, bool) or not (isinstance(self.undock_retries, int)
+                                                          and self.undock_retries >= 0):
+            raise ConfigError(f"ApproachConfig.undock_retries must be an integer >= 0, got {self.undock_retries!r}")
         if not (isinstance(self.admit_every, int) and self.admit_every >= 1):
             raise ConfigError(f"ApproachConfig.admit_every must be an integer >= 1, got {self.admit_every!r}")
         if not isinstance(self.collision_filter, bool):
@@ -191,10 +201,13 @@ class TeamApproach:
         self.lasers = lasers
         self.standoff = float(standoff)
         self.face_spans: dict = {}
+        self.fallbacks: dict = {}
+        self.fell_back: set[int] = set()
         self.planner = GridPlanner(arena_half, self.config.resolution)
         self._movers: dict[int, _Mover] = {}
         self._order: list[int] = []
         self._undocking = False
+        self._retries = 0
         self._steps = 0
         self.launches = 0
         self.dt = dt
@@ -203,7 +216,8 @@ class TeamApproach:
 
     # --- set-up --------------------------------------------------------------------------------------------
 
-    def start(self, targets: dict[int, np.ndarray], order, box_rect, obstacles, views, face_spans=None) -> None:
+    def start(self, targets: dict[int, np.ndarray], order, box_rect, obstacles, views, face_spans=None,
+              fallbacks=None) -> None:
         """Begin the approach.
 
         Args:
@@ -214,8 +228,12 @@ class TeamApproach:
             views: (n, n, 3) poses: row i holds what robot i believes of every robot's pose.
             face_spans: Per moving robot, the (right, left) offsets of its face's ends from its contact point
                 along the face toward the robot's left [m] (``dock_target``); None: no sideways fix.
+            fallbacks: Per moving robot, a (pushing pose, face span) to go to instead where its target proves
+                unreachable (the location it came from); ``fell_back`` then holds it. None: none.
         """
         self.face_spans = dict(face_spans or {})
+        self.fallbacks = dict(fallbacks or {})
+        self.fell_back: set[int] = set()
         self.targets = {int(i): np.asarray(p, dtype=float) for i, p in targets.items()}
         self._order = [int(i) for i in order if int(i) in self.targets]
         self.box_rect = np.asarray(box_rect, dtype=float)
@@ -227,8 +245,33 @@ class TeamApproach:
         self.launches = 0
         self._steps = 0
         self._undocking = True
+        self._retries = 0
         for i in self._order:
             self._movers[i].queue = self._undock(i, views[i])
+
+    def update_obstacles(self, obstacles) -> list[int]:
+        """Take in the obstacles known now (k, 3) discs [m]: a robot whose remaining travel legs come closer to
+        a newly known one than its disc and ``min_margin`` stops and plans again (an obstacle that the lasers
+        find during the approach). Returns the robots that stopped."""
+        obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+        if obstacles.shape == self.obstacles.shape and np.array_equal(obstacles, self.obstacles):
+            return []
+        self.obstacles = obstacles
+        if self.filter is not None and len(obstacles) > self.filter.config.max_obstacles:
+            self.filter = CollisionFilter(self.footprints, self.arena_half, self.dt,
+                                          replace(self.filter.config, max_obstacles=len(obstacles)))
+        scene = Scene(self.arena_half, obstacles[obstacles[:, 2] > 0], [])
+        stopped = []
+        for i, mover in self._movers.items():
+            legs = [m for m in mover.queue if any(m is leg for leg in mover.transit)]
+            if mover.state != "moving" or not legs:
+                continue
+            need = self.footprints[i].radius + self.config.min_margin
+            if not all(segment_clear(scene, leg.start, leg.end, need) for leg in legs):
+                mover.queue, mover.transit, mover.dock = [], [], None
+                mover.state = "waiting"
+                stopped.append(i)
+        return stopped
 
     @property
     def finished(self) -> bool:
@@ -266,11 +309,13 @@ class TeamApproach:
         box_only = Scene(self.arena_half, (), [self.box_rect])
         # A robot that has just pushed touches the box: backing away it must not come closer than it is.
         box_need = min(cfg.dock_margin, box_only.rectangle_clearance(rectangle(pose, fp))) - 1e-6
+        # Likewise a robot the push left against a peer backs out as long as it comes no closer to it.
+        peer_need = min(cfg.dock_margin, others.rectangle_clearance(rectangle(pose, fp))) - 1e-6
         for sign in (-1.0, 1.0):
             for s in np.arange(0.05, cfg.max_undock + 1e-9, 0.05):
                 q = pose[:2] + sign * s * heading
                 rect = rectangle((*q, pose[2]), fp)
-                if others.rectangle_clearance(rect) < cfg.dock_margin or box_only.rectangle_clearance(rect) < box_need:
+                if others.rectangle_clearance(rect) < peer_need or box_only.rectangle_clearance(rect) < box_need:
                     break
                 if sign < 0 and s > farthest[1]:
                     farthest = (sign, s)
@@ -395,9 +440,44 @@ class TeamApproach:
             if any(self._movers[j].state == "moving" for j in self._order):
                 return
         if waiting:
-            if not self._park([i for i in waiting if self._movers[i].state != "moving"], views):
+            remaining = [i for i in waiting if self._movers[i].state != "moving"]
+            if not (self._park(remaining, views) or self._undock_again(remaining, views)
+                    or self._fall_back(remaining)):
                 for i in waiting:
                     self._movers[i].state = "failed"
+
+    def _fall_back(self, remaining: list[int]) -> bool:
+        """Send the robots that cannot reach their new location (it lies against a wall or an obstacle, or no
+        way leads there) back to the location they came from, where it has one that no robot takes now
+        (``start``'s ``fallbacks``). False if none of them has one left."""
+        moved = False
+        for i in remaining:
+            if i in self.fallbacks and i not in self.fell_back:
+                pose, span = self.fallbacks[i]
+                self.targets[i] = np.asarray(pose, dtype=float)
+                if span is not None:
+                    self.face_spans[i] = span
+                self.fell_back.add(i)
+                self._movers[i].state = "waiting"
+                moved = True
+        return moved
+
+    def _undock_again(self, remaining: list[int], views) -> bool:
+        """Where nobody can start and nobody can make way, back the robots that are still too close to turn
+        out once more, from where everyone stands now (a peer that backed out first may have freed the way);
+        at most ``undock_retries`` times per step. False if none of them could move."""
+        if self._retries >= self.config.undock_retries:
+            return False
+        self._retries += 1
+        moved = False
+        for i in remaining:
+            legs = self._undock(i, views[i])
+            if legs:
+                self._movers[i].queue, self._movers[i].state = legs, "waiting"
+                moved = True
+        if moved:
+            self._undocking = True
+        return moved
 
     def _park(self, remaining: list[int], views) -> bool:
         """Move a robot that blocks another out of its way; False if there is none to move."""

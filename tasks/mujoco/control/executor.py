@@ -25,6 +25,8 @@ from tasks.mujoco.control.wheel_velocity import AccelerationLimits, WheelVelocit
 __all__ = ["ExecutorConfig", "StepReport", "DecisionStepExecutor"]
 
 _MAX_RELOCALIZATION = 1.5  # a laser fix that moves an estimate farther than this is not trusted [m]
+_OBSTACLE_EVERY = 5  # control steps between looks at the obstacles known now during the approach
+_MAX_SLIDE = 0.5  # a corner that puts a pushing robot farther than this along its face is a misreading [m]
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,10 @@ class StepReport:
         approach_duration: Simulated time until the last push began [s].
         launches: Number of routes driven (to a face, or out of another robot's way).
         timestep: The environment's last time step.
+        locations: The location each robot stands at after the step (its chosen one, or the one it came from
+            where it fell back).
+        fell_back: Whether each robot found its chosen location unreachable and went back to the one it came
+            from (``ApproachConfig`` docs, ``TeamApproach.start``).
     """
 
     moved: list[bool]
@@ -79,6 +85,8 @@ class StepReport:
     approach_duration: float
     launches: int
     timestep: object = None
+    locations: list[int] = field(default_factory=list)
+    fell_back: list[bool] = field(default_factory=list)
 
 
 class DecisionStepExecutor:
@@ -221,7 +229,8 @@ class DecisionStepExecutor:
         """Approach and dock only (no push): what ``execute`` does before the robots push."""
         return self._run(locations, box_pose, obstacles, order, push=False, on_step=on_step)
 
-    def execute(self, locations, box_pose, obstacles=(), order=None, on_step=None) -> StepReport:
+    def execute(self, locations, box_pose, obstacles=(), order=None, on_step=None,
+                live_obstacles=None) -> StepReport:
         """Carry out one decision step: approach, synchronization, push.
 
         Args:
@@ -230,8 +239,12 @@ class DecisionStepExecutor:
             obstacles: Obstacles the robots know of, (k, 3) discs (x, y, radius) [m].
             order: Robot indices in the team's decision order (the approach's priority); None: 0..n-1.
             on_step: Called with the time step after every control step (for recording).
+            live_obstacles: Called without arguments every few control steps, it returns the obstacles known
+                now (k, 3); a robot whose route meets one found during the approach plans again. None: the
+                obstacles known at the step's start only.
         """
-        return self._run(locations, box_pose, obstacles, order, push=True, on_step=on_step)
+        return self._run(locations, box_pose, obstacles, order, push=True, on_step=on_step,
+                         live_obstacles=live_obstacles)
 
     def face_span(self, location: int) -> tuple[float, float]:
         """The (right, left) offsets [m] of the face's ends from pushing location ``location``'s contact point,
@@ -259,7 +272,7 @@ class DecisionStepExecutor:
             targets[i] = target
         return targets
 
-    def _run(self, locations, box_pose, obstacles, order, push: bool, on_step) -> StepReport:
+    def _run(self, locations, box_pose, obstacles, order, push: bool, on_step, live_obstacles=None) -> StepReport:
         locations, box, obstacles, order = self._check(locations, box_pose, obstacles, order)
         env, cfg = self.env, self.config
         if self._timestep is None:
@@ -268,8 +281,15 @@ class DecisionStepExecutor:
         views = self.views(self._timestep.observation)
         targets = self._movers(locations, box, views)
         box_rect = np.array([box[0], box[1], box[2], *self.box_half])
+        fallbacks = {}
+        if self.locations is not None:
+            for i in targets:
+                old = self.locations[i]
+                if old != locations[i] and old not in locations and self.at_face[i]:
+                    fallbacks[i] = (np.array(self.env.task.pushing_pose(box, i, old), dtype=float),
+                                    self.face_span(old))
         self.approach.start(targets, order, box_rect, obstacles, views,
-                            {i: self.face_span(locations[i]) for i in targets})
+                            {i: self.face_span(locations[i]) for i in targets}, fallbacks)
         self.sync.reset()
         pushes = [PushController(cfg.push_duration, cfg.push_speed) for _ in range(self.n)]
         for w in self.wheels:
@@ -278,7 +298,7 @@ class DecisionStepExecutor:
         path = np.zeros(self.n)
         last_scan = [None] * self.n
         last_pose = views[np.arange(self.n), np.arange(self.n)].copy()
-        t, approach_end = 0.0, None
+        t, approach_end, steps = 0.0, None, 0
         while True:
             obs = self._timestep.observation
             views = self.views(obs)
@@ -288,6 +308,9 @@ class DecisionStepExecutor:
             lasers = [np.asarray(o["laser"], dtype=float) for o in obs]
             fresh = [last_scan[i] is None or not np.array_equal(lasers[i], last_scan[i]) for i in range(self.n)]
             last_scan = lasers
+            steps += 1
+            if live_obstacles is not None and steps % _OBSTACLE_EVERY == 0 and not self.approach.finished:
+                self.approach.update_obstacles(live_obstacles())
             if t >= cfg.approach.timeout and not self.approach.finished:
                 self.approach.give_up()
             twists = self.approach.step(views, lasers, fresh)
@@ -307,6 +330,11 @@ class DecisionStepExecutor:
                     approach_end = t
                 if self.approach.finished and all(p.done for i, p in enumerate(pushes) if self.sync.started[i]):
                     break
+            for i in self.approach.fell_back:
+                locations[i] = self.locations[i] if self.locations is not None else locations[i]
+            for i in range(self.n):
+                if pushes[i].pushing and fresh[i]:
+                    self._track_face(i, pushes[i], own[i], lasers[i], locations[i])
             commands = []
             for i in range(self.n):
                 if pushes[i].heading is not None:
@@ -330,7 +358,24 @@ class DecisionStepExecutor:
             synchronized=[bool(self.sync.started[i] and not self.sync.timed_out[i]) for i in range(self.n)],
             pushed=[bool(self.sync.started[i]) for i in range(self.n)], duration=t,
             approach_duration=t if approach_end is None else approach_end, launches=self.approach.launches,
-            timestep=self._timestep)
+            timestep=self._timestep, locations=list(locations),
+            fell_back=[i in self.approach.fell_back for i in range(self.n)])
+
+    def _track_face(self, i: int, push: PushController, pose, ranges, location: int) -> None:
+        """Keep a pushing robot square to the face its laser sees, and steer it back toward its location
+        where a corner shows it has slid along the face (``PushController.track``)."""
+        fp = self.footprints[i]
+        fix = fit_face(ranges, self.lasers[i])
+        if fix is None or abs(fix.normal) > math.radians(30.0) or fix.distance > fp.front + 0.3:
+            return
+        target, _, _ = dock_target(fix, face_ends(ranges, self.lasers[i], fix), self.face_span(location),
+                                   fp.front + float(getattr(self.env.task.config, "robot_standoff", 0.05)))
+        lateral = None
+        if target is not None:
+            tangent = np.array([-math.sin(fix.normal), math.cos(fix.normal)])
+            lateral = float(target @ tangent)
+            lateral = lateral if abs(lateral) <= _MAX_SLIDE else None
+        push.track(wrap(float(pose[2]) + fix.normal), lateral)
 
     def _settle(self) -> int:
         """Brake every robot to a standstill within the acceleration limits; the control steps it took."""
