@@ -10,9 +10,9 @@ laser returns) is compared with the privileged state of the same moment (the sim
 obstacle of the layout), both through ``tasks.state_encoding``: the goal sector, the obstacle-occupancy
 bits, and the whole state s, each counted separately. A round in which nobody finds the box within the
 search's bound counts as failed and adds no comparisons. The ``sensed`` source, fed the same observations,
-is compared beside it: its obstacles come from the same laser logic with the true box (shifted by the
-team's mean localization error), so the difference between the two rows is what the camera-based box
-estimate costs.
+is compared beside it: its box comes from the lasers alone (the docked start, then face tracking), its
+obstacles from the same laser logic, so the difference between the two rows is what the cameras add.
+Neither source reads the simulator's box pose.
 """
 
 from __future__ import annotations

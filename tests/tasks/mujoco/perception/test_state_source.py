@@ -18,8 +18,9 @@ def _scan_steps(env):
     return round(cfg.sensing_period / cfg.control_timestep) + 1
 
 
-def _start(env, box, robots, obstacles=()):
-    env.task.place(env.physics, box=box, robots=robots, obstacles=list(obstacles), goal=(3.0, 3.0))
+def _start(env, box, robots, obstacles=(), goal=(3.0, 3.0)):
+    # The goal away from the box: a box at its goal ends the episode, and the next step would reset the env.
+    env.task.place(env.physics, box=box, robots=robots, obstacles=list(obstacles), goal=goal)
     for _ in range(_scan_steps(env)):  # a laser scan of the placed layout
         timestep = env.step([np.zeros(2)] * len(env.action_spec()))
     return timestep
@@ -78,7 +79,7 @@ def test_search_turns_until_the_box_is_seen(env):
 def test_search_that_runs_out_fails_the_round(env):
     box = (3.0, 3.0, 0.0)
     robots = [(-3.0, 3.0, math.pi), (-3.0, -3.0, math.pi), (3.0, -3.0, -math.pi / 2)]
-    timestep = _start(env, box, robots)
+    timestep = _start(env, box, robots, goal=(0.0, 0.0))
     source = PerceivedState(env, search=SearchConfig(rotate_time=0.5, max_time=1.0))
     try:
         source.reset()
