@@ -36,8 +36,10 @@ topic                  schema                    content                        
 
 With K decisions and C control steps seen by the hook, ``/slip`` and each ``/estimate/<robot>`` hold
 C + K + 1 messages, ``/tf`` 4 (C + K + 1) plus one per laser scan, ``/decision``, ``/reward`` (and
-``/filter``) K, and ``/state``, ``/scene``, ``/estimate/box`` and each ``/camera/<robot>`` K + 1. The pose
-written after a decision comes after the executor's settling steps: it is the pose the reward measured.
+``/filter``) K, and ``/state``, ``/scene``, ``/estimate/box`` and each ``/camera/<robot>`` K + 1
+(``/estimate/box`` one less where the round failed because the box could not be found: ``/reward``'s
+``failure``). The pose written after a decision comes after the executor's settling steps: it is the pose
+the reward measured.
 
 The recorder only reads the simulation (true poses, the observations, the state source's current box
 estimate at the instant s was computed, the perceivers' last renders), so a recorded round is the same
@@ -100,7 +102,8 @@ def reward_message(result: Any) -> dict[str, Any]:
             "duration": float(info["duration"]), "approach_time": info["approach_time"],
             "path_length": info["path_length"], "moved": info["moved"], "docked": info["docked"],
             "approach_contacts": info["approach_contacts"], "localization_error": info["localization_error"],
-            "heading_error": info["heading_error"], "terminated": bool(result.terminated),
+            "heading_error": info["heading_error"], "fell_back": info.get("fell_back"),
+            "failure": info.get("failure"), "terminated": bool(result.terminated),
             "truncated": bool(result.truncated)}
 
 
@@ -160,7 +163,8 @@ class MujocoRoundRecorder:
             self._previous_hook = getattr(self.world, "on_control_step", None)
             self.world.on_control_step = self._on_control_step
             self._attached = True
-        self._boundary(state, tuple(int(a) for a in task.episode_parameters["pushing_locations"]))
+        failed = getattr(self.world, "_failure", None) is not None  # reset met a box that cannot be found
+        self._boundary(state, tuple(int(a) for a in task.episode_parameters["pushing_locations"]), failed)
         self.rec.flush()
 
     def decision(self, step: int, state: int, decision: Any, chooser: Any, **extra: Any) -> dict[str, Any]:
@@ -181,7 +185,7 @@ class MujocoRoundRecorder:
         self.rec.json(self.t, "/reward", reward_message(result))
         if local_rewards is not None:
             self.rec.json(self.t, "/filter", filter_message(self.world.spec, learner, local_rewards))
-        self._boundary(result.state, tuple(int(a) for a in result.info["actions"]))
+        self._boundary(result.state, tuple(int(a) for a in result.info["actions"]), bool(result.info.get("failure")))
         self.rec.flush()
 
     def stop(self) -> None:
@@ -196,11 +200,17 @@ class MujocoRoundRecorder:
         """Simulation time since the round's reset [s] (the executor's idle and settling steps included)."""
         return max(0.0, float(self.world.env.physics.data.time) - self._t0)
 
-    def _boundary(self, state: int, actions: tuple[int, ...]) -> None:
-        """The start of the round or the end of a decision: poses, the state source's box, scene, state, images."""
+    def _boundary(self, state: int, actions: tuple[int, ...], failed: bool) -> None:
+        """The start of the round or the end of a decision: poses, the state source's box, scene, state, images.
+
+        The source's box is the estimate s was just computed from (same simulation instant, so the source
+        neither perceives nor searches again); where the round failed because the box could not be found
+        (``failed``) there is none, and ``/estimate/box`` gets no message.
+        """
         self._poses([np.asarray(rb.readings.pose_estimate, dtype=float) for rb in self.world.env.task.robots])
-        x, y, yaw = (float(v) for v in self.world.source.box_pose())  # as s was computed, at this instant
-        self.rec.pose_in_frame(self.t, "/estimate/box", x, y, yaw)
+        if not failed:
+            x, y, yaw = (float(v) for v in self.world.source.box_pose())
+            self.rec.pose_in_frame(self.t, "/estimate/box", x, y, yaw)
         self.rec.scene_update(self.t, scene_entities(_SceneWorld(self.world), actions))
         self.rec.json(self.t, "/state", state_message(self.world, state))
         if self.images:

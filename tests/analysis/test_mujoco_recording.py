@@ -281,3 +281,42 @@ def test_bad_record_trial_round_and_world_are_one_line(planar_run, tmp_path, mon
         code, _printed, err = _run([*argv, "--record", rec])
         assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_round_whose_box_is_never_found_records_without_asking_the_source_again(planar_run, tmp_path):
+    from analysis.evaluate import experiment_task, mujoco_trial
+    from analysis.factory import build_mujoco_world
+    from analysis.io.mujoco_recording import MujocoRoundRecorder
+    from analysis.io.recording import Recorder
+    from sqkf import GreedyPolicy
+    from tasks.layout import LayoutStream
+    from tasks.mujoco.perception.state_source import BoxNotFoundError
+
+    task = dataclasses.replace(experiment_task(BoxPushingTask()), max_decision_steps=1)
+    world = build_mujoco_world(task, MujocoSettings(preset="perfect", state="privileged", push_duration=1.0))
+    asked = []
+
+    def lost():
+        asked.append(world.env.physics.data.time)
+        raise BoxNotFoundError("nobody saw the box")
+
+    world.source.box_pose = lost
+    policy = GreedyPolicy.from_file(str(planar_run / "qtables.npz"), task.spec)
+    layout = LayoutStream(task, SEED, "evaluation").take(1)[0]
+    try:
+        world.reset(np.random.default_rng(SEED), layout)
+    except BoxNotFoundError:
+        pytest.skip("this MuJoCo world raises when the box is not found (it ends no round as failed)")
+    asked.clear()
+    path = tmp_path / "lost.mcap"
+    with Recorder(path, seed=SEED) as rec:
+        recording = MujocoRoundRecorder(world, rec)
+        try:
+            _row, decisions, _path = mujoco_trial(world, policy, np.random.default_rng(SEED), layout, 0, False,
+                                                  recording)
+        finally:
+            recording.stop()
+    messages = _decode(path)
+    assert len(decisions) == 1 and "/estimate/box" not in messages
+    assert [m["failure"] for _t, m in messages["/reward"]] == ["box_not_found"]
+    assert len(messages["/state"]) == 2 and len(asked) == 1  # only the world asked, at its reset
