@@ -80,8 +80,9 @@ class MujocoDecisionWorld(DecisionWorld):
     ``approach_contacts``
     (robots that touched a peer, the box before pushing, an obstacle: ``robot_robot``, ``robot_box``,
     ``robot_obstacle``; and ``push_robot_robot``, peers touching while both pushed),
-    ``localization_error`` (per robot dead-reckoning position error [m] after the step), ``heading_error``
-    [rad], ``box_path`` ((k, 3) box poses every second of the step),
+    ``localization_error`` (per robot position error [m] after the step of the estimate the robots use: dead
+    reckoning with the drive controllers' relocalization at the face), ``odometry_error`` (the same of bare
+    dead reckoning [m]), ``heading_error`` [rad], ``box_path`` ((k, 3) box poses every second of the step),
     ``known_obstacles`` (the source's discs (k, 3)) and ``failure`` (None, or why the round failed before its
     end: ``"box_not_found"``).
 
@@ -246,7 +247,10 @@ class MujocoDecisionWorld(DecisionWorld):
             self.on_control_step(timestep)
 
     def _info(self, terms, reached, stalled, contacts: StepContacts, key, t, d1, report, track) -> dict:
-        errors = self.env.task.pose_errors(self.env.physics)
+        raw = self.env.task.pose_errors(self.env.physics)
+        errors = raw.copy()
+        if self._executor is not None:
+            errors[:, :2] += self._executor.corrections  # the estimate the robots use: relocalized at the face
         x, y, yaw = self._box
         return {
             "reward_terms": terms.as_dict(),
@@ -266,6 +270,7 @@ class MujocoDecisionWorld(DecisionWorld):
             "fell_back": list(report.fell_back),
             "approach_contacts": contacts.counts(),
             "localization_error": np.hypot(errors[:, 0], errors[:, 1]),
+            "odometry_error": np.hypot(raw[:, 0], raw[:, 1]),
             "heading_error": np.abs(errors[:, 2]),
             "box_path": np.array(track["path"] + [(x, y, yaw)], dtype=float).reshape(-1, 3),
             "known_obstacles": self.source.obstacles(),
