@@ -3,6 +3,7 @@
 Everything lies in the floor plane of the world frame. A pose is (x [m], y [m], yaw [rad]). The shapes a
 robot avoids are discs (bins, and crates by their circumscribed circle), oriented rectangles (the box, the
 peers' footprints) and the arena's walls. Distances are signed only in that they are ≤ 0 on contact.
+The arithmetic is compiled (``geometry_kernels``); the docstrings below give the formulas it follows.
 """
 
 from __future__ import annotations
@@ -12,7 +13,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from tasks.mujoco.control import geometry_kernels as _kernels
+
 __all__ = ["Footprint", "Scene", "footprint_of", "rectangle", "rectangles_overlap", "rectangle_distance"]
+
+_NO_DISCS = np.zeros((0, 3))
 
 
 class Footprint(NamedTuple):
@@ -72,38 +77,31 @@ def rectangle(pose, footprint: Footprint, inflate: float = 0.0) -> np.ndarray:
                      footprint.half_length + inflate, footprint.half_width + inflate])
 
 
+def _rect_array(rect) -> np.ndarray:
+    return np.ascontiguousarray(rect, dtype=float).reshape(5)
+
+
 def _corners(rect) -> np.ndarray:
-    cx, cy, yaw, hx, hy = rect
-    c, s = math.cos(yaw), math.sin(yaw)
-    local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-    return local @ np.array([[c, s], [-s, c]]) + (cx, cy)
+    """(4, 2) corners of an oriented rectangle: local (±half_length, ±half_width) rotated by yaw, shifted."""
+    return _kernels._corners(_rect_array(rect))
 
 
 def _point_rect_distance(points, rect) -> np.ndarray:
-    """Distance (k,) from points (k, 2) to a rectangle; 0 inside."""
-    cx, cy, yaw, hx, hy = rect
-    c, s = math.cos(yaw), math.sin(yaw)
-    dx, dy = points[:, 0] - cx, points[:, 1] - cy
-    qx, qy = np.abs(c * dx + s * dy) - hx, np.abs(-s * dx + c * dy) - hy
-    return np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+    """Distance (k,) from points (k, 2) to a rectangle; 0 inside: with (dx, dy) the offset from its centre,
+    qx = |c dx + s dy| − half_length, qy = |−s dx + c dy| − half_width, the distance is hypot(qx⁺, qy⁺)."""
+    p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+    return _kernels.points_clearance(p, np.inf, _NO_DISCS, _rect_array(rect)[None])
 
 
 def rectangles_overlap(a, b) -> bool:
-    """Whether two oriented rectangles overlap (separating axis test)."""
-    ca, cb = _corners(a), _corners(b)
-    for yaw in (a[2], a[2] + math.pi / 2, b[2], b[2] + math.pi / 2):
-        axis = np.array([math.cos(yaw), math.sin(yaw)])
-        pa, pb = ca @ axis, cb @ axis
-        if pa.max() < pb.min() or pb.max() < pa.min():
-            return False
-    return True
+    """Whether two oriented rectangles overlap (separating axis test on both rectangles' axes)."""
+    return bool(_kernels.rectangles_overlap(_rect_array(a), _rect_array(b)))
 
 
 def rectangle_distance(a, b) -> float:
-    """Least distance between two oriented rectangles [m]; 0 where they overlap."""
-    if rectangles_overlap(a, b):
-        return 0.0
-    return float(min(_point_rect_distance(_corners(a), b).min(), _point_rect_distance(_corners(b), a).min()))
+    """Least distance between two oriented rectangles [m]; 0 where they overlap, else the least distance of a
+    corner of either to the other."""
+    return float(_kernels.rectangle_distance(_rect_array(a), _rect_array(b)))
 
 
 class Scene:
@@ -117,25 +115,25 @@ class Scene:
 
     def __init__(self, arena_half: float, discs=(), rectangles=()):
         self.arena_half = float(arena_half)
-        self.discs = np.asarray(discs, dtype=float).reshape(-1, 3)
-        self.rectangles = np.asarray(rectangles, dtype=float).reshape(-1, 5)
+        self.discs = np.ascontiguousarray(np.asarray(discs, dtype=float).reshape(-1, 3))
+        self.rectangles = np.ascontiguousarray(np.asarray(rectangles, dtype=float).reshape(-1, 5))
+
+    @property
+    def key(self) -> tuple:
+        """The scene's content, hashable: equal keys, equal distances (the planner caches by it)."""
+        return self.arena_half, self.discs.tobytes(), self.rectangles.tobytes()
 
     def clearance(self, points) -> np.ndarray:
-        """Distance (k,) from each point (k, 2) to the nearest shape or wall [m] (≤ 0 inside one)."""
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
-        out = self.arena_half - np.abs(p).max(axis=1)
-        for x, y, r in self.discs:
-            out = np.minimum(out, np.hypot(p[:, 0] - x, p[:, 1] - y) - r)
-        for rect in self.rectangles:
-            out = np.minimum(out, _point_rect_distance(p, rect))
-        return out
+        """Distance (k,) from each point (k, 2) to the nearest shape or wall [m] (≤ 0 inside one): the least of
+        arena_half − max(|x|, |y|), each disc's hypot(x − xd, y − yd) − radius and each rectangle's distance."""
+        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        return _kernels.points_clearance(p, self.arena_half, self.discs, self.rectangles)
 
     def rectangle_clearance(self, rect) -> float:
         """Least distance from an oriented rectangle to every shape and wall [m] (0 on overlap)."""
-        corners = _corners(rect)
-        best = float(self.arena_half - np.abs(corners).max())
-        for x, y, r in self.discs:
-            best = min(best, float(_point_rect_distance(np.array([[x, y]]), rect)[0]) - r)
-        for other in self.rectangles:
-            best = min(best, rectangle_distance(rect, other))
-        return best
+        return float(_kernels.rectangle_clearance(_rect_array(rect), self.arena_half, self.discs, self.rectangles))
+
+    def rectangles_clearance(self, rects) -> np.ndarray:
+        """``rectangle_clearance`` of each oriented rectangle (k, 5), in one call [m]."""
+        q = np.ascontiguousarray(rects, dtype=float).reshape(-1, 5)
+        return _kernels.rectangles_clearance(q, self.arena_half, self.discs, self.rectangles)

@@ -3,9 +3,14 @@
 The robot is the disc that holds its footprint about its origin (``Footprint.radius``), so any pose along the
 path, at any heading, is free: the robot may turn in place at every corner. A cell of the grid is free where
 the distance to the nearest shape (``geometry.Scene``) is at least the disc's radius plus a safety margin
-that absorbs the error of the robots' dead-reckoned poses. Dijkstra's search (scipy) over the 8-connected
-free cells, with each step's cost raised near obstacles, gives a path that keeps its distance where it can;
-greedy line-of-sight shortcuts, checked exactly on the shapes every 2 cm, turn it into a few straight legs.
+that absorbs the error of the robots' dead-reckoned poses. A shortest-path search over the 8-connected
+free cells (``grid_search``: A* to the goal, compiled, on the implicit grid), with each step's cost raised
+near obstacles, gives a path that keeps its distance where it can; greedy line-of-sight shortcuts, checked
+exactly on the shapes every 2 cm (``geometry_kernels.segment_clear``), turn it into a few straight legs.
+
+The search gives the paths that scipy's Dijkstra search over the same costs gave (the numpy/scipy planner is
+kept as the tests' reference, ``tests/tasks/mujoco/control/reference_planning.py``): step costs are the same
+sums in the same order, so paths can differ only where two cost exactly the same.
 """
 
 from __future__ import annotations
@@ -13,11 +18,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from sqkf.errors import ConfigError
+from tasks.mujoco.control import geometry_kernels
 from tasks.mujoco.control.geometry import Scene
+from tasks.mujoco.control.grid_search import NO_PREDECESSOR, search
 
 __all__ = ["GridPlanner", "points_polyline_distance", "polyline_distance", "segment_clear"]
 
@@ -25,12 +30,24 @@ _CHECK_STEP = 0.02  # spacing of the exact clearance checks along a segment [m]
 _SHORT_LEG = 0.15  # [m]
 
 
+_FRACTIONS: dict[int, np.ndarray] = {}
+
+
+def _fractions(n: int) -> np.ndarray:
+    """``np.linspace(0, 1, n)``, kept (segments of the same length share it)."""
+    t = _FRACTIONS.get(n)
+    if t is None:
+        t = _FRACTIONS[n] = np.linspace(0.0, 1.0, n)
+    return t
+
+
 def segment_clear(scene: Scene, a, b, clearance: float) -> bool:
-    """Whether every point of the segment a–b keeps ``clearance`` [m] from the scene's shapes."""
+    """Whether every point of the segment a–b keeps ``clearance`` [m] from the scene's shapes (checked at
+    ``_CHECK_STEP`` spacing, ends included)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     n = max(2, int(math.ceil(np.linalg.norm(b - a) / _CHECK_STEP)) + 1)
-    t = np.linspace(0.0, 1.0, n)[:, None]
-    return bool(np.all(scene.clearance(a + t * (b - a)) >= clearance))
+    return bool(geometry_kernels.segment_clear(float(a[0]), float(a[1]), float(b[0]), float(b[1]), _fractions(n),
+                                               float(clearance), scene.arena_half, scene.discs, scene.rectangles))
 
 
 def _segment_distance(p, q, r, s) -> float:
@@ -76,6 +93,10 @@ def points_polyline_distance(points, polyline) -> np.ndarray:
 class GridPlanner:
     """Shortest paths with clearance over a square grid covering the arena.
 
+    The search is compiled (``grid_search``): A* to a goal, Dijkstra's search for ``reachable``, on the
+    implicit grid, with each cell's clearance computed when first needed and kept for the next searches of
+    the same scene (``Scene.key``), so that the planner's many calls within one decision step share it.
+
     Args:
         arena_half: Half the arena's side [m].
         resolution: Cell size [m].
@@ -94,33 +115,44 @@ class GridPlanner:
         axis = -arena_half + (np.arange(n) + 0.5) * resolution
         gx, gy = np.meshgrid(axis, axis, indexing="ij")
         self.cells = np.column_stack([gx.ravel(), gy.ravel()])  # (n², 2) cell centres [m]
-        src, dst, length = [], [], []
-        index = np.arange(n * n).reshape(n, n)
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                if di == dj == 0:
-                    continue
-                a = index[max(0, -di):n - max(0, di), max(0, -dj):n - max(0, dj)]
-                b = index[max(0, di):n - max(0, -di), max(0, dj):n - max(0, -dj)]
-                src.append(a.ravel())
-                dst.append(b.ravel())
-                length.append(np.full(a.size, math.hypot(di, dj) * resolution))
-        self._src, self._dst, self._len = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
+        self._lengths = np.array([math.hypot(di, dj) * resolution
+                                  for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)])
+        self._memo_key: tuple | None = None
+        self._memo = np.full(n * n, np.nan)
 
-    def _costs(self, scene: Scene, clearance: float):
-        clear = scene.clearance(self.cells)
-        free = clear >= clearance
-        keep = free[self._src] & free[self._dst]
-        extra = self.clearance_weight * np.exp(-(clear[self._dst[keep]] - clearance) / 0.2)
-        graph = csr_matrix((self._len[keep] * (1.0 + extra), (self._src[keep], self._dst[keep])),
-                           shape=(len(self.cells),) * 2)
-        return graph, free
+    def _clearances(self, scene: Scene) -> np.ndarray:
+        """The memo of cell clearances for ``scene`` (NaN where not computed yet), shared while it is the same."""
+        key = scene.key
+        if key != self._memo_key:
+            self._memo_key = key
+            self._memo = np.full(self._n * self._n, np.nan)
+        return self._memo
 
-    def _entry(self, scene: Scene, point, free, clearance: float) -> int | None:
-        """The nearest free cell that a straight clear segment joins to ``point``."""
-        d = np.linalg.norm(self.cells - point, axis=1)
-        near = np.flatnonzero(free & (d < 4 * self.resolution))
-        for k in near[np.argsort(d[near])]:
+    def _search(self, scene: Scene, clearance: float, start: int, goal: int):
+        return search(self._n, self.cells, self._clearances(scene), scene.arena_half, scene.discs, scene.rectangles,
+                      float(clearance), self.clearance_weight, self._lengths, int(start), int(goal), self.resolution)
+
+    def _entry(self, scene: Scene, point, clearance: float, free_clearance: float) -> int | None:
+        """The nearest cell whose clearance is at least ``free_clearance`` and that a straight segment keeping
+        ``clearance`` joins to ``point``, within 4 cells."""
+        point = np.asarray(point, dtype=float)
+        n, reach = self._n, 4 * self.resolution
+        i, j = (int(math.floor((float(v) + self.arena_half) / self.resolution)) for v in point[:2])
+        rows = np.arange(max(0, i - 5), min(n, i + 6))
+        cols = np.arange(max(0, j - 5), min(n, j + 6))
+        window = (rows[:, None] * n + cols[None, :]).ravel()  # ascending cell indices
+        if not len(window):
+            return None
+        d = np.linalg.norm(self.cells[window] - point, axis=1)
+        near = window[d < reach]
+        if not len(near):
+            return None
+        memo = self._clearances(scene)
+        todo = near[np.isnan(memo[near])]
+        memo[todo] = scene.clearance(self.cells[todo])
+        near = near[memo[near] >= free_clearance]
+        dn = np.linalg.norm(self.cells[near] - point, axis=1)
+        for k in near[np.argsort(dn)]:
             if segment_clear(scene, point, self.cells[k], clearance):
                 return int(k)
         return None
@@ -138,12 +170,11 @@ class GridPlanner:
         start, goal = np.asarray(start, dtype=float)[:2], np.asarray(goal, dtype=float)[:2]
         if segment_clear(scene, start, goal, clearance):
             return np.array([start, goal])
-        graph, free = self._costs(scene, clearance)
-        s = self._entry(scene, start, free, self._start_clearance(scene, start, clearance))
-        g = self._entry(scene, goal, free, clearance)
+        s = self._entry(scene, start, self._start_clearance(scene, start, clearance), clearance)
+        g = self._entry(scene, goal, clearance, clearance)
         if s is None or g is None:
             return None
-        _, pred = dijkstra(graph, indices=s, return_predecessors=True)
+        _, pred = self._search(scene, clearance, s, g)
         if g != s and pred[g] < 0:
             return None
         cells = [g]
@@ -155,11 +186,11 @@ class GridPlanner:
     def reachable(self, scene: Scene, start, clearance: float) -> tuple[np.ndarray, np.ndarray]:
         """Path costs (n_cells,) from ``start`` to every cell (inf where unreachable) and the predecessor of
         each cell, for choosing a place to wait."""
-        graph, free = self._costs(scene, clearance)
-        s = self._entry(scene, np.asarray(start, dtype=float)[:2], free, self._start_clearance(scene, start, clearance))
+        s = self._entry(scene, np.asarray(start, dtype=float)[:2], self._start_clearance(scene, start, clearance),
+                        clearance)
         if s is None:
-            return np.full(len(self.cells), np.inf), np.full(len(self.cells), -9999)
-        return dijkstra(graph, indices=s, return_predecessors=True)
+            return np.full(len(self.cells), np.inf), np.full(len(self.cells), NO_PREDECESSOR)
+        return self._search(scene, clearance, s, -1)
 
     def path_to_cell(self, scene: Scene, start, cell: int, pred: np.ndarray, clearance: float) -> np.ndarray:
         """The shortcut path from ``start`` to cell ``cell`` along the predecessors of ``reachable``."""
