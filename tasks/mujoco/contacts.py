@@ -23,7 +23,9 @@ class StepContacts:
     Attributes:
         box_obstacle: The box touched an obstacle.
         box_wall: The box touched a wall.
-        robot_robot: (n,) robot i touched a peer while one of the two had not begun its push.
+        robot_robot: (n,) robot i touched a peer while one of the two had not begun its push, after the two
+            had been clear of each other in this step (two robots that a push left side by side, touching,
+            are not counted until they have parted).
         push_robot_robot: (n,) robot i touched a peer while both pushed (the box turned them together).
         robot_box: (n,) robot i touched the box before its push began, after having been clear of it in
             this step (a robot still resting against the face it pushed last is not counted; the world also
@@ -39,6 +41,7 @@ class StepContacts:
         self.robot_box = np.zeros(n, dtype=bool)
         self.robot_obstacle = np.zeros(n, dtype=bool)
         self._clear_of_box = np.zeros(n, dtype=bool)
+        self._pair_clear = np.zeros((n, n), dtype=bool)
 
     @property
     def box_collision(self) -> bool:
@@ -80,6 +83,7 @@ class ContactClassifier:
         d = physics.data.ptr
         n = d.ncon
         touching_box = np.zeros(self.n, dtype=bool)
+        touching_pairs = np.zeros((self.n, self.n), dtype=bool)
         if n:
             g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
             box1, box2 = self.is_box[g1], self.is_box[g2]
@@ -93,6 +97,9 @@ class ContactClassifier:
             pushed = both.copy()
             pushed[both] = pushing[o1[both]] & pushing[o2[both]]
             approach = both & ~pushed
+            touching_pairs[o1[both], o2[both]] = True
+            touching_pairs[o2[both], o1[both]] = True
+            approach[approach] = contacts._pair_clear[o1[approach], o2[approach]]
             for kind, mask in ((contacts.robot_robot, approach), (contacts.push_robot_robot, pushed)):
                 kind[o1[mask]] = True
                 kind[o2[mask]] = True
@@ -103,3 +110,4 @@ class ContactClassifier:
         newly = touching_box & contacts._clear_of_box & ~np.asarray(pushing, dtype=bool)
         contacts.robot_box |= newly
         contacts._clear_of_box |= ~touching_box
+        contacts._pair_clear |= ~touching_pairs
