@@ -12,7 +12,20 @@ from sqkf._validate import non_negative, positive_int
 from sqkf.blas import GEMV_ONE_THREAD_BELOW as _GEMV_ONE_THREAD_BELOW
 from sqkf.blas import blas_function, thread_limiter
 from sqkf.errors import ConfigError
-from sqkf.kalman_kernels import DEGENERATE, kalman_step
+from sqkf.kalman_kernels import (
+    FILTER_DEGENERATE,
+    FILTER_FIELDS,
+    FILTER_FOLD_EVERY,
+    FILTER_MU_B,
+    FILTER_RTOL,
+    FILTER_STEPS,
+    FILTER_SW2,
+    FILTER_T,
+    FOLD_DUE,
+    NOISE_FIELDS,
+    RESYNC_DUE,
+    filter_step,
+)
 from sqkf.noise import NoiseParameterEstimator
 
 #: An innovation variance S = C P̂ Cᵀ at or below this fraction of P̂(key,key) + P̂(b,b) counts as zero.
@@ -71,9 +84,11 @@ class KalmanRewardEstimator:
     they are, so a reloaded filter continues bit for bit. Rounding differs from a per-step rank-1 update by
     the order of the subtractions only.
 
-    **Compiled step.** By default (``compiled=True``) each step's arithmetic runs in one compiled kernel
-    (`sqkf.kalman_kernels.kalman_step`, which also feeds the noise window); the fold stays a `dsyrk` called
-    from here. The numpy path (``compiled=False``) is its reference: both perform the same float operations
+    **Compiled step.** By default (``compiled=True``) each step runs in one compiled call
+    (`sqkf.kalman_kernels.filter_step`: the predict and update of `kalman_step`, the step counters and the
+    noise window's push and estimate), on the filter's scalar state kept in one array (`mu_b`, `sigma_w2`,
+    `n_steps` and `n_degenerate` read it); the fold and the noise window's periodic re-summation stay a
+    `dsyrk` and numpy called from here. The numpy path (``compiled=False``) is its reference: both perform the same float operations
     and reach the same BLAS routines, so they agree bit for bit (`tests/sqkf/test_sqkf_compiled.py`). The
     filter's cost per step is still O(n²) in the n keys seen (the fold streams the n×n block: about n²/2
     multiply-adds per update), which the compiled step does not change; it removes the per-step Python and
@@ -101,11 +116,18 @@ class KalmanRewardEstimator:
     def __init__(self, n_keys: int, *, sigma_w2: float = 0.1, mu_b: float = 0.0, estimate_noise: bool = False,
                  window: int = 250, sigma_w2_min: float = 1e-8, compiled: bool = True) -> None:
         self.n_keys = positive_int("n_keys", n_keys)
+        # The scalar state (μ_b, σ_w², pending count, step counters) in one array that `filter_step` updates.
+        self._fs = np.zeros(FILTER_FIELDS)
+        self._fs[FILTER_RTOL] = DEGENERATE_S_RTOL
+        self._fs[FILTER_FOLD_EVERY] = FOLD_EVERY
         self.sigma_w2 = non_negative("sigma_w2", sigma_w2)
         self.mu_b = float(mu_b)
         self.compiled = bool(compiled)
         self.noise = (NoiseParameterEstimator(window, self.mu_b, self.sigma_w2, sigma_w2_min, compiled=compiled)
                       if estimate_noise else None)
+        # What `filter_step` reads of the noise window: its buffer and state array, or empty stand-ins.
+        self._nbuf = self.noise.buffer if self.noise is not None and self.compiled else np.zeros(0)
+        self._nst = self.noise.fields if self.noise is not None else np.zeros(NOISE_FIELDS)
         self.n_steps = 0
         self.n_degenerate = 0
         self._slot = [0] * self.n_keys  # slot of each key in the compact arrays; 0 = not seen yet
@@ -113,6 +135,18 @@ class KalmanRewardEstimator:
         self._t = 0  # pending updates: columns of W
         self._fold_every = FOLD_EVERY
         self._alloc(min(_INITIAL_CAPACITY, self.n_keys + 1))
+
+    # The scalar state by name (`_fs`; counts below 2**53 are exact in a float64).
+    mu_b = property(lambda self: self._fs.item(FILTER_MU_B), lambda self, v: self._fs.__setitem__(FILTER_MU_B, v),
+                    doc="μ_b in use [reward per step].")
+    sigma_w2 = property(lambda self: self._fs.item(FILTER_SW2), lambda self, v: self._fs.__setitem__(FILTER_SW2, v),
+                        doc="σ_w² in use [reward² per step].")
+    n_steps = property(lambda self: int(self._fs.item(FILTER_STEPS)),
+                       lambda self, v: self._fs.__setitem__(FILTER_STEPS, v), doc="Updates run so far.")
+    n_degenerate = property(lambda self: int(self._fs.item(FILTER_DEGENERATE)),
+                            lambda self, v: self._fs.__setitem__(FILTER_DEGENERATE, v),
+                            doc="Updates skipped for a zero innovation variance.")
+    _t = property(lambda self: int(self._fs.item(FILTER_T)), lambda self, v: self._fs.__setitem__(FILTER_T, v))
 
     # ----------------------------------------------------------------------------------------------------
     def _alloc(self, cap: int) -> None:
@@ -127,10 +161,12 @@ class KalmanRewardEstimator:
             W[:n] = self._W[:n]
         self._P = P  # (cap, cap) P_base; only the lower triangle of the active block is kept up to date
         self._W = W  # (cap, fold_every) pending update vectors; rows outside the active block stay 0
+        self._P_flat = P.reshape(-1, order="F")  # views for `filter_step`
+        self._W_flat = W.reshape(-1, order="F")
         self._x = x  # (cap,), slot 0 is b
-        self._v = np.zeros(cap)  # scratch for P̂Cᵀ
-        self._tmp = np.zeros(cap)  # scratch for W c (compiled path)
-        self._blas_scalars = np.zeros(2)  # α, β of the compiled path's dgemv
+        # Scratch of the compiled path (`filter_step`): v = P̂Cᵀ, W c, c and the BLAS α, β, in one array.
+        self._work = np.zeros(2 * cap + self._fold_every + 2)
+        self._v = np.zeros(cap)  # scratch for P̂Cᵀ (reference path)
         self._cap = cap
         # Fixed dgemv arguments for v −= W[:n, :t] c (m = n and n = t are set per call).
         self._gemv_m = ctypes.c_int(0)
@@ -180,10 +216,10 @@ class KalmanRewardEstimator:
             j = self._add_key(key)
         n = len(self._keys) + 1
         if self.compiled:
-            self._step_compiled(j, n, float(g))
-            self.n_steps += 1
-            if self.noise is not None:  # the kernel has put x(b) into the window
-                self.mu_b, self.sigma_w2 = self.noise.advance()
+            flags = filter_step(self._P_flat, self._W_flat, self._x, self._work, self._fs, self._nbuf, self._nst, j, n,
+                                float(g))
+            if flags:
+                self._finish_step(flags)
             return self._x.item(j)
         self._step_reference(j, n, g)
         self.n_steps += 1
@@ -237,25 +273,14 @@ class KalmanRewardEstimator:
             if t == self._fold_every:
                 self._fold()
 
-    def _step_compiled(self, j: int, n: int, g: float) -> None:
-        """Predict and update in the compiled kernel, which also puts x(b) into the noise window; the fold of
-        the pending updates stays here."""
-        t = self._t
-        noise = self.noise
-        if noise is None:
-            status = kalman_step(self._P, self._W, self._x, self._v, self._c, self._tmp, self._blas_scalars, j, n,
-                                 t, self.mu_b, self.sigma_w2, g, DEGENERATE_S_RTOL, self._c, self._c, -1)
-        else:
-            status = kalman_step(self._P, self._W, self._x, self._v, self._c, self._tmp, self._blas_scalars, j, n,
-                                 t, self.mu_b, self.sigma_w2, g, DEGENERATE_S_RTOL, noise.buffer, noise.sums,
-                                 noise.count)
-        if status == DEGENERATE:
-            self.n_degenerate += 1
-            return
-        t += 1
-        self._t = t
-        if t == self._fold_every:
+    def _finish_step(self, flags: int) -> None:
+        """What `filter_step` leaves to Python: the fold of the pending updates and the noise window's periodic
+        re-summation (with the estimate that follows it)."""
+        if flags & FOLD_DUE:
             self._fold()
+        if flags & RESYNC_DUE:
+            noise = self.noise
+            self.mu_b, self.sigma_w2 = noise._estimate(noise.count)  # the kernel has counted the push
 
     # ----------------------------------------------------------------------------------------------------
     def reward(self, key: int) -> float:

@@ -57,6 +57,18 @@ _TRANS_N = np.int8(ord("n"))
 UPDATED = 0
 DEGENERATE = 1
 
+#: Fields of a `NoiseParameterEstimator`'s state array (float64; the count is exact below 2**53).
+NOISE_SUM_D, NOISE_SUM_D2, NOISE_MU, NOISE_SW2, NOISE_COUNT, NOISE_WINDOW, NOISE_MIN = range(7)
+NOISE_FIELDS = 7
+
+#: Fields of a `KalmanRewardEstimator`'s scalar state array (float64; counts exact below 2**53).
+FILTER_MU_B, FILTER_SW2, FILTER_T, FILTER_STEPS, FILTER_DEGENERATE, FILTER_RTOL, FILTER_FOLD_EVERY = range(7)
+FILTER_FIELDS = 7
+
+#: Flags that `filter_step` returns: what the caller still has to do after the step.
+FOLD_DUE = 1  # the pending updates reached FOLD_EVERY: fold them
+RESYNC_DUE = 2  # the noise window is due for its periodic re-summation and estimate (`NoiseParameterEstimator`)
+
 
 @njit(cache=True)
 def _strided_dot(W: np.ndarray, j: int, t: int) -> float:
@@ -163,3 +175,67 @@ def noise_push(buf: np.ndarray, sums: np.ndarray, count: int, b: float) -> None:
         sums[0] -= d_old
         sums[1] -= d_old * d_old
     buf[pos] = b
+
+
+@njit(cache=True)
+def filter_step(P_flat: np.ndarray, W_flat: np.ndarray, x: np.ndarray, work: np.ndarray, fs: np.ndarray,
+                noise_buf: np.ndarray, ns: np.ndarray, j: int, n: int, g: float) -> int:
+    """One whole step of `KalmanRewardEstimator.update` in one call: `kalman_step`, the step counters and,
+    with a noise window, the push of x(b) and the window's estimate of (μ_b, σ_w²) for the next step.
+
+    It repeats the float operations of the Python steps it replaces one for one (the estimate as
+    `NoiseParameterEstimator._estimate`: μ = Σd / m, σ² = (Σd² − m·μ·μ) / m with m = n − 1, floored), so
+    the results are those of `kalman_step` followed by `NoiseParameterEstimator.advance`.
+
+    Args:
+        P_flat, W_flat: P and W of `kalman_step` as the flat (column-major) views of their Fortran-ordered
+            arrays: a 1-D array argument costs a numba call about a quarter of what a 2-D one does.
+        x: See `kalman_step`.
+        work: (2·cap + fold_every + 2,) scratch: v (cap), tmp (cap), c (fold_every), the BLAS α and β.
+        fs: (`FILTER_FIELDS`,) the filter's scalar state (μ_b, σ_w², pending count t, steps, degenerate
+            steps, rtol, fold_every), updated in place.
+        noise_buf: (window,) the noise window's ring buffer, or (0,) without a noise window.
+        ns: (`NOISE_FIELDS`,) the noise window's state array (unused without one).
+        j: Slot of the observed key (≥ 1). n: Active block size. g: Global reward.
+
+    Returns:
+        0, or `FOLD_DUE` | `RESYNC_DUE` for what the caller must still do. With `RESYNC_DUE` the estimate (and
+        the filter's μ_b, σ_w²) are left for the caller, which re-sums the window first.
+    """
+    cap = x.shape[0]
+    fold_every = int(fs[FILTER_FOLD_EVERY])
+    P = P_flat.reshape((cap, cap)).T  # Fortran order: P[i, k] = P_flat[k·cap + i]
+    W = W_flat.reshape((fold_every, cap)).T
+    v = work[:cap]
+    tmp = work[cap:2 * cap]
+    c = work[2 * cap:2 * cap + fold_every]
+    scalars = work[2 * cap + fold_every:2 * cap + fold_every + 2]
+    t = int(fs[FILTER_T])
+    has_noise = noise_buf.shape[0] > 0
+    count = int(ns[NOISE_COUNT]) if has_noise else -1
+    status = kalman_step(P, W, x, v, c, tmp, scalars, j, n, t, fs[FILTER_MU_B], fs[FILTER_SW2], g, fs[FILTER_RTOL],
+                         noise_buf, ns[NOISE_SUM_D:NOISE_SUM_D2 + 1], count)
+    fs[FILTER_STEPS] += 1.0
+    flags = 0
+    if status == DEGENERATE:
+        fs[FILTER_DEGENERATE] += 1.0
+    else:
+        t += 1
+        fs[FILTER_T] = t
+        if t == fold_every:
+            flags |= FOLD_DUE
+    if has_noise:
+        count += 1
+        ns[NOISE_COUNT] = count
+        window = int(ns[NOISE_WINDOW])
+        if count >= window:
+            if count % window == 0:
+                return flags | RESYNC_DUE
+            m = window - 1
+            mu = ns[NOISE_SUM_D] / m
+            var = (ns[NOISE_SUM_D2] - m * mu * mu) / m
+            ns[NOISE_MU] = mu
+            ns[NOISE_SW2] = var if var > ns[NOISE_MIN] else ns[NOISE_MIN]
+        fs[FILTER_MU_B] = ns[NOISE_MU]
+        fs[FILTER_SW2] = ns[NOISE_SW2]
+    return flags

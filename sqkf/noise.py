@@ -8,7 +8,17 @@ import numpy as np
 
 from sqkf._validate import non_negative
 from sqkf.errors import ConfigError
-from sqkf.kalman_kernels import noise_push
+from sqkf.kalman_kernels import (
+    NOISE_COUNT,
+    NOISE_FIELDS,
+    NOISE_MIN,
+    NOISE_MU,
+    NOISE_SUM_D,
+    NOISE_SUM_D2,
+    NOISE_SW2,
+    NOISE_WINDOW,
+    noise_push,
+)
 
 #: Smallest accepted window: the paper asks for n > 200 warm-up steps.
 MIN_WINDOW = 201
@@ -51,10 +61,22 @@ class NoiseParameterEstimator:
         self.compiled = bool(compiled)
         # Ring buffer of the last n b-estimates: an array for the kernel, floats (fast to index) otherwise.
         self._buf: list[float] | np.ndarray = np.zeros(self.window) if self.compiled else [0.0] * self.window
-        self._count = 0  # b-estimates pushed so far
-        self._sums = np.zeros(2)  # Σ d_k and Σ d_k² over the increments inside the window
+        # The running sums, the estimates and the count live in one array (layout `NOISE_FIELDS` of
+        # `sqkf.kalman_kernels`), so that a kernel can push, count and estimate in one call.
+        self._st = np.zeros(NOISE_FIELDS)
+        self._st[NOISE_WINDOW] = self.window
+        self._st[NOISE_MIN] = self.sigma_w2_min
         self.mu = self.mu0
         self.sigma_w2 = self.sigma_w2_0
+
+    # The fields of `_st` by name (counts below 2**53 are exact in a float64).
+    mu = property(lambda self: self._st.item(NOISE_MU), lambda self, v: self._st.__setitem__(NOISE_MU, v),
+                  doc="μ_b in use [reward per step]: μ0 during the warm-up, then the window's estimate.")
+    sigma_w2 = property(lambda self: self._st.item(NOISE_SW2),
+                        lambda self, v: self._st.__setitem__(NOISE_SW2, v),
+                        doc="σ_w² in use [reward² per step]: σ0² during the warm-up, then the window's estimate.")
+    _count = property(lambda self: int(self._st.item(NOISE_COUNT)),
+                      lambda self, v: self._st.__setitem__(NOISE_COUNT, v))
 
     @property
     def warmed_up(self) -> bool:
@@ -63,19 +85,19 @@ class NoiseParameterEstimator:
 
     @property
     def _sum_d(self) -> float:
-        return self._sums.item(0)
+        return self._st.item(NOISE_SUM_D)
 
     @_sum_d.setter
     def _sum_d(self, value: float) -> None:
-        self._sums[0] = value
+        self._st[NOISE_SUM_D] = value
 
     @property
     def _sum_d2(self) -> float:
-        return self._sums.item(1)
+        return self._st.item(NOISE_SUM_D2)
 
     @_sum_d2.setter
     def _sum_d2(self, value: float) -> None:
-        self._sums[1] = value
+        self._st[NOISE_SUM_D2] = value
 
     @property
     def count(self) -> int:
@@ -91,8 +113,13 @@ class NoiseParameterEstimator:
 
     @property
     def sums(self) -> np.ndarray:
-        """The running Σ d_k and Σ d_k², shape (2,), for a kernel that calls `noise_push` itself."""
-        return self._sums
+        """The running Σ d_k and Σ d_k², shape (2,), for a kernel that calls `noise_push` itself (a view)."""
+        return self._st[NOISE_SUM_D:NOISE_SUM_D2 + 1]
+
+    @property
+    def fields(self) -> np.ndarray:
+        """The whole state array (`sqkf.kalman_kernels.NOISE_FIELDS` layout), for `filter_step` (a live view)."""
+        return self._st
 
     def advance(self) -> tuple[float, float]:
         """Count one b-estimate that a kernel already recorded with `noise_push` on `buffer` and `sums` at
@@ -103,7 +130,7 @@ class NoiseParameterEstimator:
     def push(self, b: float) -> tuple[float, float]:
         """Record one b-estimate and return the parameters (μ_b, σ_w²) for the next step."""
         if self.compiled:
-            noise_push(self._buf, self._sums, self._count, float(b))  # type: ignore[arg-type]
+            noise_push(self._buf, self.sums, self._count, float(b))  # type: ignore[arg-type]
             return self.advance()
         n = self.window
         buf = self._buf
@@ -165,7 +192,10 @@ class NoiseParameterEstimator:
             buf[:count] = hist
         else:
             buf[:] = np.roll(hist, count % n)
-        self._buf = buf if self.compiled else buf.tolist()
+        if self.compiled:
+            self._buf[:] = buf  # in place: a filter's kernel holds this array
+        else:
+            self._buf = buf.tolist()
         self._count = count
         self._resync()
         # The running sums are restored as they were, so that a resumed run continues bit for bit.

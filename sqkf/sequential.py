@@ -85,6 +85,8 @@ class SequentialQLearner(TabularQLearner):
         self._ai = np.zeros(self.n_robots, dtype=np.int64)
         self._r = np.zeros(self.n_robots)
         self._out = np.zeros(self.n_robots, dtype=np.int64)
+        self._u = np.zeros(self.n_robots)  # the uniform draws of one choice
+        self._decisions: dict[int, Decision] = {}  # by the code of the joint action `choose_sequential` returns
         self._weights = np.zeros(max(self._m))
         self._n_states = spec.n_states
         self._fast_seq: list[int] | None = None  # the sequence the per-position layout below was built for
@@ -103,6 +105,7 @@ class SequentialQLearner(TabularQLearner):
             self._build_sequence_tables(seq)
         if self._dirty:
             self._mx = np.zeros((len(self._tables), self.spec.n_states))
+            self._mx_flat = self._mx.reshape(-1)  # the kernels' view
             for pos, t in enumerate(self._tables):
                 mask = self._reach_np[pos]
                 if mask.any():
@@ -154,6 +157,7 @@ class SequentialQLearner(TabularQLearner):
         flat_avail = [[list(range(m[pos])) if ok is None else ok for ok in row] for pos, row in enumerate(avail)]
         self._lay = layout(seq, m, self._offsets, flat_avail, reach, list(self._action_sets))
         self._fast_seq = seq
+        self._decisions = {}  # the codes are of this sequence's index tuples
         self._dirty = True  # the maxima depend on the layout
 
     def _no_action(self, pos: int, robot: int, actions: list[int]) -> NoAvailableActionError:
@@ -180,12 +184,16 @@ class SequentialQLearner(TabularQLearner):
             self._sync()
         if not self.compiled:
             return self._act_reference(state)
-        out = self._out
-        bad = choose_sequential(state, self.temperature.tau, self.rng.random(self.n_robots), self._q, self._lay,
-                                self._weights, out)
-        if bad >= 0:
-            raise self._no_action(bad, self.order.sequence[bad], out.tolist())
-        return Decision(tuple(out.tolist()), 0)
+        out, u = self._out, self._u
+        self.rng.random(out=u)  # the same draws as rng.random(n_robots), into a buffer
+        code = choose_sequential(state, self.temperature.tau, u, self._q, self._lay, self._weights, out)
+        decision = self._decisions.get(code)
+        if decision is None:
+            if code < 0:
+                bad = -1 - code
+                raise self._no_action(bad, self.order.sequence[bad], out.tolist())
+            decision = self._decisions[code] = Decision(tuple(out.tolist()), 0)
+        return decision
 
     def _act_reference(self, state: int) -> Decision:
         tau = self.temperature.tau
@@ -217,7 +225,7 @@ class SequentialQLearner(TabularQLearner):
 
     def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
               terminal: bool) -> LearnInfo:
-        ai = self._action_indices(actions)
+        ai = self._indices(actions)
         if not (0 <= state < self._n_states and 0 <= next_state < self._n_states):
             self._check_state("state", state)
             self._check_state("next_state", next_state)
@@ -229,8 +237,8 @@ class SequentialQLearner(TabularQLearner):
             for i in range(self.n_robots):
                 a[i] = ai[i]
                 rr[i] = r[i]
-            update_sequential(state, next_state, bool(terminal), a, rr, self.epsilon, self.mu, self._q, self._mx,
-                              self._lay)
+            update_sequential(state, next_state, 1 if terminal else 0, a, rr, self.epsilon, self.mu, self._q,
+                              self._mx_flat, self._lay)
             local = rr.copy()
         else:
             self._learn_reference(state, ai, r, next_state, terminal)

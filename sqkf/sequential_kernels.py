@@ -70,7 +70,9 @@ def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, lay:
         out: (n_robots,) the chosen actions (ids), world robot order, written here.
 
     Returns:
-        −1, or the first position whose Δ is empty (`out` then holds the earlier positions' choices).
+        The code of the joint action chosen, Σ_pos idx_pos·Π_{later positions} m (≥ 0; one code per joint
+        action, so a caller can keep one answer per code), or −1 − pos for the first position pos whose Δ is
+        empty (`out` then holds the earlier positions' choices).
     """
     e = state
     c = 0
@@ -82,7 +84,7 @@ def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, lay:
         hi = lay[lay[f + AVAIL] + c + 1]
         k_n = hi - lo
         if k_n == 0:
-            return pos
+            return -1 - pos
         top = q[base + lay[lo]]
         for k in range(1, k_n):
             val = q[base + lay[lo + k]]
@@ -102,23 +104,25 @@ def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, lay:
         e = e * m + idx
         c = c * m + idx
         out[lay[f + ROBOT]] = lay[lay[f + IDS] + idx]
-    return -1
+    return c
 
 
 @njit(cache=True)
-def update_sequential(state: int, next_state: int, terminal: bool, ai: np.ndarray, r: np.ndarray, eps: float,
-                      mu: float, q: np.ndarray, mx: np.ndarray, lay: np.ndarray) -> None:
+def update_sequential(state: int, next_state: int, terminal: int, ai: np.ndarray, r: np.ndarray, eps: float,
+                      mu: float, q: np.ndarray, mx_flat: np.ndarray, lay: np.ndarray) -> None:
     """Eq. (2) at every position, Q ← (1−ε)Q + ε(r_i + μ·max Q_i[s']), with the max kept up to date.
 
     Args:
         state, next_state: s, s'.
-        terminal: Drop the bootstrap term.
+        terminal: Nonzero: drop the bootstrap term (an int: a bool argument costs a numba call about 1 µs).
         ai: (n_robots,) executed action indices into Λ_i, world robot order.
         r: (n_robots,) local rewards r_i, world robot order.
         eps, mu: ε, μ.
         q, lay: The tables and the layout (module docstring).
-        mx: (n_positions, |S|) max over the tuples that enter the max, per position and state; updated here.
+        mx_flat: (n_positions·|S|,) max over the tuples that enter the max, per position and state (the flat
+            view of the (n_positions, |S|) array); updated here.
     """
+    mx = mx_flat.reshape((lay[0], mx_flat.shape[0] // lay[0]))
     keep = 1.0 - eps
     e = state
     for pos in range(lay[0]):

@@ -45,6 +45,7 @@ class TabularQLearner(Learner):
         #: action id → index into Λ_i, per robot
         self._index = [{a: k for k, a in enumerate(s)} for s in spec.action_sets]
         self._m = [len(s) for s in spec.action_sets]
+        self._indices_cache: dict[tuple[int, ...], list[int]] = {}  # joint action → indices, validated once
         self.steps = 0
         self.reward_model = self._build_reward_model()
 
@@ -60,6 +61,14 @@ class TabularQLearner(Learner):
         except KeyError:
             bad = [(i, a) for i, a in enumerate(actions) if a not in self._index[i]]
             raise ConfigError(f"actions outside the robots' action sets (robot, action): {bad}") from None
+
+    def _indices(self, actions: tuple[int, ...]) -> list[int]:
+        """`_action_indices`, looked up once per joint action (the per-step path); do not modify the list."""
+        key = actions if type(actions) is tuple else tuple(actions)
+        ai = self._indices_cache.get(key)
+        if ai is None:
+            ai = self._indices_cache[key] = self._action_indices(key)
+        return ai
 
     def _q_update(self, table: np.ndarray, key: tuple[int, ...], r: float, next_state: int,
                   terminal: bool) -> None:
