@@ -16,6 +16,13 @@ the peers. At the zero (ω, v) configuration those two joints' velocities are ex
 so the solution needs no projection: it is the differential-drive twist closest to the request (v in m/s
 against ω weighted by ``turn_weight`` m) that keeps every footprint outside the margin. The limit lets a gap
 d shrink no faster than ``rate`` · (d − margin) [m/s]: a robot slows exponentially and stops outside it.
+
+The limit constrains only pairs closer than ``detection_distance``; a robot whose footprint is farther than
+that from every shape and peer (planar distances, ``geometry.Scene``) has no constraint and its twist passes
+as requested, so ``filter`` solves the QP only for the robots that have something near, with the pairs of
+those robots and of the obstacle slots in use (each such limit built once). Leaving the far robots out
+changes the near ones' solution by nothing but the QP's rounding (their rows and costs do not couple), and a
+far robot gets its requested twist exactly instead of mink's solution of it (within 1e-12 relative).
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ import mujoco
 import numpy as np
 
 from sqkf.errors import ConfigError
-from tasks.mujoco.control.geometry import Footprint
+from tasks.mujoco.control.geometry import Footprint, Scene, rectangle
 
 __all__ = ["CollisionFilterConfig", "CollisionFilter"]
 
@@ -41,6 +48,9 @@ _WALL = 0.1  # half-thickness of a wall [m]
 #: QP buy forward speed with a turn that swings the witness corner back while the other corner advances
 #: (the robot crept through the box that way). A row per corner closes that trade.
 _CORNER = 0.01
+#: A robot counts as near a shape within ``detection_distance`` plus this [m] (the planar distance and
+#: MuJoCo's may differ by rounding).
+_NEAR_SLACK = 1e-3
 
 
 @dataclass(frozen=True)
@@ -56,6 +66,8 @@ class CollisionFilterConfig:
         turn_weight: Weight of an ω error against a v error: 1 rad/s counts as ``turn_weight`` m/s [m].
         max_obstacles: Obstacle slots of the planning model.
         solver: The QP solver mink calls (daqp is installed with mink).
+        skip_far: Solve only for the robots that have something within ``detection_distance``, with the
+            obstacle slots in use (False: every filtered robot and every slot, as one QP).
     """
 
     margin: float = 0.02
@@ -64,6 +76,7 @@ class CollisionFilterConfig:
     turn_weight: float = 0.3
     max_obstacles: int = 8
     solver: str = "daqp"
+    skip_far: bool = True
 
     def __post_init__(self) -> None:
         for name in ("margin", "detection_distance", "rate", "turn_weight"):
@@ -73,6 +86,8 @@ class CollisionFilterConfig:
         if self.detection_distance <= self.margin:
             raise ConfigError(f"CollisionFilterConfig.detection_distance must exceed margin ({self.margin}), "
                               f"got {self.detection_distance!r}")
+        if not isinstance(self.skip_far, bool):
+            raise ConfigError(f"CollisionFilterConfig.skip_far must be a bool, got {self.skip_far!r}")
         if not (isinstance(self.max_obstacles, int) and self.max_obstacles >= 0):
             raise ConfigError(f"CollisionFilterConfig.max_obstacles must be an integer >= 0, "
                               f"got {self.max_obstacles!r}")
@@ -128,6 +143,8 @@ class CollisionFilter:
         self.config = config or CollisionFilterConfig()
         self.n = len(footprints)
         self.dt = float(dt)
+        self.footprints = list(footprints)
+        self.arena_half = float(arena_half)
         self.model = mujoco.MjModel.from_xml_string(
             _planning_xml(list(footprints), float(arena_half), self.config.max_obstacles))
         self.configuration = mink.Configuration(self.model)
@@ -152,22 +169,33 @@ class CollisionFilter:
         self._posture = mink.PostureTask(m, cost=cost, gain=1.0)
         self._limits: dict = {}
         self.last_status = "idle"
+        #: Robots whose twists the last ``filter`` call passed through the QP (the others had nothing near).
+        self.last_solved: tuple[int, ...] = ()
 
     def limit(self, exempt: dict[int, frozenset] | None = None) -> mink.CollisionAvoidanceLimit:
         """The collision limit between every robot's footprint and every other shape, less each robot's
         exempted geoms (``exempt[i]``, names from ``geom_names``); built once per exemption set."""
+        return self._limit(self._exempt_key(exempt), tuple(range(self.n)), self.config.max_obstacles)
+
+    def _exempt_key(self, exempt) -> tuple:
         exempt = exempt or {}
         for i, names in exempt.items():
             unknown = set(names) - set(self.geom_names)
             if not (isinstance(i, (int, np.integer)) and 0 <= int(i) < self.n) or unknown:
                 raise ConfigError(f"exempt must map a robot index 0..{self.n - 1} to shape names from "
                                   f"{self.geom_names}, got {i!r}: {sorted(map(str, names))}")
-        key = tuple(frozenset(exempt.get(i, ())) for i in range(self.n))
-        if key not in self._limits:
+        return tuple(frozenset(exempt.get(i, ())) for i in range(self.n))
+
+    def _limit(self, key: tuple, robots: tuple, obstacles: int) -> mink.CollisionAvoidanceLimit:
+        """The limit of the footprints of ``robots`` against every other shape, with obstacle slots
+        0..``obstacles`` − 1 only (the others are parked out of reach), less the exemptions ``key``."""
+        if (key, robots, obstacles) not in self._limits:
+            unused = {f"obstacle{k}" for k in range(obstacles, self.config.max_obstacles)}
             pairs = []
-            for i in range(self.n):
+            for i in robots:
                 # A peer pair is exempt where either robot exempts the other (mink drops the duplicates).
                 others = [g for name in self.geom_names if name != f"robot{i}" and name not in key[i]
+                          and name not in unused
                           and not (name.startswith("robot") and f"robot{i}" in key[int(name[5:])])
                           for g in self.groups[name]]
                 if others:
@@ -175,10 +203,23 @@ class CollisionFilter:
             cfg = self.config
             # mink bounds the step's displacement by gain · (d − margin) / dt, so a velocity bound of
             # rate · (d − margin) [m/s] needs gain = rate · dt².
-            self._limits[key] = mink.CollisionAvoidanceLimit(
+            self._limits[key, robots, obstacles] = mink.CollisionAvoidanceLimit(
                 self.model, pairs, gain=min(1.0, cfg.rate * self.dt ** 2), minimum_distance_from_collisions=cfg.margin,
                 collision_detection_distance=cfg.detection_distance)
-        return self._limits[key]
+        return self._limits[key, robots, obstacles]
+
+    def near(self, poses, robots, box_rect, obstacles=()) -> list[int]:
+        """Those of ``robots`` whose footprint lies within the detection distance of the box, an obstacle,
+        a wall or a peer's footprint (exemptions not counted): the robots the limit could hold back."""
+        poses = np.asarray(poses, dtype=float)
+        rects = [rectangle(p, fp) for p, fp in zip(poses, self.footprints)]
+        reach = self.config.detection_distance + _NEAR_SLACK
+        out = []
+        for i in robots:
+            scene = Scene(self.arena_half, obstacles, [box_rect] + [r for j, r in enumerate(rects) if j != int(i)])
+            if scene.rectangle_clearance(rects[int(i)]) <= reach:
+                out.append(int(i))
+        return out
 
     def _check(self, poses, twists, box_rect, obstacles):
         poses = np.asarray(poses, dtype=float)
@@ -233,27 +274,40 @@ class CollisionFilter:
             exempt: Per robot, names of geoms (``geom_names``) it may touch (the box while it docks).
 
         Returns:
-            The filtered (v [m/s], ω [rad/s]) of each robot in ``twists``; (0, 0) where the QP has no
-            solution (``last_status`` says "failed").
+            The filtered (v [m/s], ω [rad/s]) of each robot in ``twists``: the request itself where nothing is
+            within the detection distance (``last_status`` says "clear" when that holds for all), (0, 0) for
+            all where the QP has no solution (``last_status`` says "failed").
         """
         poses, box, obs = self._check(poses, twists, box_rect, obstacles)
-        limit = self.limit(exempt)
+        key = self._exempt_key(exempt)
+        self.last_solved = ()
         if not twists:
             self.last_status = "idle"
             return {}
+        out = {int(i): (float(v), float(w)) for i, (v, w) in twists.items()}
+        if self.config.skip_far:
+            near, slots = tuple(sorted(self.near(poses, out, box, obs))), len(obs)
+        else:
+            near, slots = tuple(sorted(out)), self.config.max_obstacles
+        if not near:
+            self.last_status = "clear"
+            return out
+        limit = self._limit(key, near, slots)
         self._place(poses, box, obs)
         target = self.configuration.q.copy()
-        for i, (v, w) in twists.items():
-            target[self._qpos[f"v{int(i)}"]] = float(v) * self.dt
-            target[self._qpos[f"w{int(i)}"]] = float(w) * self.dt
+        for i in near:
+            target[self._qpos[f"v{i}"]] = out[i][0] * self.dt
+            target[self._qpos[f"w{i}"]] = out[i][1] * self.dt
         self._posture.set_target(target)
-        idle = [dof for i in range(self.n) if i not in twists for dof in (self._w[i], self._v[i])]
+        idle = [dof for i in range(self.n) if i not in near for dof in (self._w[i], self._v[i])]
         freeze = mink.DofFreezingTask(self.model, dof_indices=self._pose_dofs + idle)
+        self.last_solved = near
         try:
             vel = mink.solve_ik(self.configuration, [self._posture], self.dt, self.config.solver,
                                 limits=[limit], constraints=[freeze])
         except mink.NoSolutionFound:
             self.last_status = "failed"
-            return {int(i): (0.0, 0.0) for i in twists}
+            return {i: (0.0, 0.0) for i in out}
         self.last_status = "solved"
-        return {int(i): (float(vel[self._v[int(i)]]), float(vel[self._w[int(i)]])) for i in twists}
+        out.update({i: (float(vel[self._v[i]]), float(vel[self._w[i]])) for i in near})
+        return out

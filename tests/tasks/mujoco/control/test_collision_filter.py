@@ -147,3 +147,34 @@ def test_the_approach_filters_its_travel_legs_and_the_switch_turns_it_off():
     assert v == pytest.approx(team.filter.config.rate * (0.03 - team.filter.config.margin), abs=2e-3)
     team, (v, _) = _team_on_a_straight_leg(False)
     assert team.filter is None and v > 0.1
+
+
+def test_robots_with_nothing_near_skip_the_qp_and_keep_their_twists(flt):
+    poses = np.array([(-2.0, -1.5, 0.0), (2.0, -2.0, 0.0), (-2.0, 2.0, 0.0)])  # all > 0.6 m from everything
+    assert flt.near(poses, [0, 1, 2], BOX, OBSTACLE) == []
+    out = flt.filter(poses, {0: (0.5, 0.2), 2: (-0.3, 0.0)}, BOX, OBSTACLE)
+    assert out == {0: (0.5, 0.2), 2: (-0.3, 0.0)}
+    assert flt.last_status == "clear" and flt.last_solved == ()
+    poses[0] = (-1.35, 0.0, 0.0)  # its bumper 0.3 m from the box
+    assert flt.near(poses, [0, 1, 2], BOX, OBSTACLE) == [0]
+    flt.filter(poses, {0: (0.5, 0.2), 2: (-0.3, 0.0)}, BOX, OBSTACLE)
+    assert flt.last_status == "solved" and flt.last_solved == (0,)
+
+
+def test_leaving_the_far_robots_out_of_the_qp_changes_no_twist(flt):
+    """The far robots' rows are inactive and their costs separate: the twists are those of one QP over every
+    robot and every obstacle slot (``skip_far=False``) within its rounding."""
+    full = CollisionFilter([FP, FP, FP], ARENA_HALF, DT, CollisionFilterConfig(skip_far=False))
+    rng = np.random.default_rng(5)
+    compared = set()
+    for _ in range(60):
+        poses = np.column_stack([rng.uniform(-3.5, 3.5, (3, 2)), rng.uniform(-3, 3, 3)])
+        twists = {int(i): (float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-1, 1)))
+                  for i in rng.choice(3, rng.integers(1, 4), replace=False)}
+        exempt = {0: {"box"}} if rng.random() < 0.3 else None
+        out, ref = flt.filter(poses, twists, BOX, OBSTACLE, exempt), full.filter(poses, twists, BOX, OBSTACLE, exempt)
+        compared.add(len(flt.last_solved))
+        assert full.last_solved == tuple(sorted(twists))
+        for i in twists:
+            assert out[i] == pytest.approx(ref[i], abs=1e-9)
+    assert compared >= {0, 1, 2}  # all clear, and one or two robots near something
