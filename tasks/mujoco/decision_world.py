@@ -76,7 +76,9 @@ class MujocoDecisionWorld(DecisionWorld):
     counterfactual, ``success``, ``stalled``, ``box_pose``, ``collision``, ``actions``, ``step``,
     ``goal_distance``), plus ``duration`` (simulated seconds of the step), ``approach_time`` and
     ``path_length`` (per robot [s], [m]), ``moved`` and ``docked`` (per robot), ``fell_back`` (per robot: its
-    chosen location proved unreachable, and it went back to the one it came from and pushed there),
+    chosen location had no room for it, against a wall or an obstacle, or proved unreachable, so it pushed
+    from its current or a free location instead; ``tasks.mujoco.control.substitution``), ``pushed_at`` (the
+    location each robot stood at after the step),
     ``approach_contacts``
     (robots that touched a peer, the box before pushing, an obstacle: ``robot_robot``, ``robot_box``,
     ``robot_obstacle``; and ``push_robot_robot``, peers touching while both pushed),
@@ -268,6 +270,7 @@ class MujocoDecisionWorld(DecisionWorld):
             "moved": list(report.moved),
             "docked": list(report.docked),
             "fell_back": list(report.fell_back),
+            "pushed_at": list(report.locations) if report.locations else list(key),
             "approach_contacts": contacts.counts(),
             "localization_error": np.hypot(errors[:, 0], errors[:, 1]),
             "odometry_error": np.hypot(raw[:, 0], raw[:, 1]),

@@ -16,9 +16,10 @@ import numpy as np
 from sqkf.errors import ConfigError
 from tasks.mujoco.control.approach import ApproachConfig, TeamApproach
 from tasks.mujoco.control.docking import dock_target, face_ends, fit_face, laser_mount
-from tasks.mujoco.control.geometry import footprint_of
+from tasks.mujoco.control.geometry import Scene, footprint_of
 from tasks.mujoco.control.maneuvers import wrap
 from tasks.mujoco.control.push import PushController
+from tasks.mujoco.control.substitution import substitute_locations
 from tasks.mujoco.control.synchronization import PushSynchronizer
 from tasks.mujoco.control.wheel_velocity import AccelerationLimits, WheelVelocityController, drive_geometry
 
@@ -42,6 +43,8 @@ class ExecutorConfig:
         push_speed: Push speed [m/s].
         keep_tolerance: A robot that keeps its location but stands farther than this from its pushing pose
             (position [m], heading [rad]) drives there like a moving robot.
+        substitute: A robot whose chosen location has no room for it (against a wall or a known obstacle)
+            pushes from its current or the nearest free location instead (``substitution``).
     """
 
     approach: ApproachConfig = field(default_factory=ApproachConfig)
@@ -50,6 +53,7 @@ class ExecutorConfig:
     push_duration: float = 4.0
     push_speed: float = 0.3
     keep_tolerance: tuple[float, float] = (0.15, math.radians(10.0))
+    substitute: bool = True
 
 
 @dataclass
@@ -71,8 +75,9 @@ class StepReport:
         timestep: The environment's last time step.
         locations: The location each robot stands at after the step (its chosen one, or the one it came from
             where it fell back).
-        fell_back: Whether each robot found its chosen location unreachable and went back to the one it came
-            from (``ApproachConfig`` docs, ``TeamApproach.start``).
+        fell_back: Whether each robot pushed elsewhere than it chose: its location had no room for it
+            (``substitution``), or proved unreachable and it went back to the one it came from
+            (``TeamApproach.start``).
     """
 
     moved: list[bool]
@@ -170,8 +175,8 @@ class DecisionStepExecutor:
             (n,) the size of each robot's correction this time [m] (0 where it could not relocalize).
         """
         changed = np.zeros(self.n)
-        if self.locations is None:
-            return changed
+        if self.locations is None or getattr(self.env.task.config, "localization", None) == "ground_truth":
+            return changed  # exact poses need no fix
         task = self.env.task
         for i, obs in enumerate(observation):
             if not self.at_face[i]:
@@ -279,17 +284,7 @@ class DecisionStepExecutor:
             self._timestep = env.step([np.zeros(2) for _ in range(self.n)])
         self.relocalize(self._timestep.observation, box)
         views = self.views(self._timestep.observation)
-        targets = self._movers(locations, box, views)
-        box_rect = np.array([box[0], box[1], box[2], *self.box_half])
-        fallbacks = {}
-        if self.locations is not None:
-            for i in targets:
-                old = self.locations[i]
-                if old != locations[i] and old not in locations and self.at_face[i]:
-                    fallbacks[i] = (np.array(self.env.task.pushing_pose(box, i, old), dtype=float),
-                                    self.face_span(old))
-        self.approach.start(targets, order, box_rect, obstacles, views,
-                            {i: self.face_span(locations[i]) for i in targets}, fallbacks)
+        targets, substituted, back_to = self._begin(locations, box, obstacles, order, views)
         self.sync.reset()
         pushes = [PushController(cfg.push_duration, cfg.push_speed) for _ in range(self.n)]
         for w in self.wheels:
@@ -331,7 +326,7 @@ class DecisionStepExecutor:
                 if self.approach.finished and all(p.done for i, p in enumerate(pushes) if self.sync.started[i]):
                     break
             for i in self.approach.fell_back:
-                locations[i] = self.locations[i] if self.locations is not None else locations[i]
+                locations[i] = back_to[i]
             for i in range(self.n):
                 if pushes[i].pushing and fresh[i]:
                     self._track_face(i, pushes[i], own[i], lasers[i], locations[i])
@@ -359,7 +354,30 @@ class DecisionStepExecutor:
             pushed=[bool(self.sync.started[i]) for i in range(self.n)], duration=t,
             approach_duration=t if approach_end is None else approach_end, launches=self.approach.launches,
             timestep=self._timestep, locations=list(locations),
-            fell_back=[i in self.approach.fell_back for i in range(self.n)])
+            fell_back=[bool(substituted[i] or i in self.approach.fell_back) for i in range(self.n)])
+
+    def _begin(self, locations: list[int], box, obstacles, order, views):
+        """Substitute locations without room (``substitution``; `locations` is changed in place), choose the
+        movers and start their approach. Returns the movers' targets, the substituted robots, and the
+        location each mover falls back to where its new one proves unreachable."""
+        own = views[np.arange(self.n), np.arange(self.n)]
+        substituted = [False] * self.n
+        if self.config.substitute:
+            scene = Scene(self.arena_half, obstacles[obstacles[:, 2] > 0] if len(obstacles) else (), [])
+            locations[:], substituted = substitute_locations(
+                locations, self.locations, own, lambda i, loc: self.env.task.pushing_pose(box, i, loc),
+                self.footprints, scene, self.n_locations, self.config.approach.dock_margin)
+        targets = self._movers(locations, box, views)
+        fallbacks, back_to = {}, {}
+        for i in targets if self.locations is not None else ():
+            old = self.locations[i]
+            if old != locations[i] and old not in locations and self.at_face[i]:
+                fallbacks[i] = (np.array(self.env.task.pushing_pose(box, i, old), dtype=float), self.face_span(old))
+                back_to[i] = old
+        box_rect = np.array([box[0], box[1], box[2], *self.box_half])
+        self.approach.start(targets, order, box_rect, obstacles, views,
+                            {i: self.face_span(locations[i]) for i in targets}, fallbacks)
+        return targets, substituted, back_to
 
     def _track_face(self, i: int, push: PushController, pose, ranges, location: int) -> None:
         """Keep a pushing robot square to the face its laser sees, and steer it back toward its location
