@@ -47,6 +47,8 @@ class IndependentQLearner(TabularQLearner):
         self._ids = np.zeros((self.n_robots, max(self._m)), dtype=np.int64)
         for robot, aset in enumerate(self._action_sets):
             self._ids[robot, :len(aset)] = aset
+        self._ids_flat = self._ids.reshape(-1)  # the kernel's view
+        self._u = np.zeros(self.n_robots)  # the uniform draws of one choice
         self._shared = np.zeros(spec.n_actions, dtype=np.uint8)
         self._shared[list(self._omega_set)] = 1
         self._taken = np.zeros(spec.n_actions, dtype=np.uint8)
@@ -60,12 +62,14 @@ class IndependentQLearner(TabularQLearner):
             raise ConfigError(f"{name} must lie in [0, {self._n_states}), got {state!r}")
 
     def act(self, state: int) -> Decision:
-        self._check_state("state", state)
+        if not 0 <= state < self._n_states:
+            self._check_state("state", state)
         if not self.compiled:
             return self._act_reference(state)
-        out = self._out
-        conflicts = choose_independent(state, self.temperature.tau, self.rng.random(self.n_robots), self._q,
-                                       self._offsets, self._m_np, self._ids, self._shared, self._taken, out)
+        out, u = self._out, self._u
+        self.rng.random(out=u)  # the same draws as rng.random(n_robots), into a buffer
+        conflicts = choose_independent(state, self.temperature.tau, u, self._q, self._offsets, self._m_np,
+                                       self._ids_flat, self._shared, self._taken, out)
         if conflicts < 0:
             robot = -1 - conflicts
             taken = sorted({a for a in out.tolist()[:robot] if a not in self._omega_set})
@@ -99,16 +103,17 @@ class IndependentQLearner(TabularQLearner):
 
     def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
               terminal: bool) -> LearnInfo:
-        ai = self._action_indices(actions)
-        self._check_state("state", state)
-        self._check_state("next_state", next_state)
+        ai = self._indices(actions)
+        if not (0 <= state < self._n_states and 0 <= next_state < self._n_states):
+            self._check_state("state", state)
+            self._check_state("next_state", next_state)
         r = self.reward_model.local_rewards(state, ai, reward)
         if self.compiled:
             a, rr = self._ai, self._r
             for i in range(self.n_robots):
                 a[i] = ai[i]
                 rr[i] = r[i]
-            update_independent(state, next_state, bool(terminal), a, rr, self.epsilon, self.mu, self._q,
+            update_independent(state, next_state, 1 if terminal else 0, a, rr, self.epsilon, self.mu, self._q,
                                self._offsets, self._m_np)
             local = rr.copy()
         else:

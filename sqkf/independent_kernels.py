@@ -19,19 +19,21 @@ from numba import njit
 
 @njit(cache=True)
 def choose_independent(state: int, tau: float, u: np.ndarray, q: np.ndarray, offsets: np.ndarray,
-                       m: np.ndarray, ids: np.ndarray, shared: np.ndarray, taken: np.ndarray,
+                       m: np.ndarray, ids_flat: np.ndarray, shared: np.ndarray, taken: np.ndarray,
                        out: np.ndarray) -> int:
     """Every robot's Boltzmann choice over all of Λ_i, then the conflict rule in world robot order.
 
     Args:
         state: s. tau: τ (> 0). u: (n_robots,) uniform draws in [0, 1).
-        q, offsets, m, ids, shared: The layout (module docstring).
+        q, offsets, m, shared: The layout (module docstring). ids_flat: ``ids`` of the layout, flattened (a
+            1-D array argument costs a numba call about a quarter of what a 2-D one does).
         taken: (max action id + 1,) scratch.
         out: (n_robots,) the executed actions (ids), written here.
 
     Returns:
         The number of conflicts (robots moved), or −1 − i when robot i found no free action.
     """
+    ids = ids_flat.reshape((m.shape[0], ids_flat.shape[0] // m.shape[0]))
     taken[:] = 0
     conflicts = 0
     for robot in range(m.shape[0]):
@@ -69,12 +71,13 @@ def choose_independent(state: int, tau: float, u: np.ndarray, q: np.ndarray, off
 
 
 @njit(cache=True)
-def update_independent(state: int, next_state: int, terminal: bool, ai: np.ndarray, r: np.ndarray, eps: float,
+def update_independent(state: int, next_state: int, terminal: int, ai: np.ndarray, r: np.ndarray, eps: float,
                        mu: float, q: np.ndarray, offsets: np.ndarray, m: np.ndarray) -> None:
     """Eq. (2) for every robot's own table: Q_i(s, a_i) ← (1−ε)Q_i + ε(r_i + μ·max_a Q_i(s', a)).
 
     Args:
-        state, next_state: s, s'. terminal: Drop the bootstrap term.
+        state, next_state: s, s'. terminal: Nonzero: drop the bootstrap term (an int, cheaper to pass than a
+            bool).
         ai: (n_robots,) executed action indices into Λ_i. r: (n_robots,) local rewards r_i.
         eps, mu: ε, μ. q, offsets, m: The layout (module docstring).
     """

@@ -88,11 +88,11 @@ class KalmanRewardEstimator:
     (`sqkf.kalman_kernels.filter_step`: the predict and update of `kalman_step`, the step counters and the
     noise window's push and estimate), on the filter's scalar state kept in one array (`mu_b`, `sigma_w2`,
     `n_steps` and `n_degenerate` read it); the fold and the noise window's periodic re-summation stay a
-    `dsyrk` and numpy called from here. The numpy path (``compiled=False``) is its reference: both perform the same float operations
-    and reach the same BLAS routines, so they agree bit for bit (`tests/sqkf/test_sqkf_compiled.py`). The
-    filter's cost per step is still O(n²) in the n keys seen (the fold streams the n×n block: about n²/2
-    multiply-adds per update), which the compiled step does not change; it removes the per-step Python and
-    numpy call overhead around it.
+    `dsyrk` and numpy called from here. The numpy path (``compiled=False``) is its reference: both perform
+    the same float operations and reach the same BLAS routines, so they agree bit for bit
+    (`tests/sqkf/test_sqkf_compiled.py`). The filter's cost per step is still O(n²) in the n keys seen (the
+    fold streams the n×n block: about n²/2 multiply-adds per update), which the compiled step does not
+    change; it removes the per-step Python and numpy call overhead around it.
 
     **Zero innovation variance.** If S ≤ `DEGENERATE_S_RTOL`·(P̂(key,key) + P̂(b,b)) (e.g. the same key observed
     twice with σ_w² = 0), C x̂ is already known without error: the observation carries no information about

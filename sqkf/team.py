@@ -6,7 +6,6 @@ import itertools
 
 import numpy as np
 
-from sqkf.boltzmann import boltzmann_probabilities
 from sqkf.errors import ConfigError
 from sqkf.learner import Decision, LearnInfo
 from sqkf.spec import TaskSpec
@@ -44,17 +43,24 @@ class TeamQLearner(TabularQLearner):
         self.joint_actions = valid_joint_actions(spec.action_sets, spec.omega)
         self._joint_index = {j: k for k, j in enumerate(self.joint_actions)}
         self._table = np.zeros((spec.n_states, len(self.joint_actions)))
+        self._decisions = [Decision(j, 0) for j in self.joint_actions]
+        self._n_states = spec.n_states
 
     def act(self, state: int) -> Decision:
-        p = boltzmann_probabilities(self._table[state], self.temperature.tau)
+        if not 0 <= state < self._n_states:
+            raise ConfigError(f"state must lie in [0, {self._n_states}), got {state!r}")
+        # `boltzmann_probabilities`, its checks done once here (τ > 0 by the schedule, the row never empty).
+        z = self._table[state]
+        e = np.exp((z - z.max()) / self.temperature.tau)
+        p = e / e.sum()
         k = int(np.searchsorted(np.cumsum(p), self.rng.random() * p.sum(), side="right"))
-        return Decision(self.joint_actions[min(k, len(p) - 1)], 0)
+        return self._decisions[min(k, len(p) - 1)]
 
     def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
               terminal: bool) -> LearnInfo:
-        self._action_indices(actions)  # validates
-        k = self._joint_index.get(tuple(actions))
+        k = self._joint_index.get(actions if type(actions) is tuple else tuple(actions))
         if k is None:
+            self._action_indices(actions)  # a clear error for actions outside the action sets
             raise ConfigError(f"joint action {tuple(actions)} is not conflict-free")
         g = float(reward)
         self._q_update(self._table, (state, k), g, next_state, terminal)
