@@ -200,7 +200,13 @@ class Pioneer3DX:
         "chosen: VC-C4 on the front of the deck, above the laser",
         "onboard camera position",
     )
-    camera_tilt: float = p(10.0, "deg", "chosen: sees the floor 1.7 m ahead and the box top at 1 m", "camera tilt down")
+    camera_tilt: float = p(
+        3.0,
+        "deg",
+        "chosen: the camera is level with the blob centres (0.30 m); 3 deg down keeps a face's blobs whole in"
+        " view from 0.6 m to the face (10 deg cut them closer than 1.1 m) and sees the floor from 0.8 m ahead",
+        "camera tilt down",
+    )
     camera_hfov: float = p(47.5, "deg", CANON + ": 47.5 deg horizontal at the widest zoom", "camera horizontal FOV")
     camera_aspect: float = p(4 / 3, "-", CANON + ": NTSC 4:3", "camera aspect ratio")
     laser_pos: tuple = p(
@@ -328,7 +334,13 @@ class Pioneer3AT:
         "chosen: VC-C4 on the front of the deck, above the laser",
         "onboard camera position",
     )
-    camera_tilt: float = p(10.0, "deg", "chosen: as on the 3-DX", "camera tilt down")
+    camera_tilt: float = p(
+        5.0,
+        "deg",
+        "chosen: the camera sits 6 cm above the blob centres; 5 deg down keeps a face's blobs whole in view"
+        " from 0.5 m to the face",
+        "camera tilt down",
+    )
     camera_hfov: float = p(47.5, "deg", CANON + ": 47.5 deg horizontal at the widest zoom", "camera horizontal FOV")
     camera_aspect: float = p(4 / 3, "-", CANON + ": NTSC 4:3", "camera aspect ratio")
     laser_pos: tuple = p(

@@ -51,7 +51,7 @@
       <site name="imu" pos="0 0 0.2" size="0.01"/>
       <site name="laser" pos="0.16 0.007 0.34" size="0.01"/>
       <!-- fovy: the VC-C4's 47.5 deg horizontal field of view at its widest zoom, at 4:3. -->
-      <camera name="onboard" pos="0.161 0 0.36" xyaxes="0 -1 0 0.173648 0 0.984808" fovy="36.5266"/>
+      <camera name="onboard" pos="0.161 0 0.36" xyaxes="0 -1 0 0.0871557 0 0.996195" fovy="36.5266"/>
       <site name="sonar_0" class="p3at_sonar" pos="0.147 0.136 0.23" euler="0 0 1.57079633"/>
       <site name="sonar_1" class="p3at_sonar" pos="0.193 0.119 0.23" euler="0 0 0.872664626"/>
       <site name="sonar_2" class="p3at_sonar" pos="0.227 0.079 0.23" euler="0 0 0.523598776"/>

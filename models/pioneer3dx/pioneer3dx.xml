@@ -57,7 +57,7 @@
       <site name="imu" pos="0 0 0.15" size="0.01"/>
       <site name="laser" pos="0.018 0 0.28" size="0.01"/>
       <!-- fovy: the VC-C4's 47.5 deg horizontal field of view at its widest zoom, at 4:3. -->
-      <camera name="onboard" pos="0.131 0 0.3" xyaxes="0 -1 0 0.173648 0 0.984808" fovy="36.5266"/>
+      <camera name="onboard" pos="0.131 0 0.3" xyaxes="0 -1 0 0.052336 0 0.99863" fovy="36.5266"/>
       <site name="sonar_0" class="p3dx_sonar" pos="0.069 0.136 0.175" euler="0 0 1.57079633"/>
       <site name="sonar_1" class="p3dx_sonar" pos="0.114 0.119 0.175" euler="0 0 0.872664626"/>
       <site name="sonar_2" class="p3dx_sonar" pos="0.148 0.078 0.175" euler="0 0 0.523598776"/>

@@ -3,7 +3,9 @@ and the robot's dead-reckoned pose turns it into the world frame.
 
 For each laser segment the blobs whose bearings meet its line (unless they meet another segment's returns)
 are matched to the faces' patterns (``faces.identify_face``). A segment that several faces fit is settled
-by the faces identified on the other segments (a face shows once, and the poses must agree), or left out.
+by the faces identified on the other segments (a face shows once, and the poses must agree), else by the
+image blobs each fit explains (its own, and those of the neighbouring faces its pose confirms, below)
+when one explains strictly the most, or left out.
 Where a segment ends at an edge of its object, the line through that end perpendicular to it is also tried
 (a box face turning away there whose returns the laser missed: out of range, or too oblique). Where no
 face is identified and a segment ends open (nothing beyond, near the range's limit), a face turning away
@@ -15,6 +17,10 @@ normal) minus the face's normal angle in the box frame, and its centre lies ``de
 and half the box's depth behind it. With two faces identified (a corner view) the two estimates are
 averaged when they agree (within ``agreement_distance`` and ``agreement_yaw``); otherwise the face with
 more laser returns wins, and the other is dropped from the observation's faces.
+
+Once the pose is known, each other face that looks toward the camera is identified too when its whole
+visible blob pattern appears in the image where the pose puts it (a face at a grazing angle, with too few
+laser returns of its own to be matched on its line); it adds no weight to the pose.
 
 No face identified is an explicit "not seen" (``BoxObservation.seen`` False, with the reason): the box is
 never guessed from laser returns alone.
@@ -66,6 +72,9 @@ class EstimateConfig:
         agreement_distance: Largest distance between two faces' centre estimates that are averaged [m].
         agreement_yaw: Largest difference between two faces' yaw estimates that are averaged [rad].
         open_corner_reach: Farthest a corner not seen may lie beyond a segment's open end [m].
+        confirm_pixels: Largest image distance [px] between a neighbouring face's blob and where the pose
+            puts it, for the face to be confirmed.
+        confirm_fraction: The same as a fraction of the blob's image radius (the larger of the two counts).
     """
 
     lines: LineConfig = LineConfig()
@@ -74,12 +83,16 @@ class EstimateConfig:
     agreement_distance: float = 0.15
     agreement_yaw: float = math.radians(10.0)
     open_corner_reach: float = 0.5
+    confirm_pixels: float = 3.0
+    confirm_fraction: float = 0.35
 
     def __post_init__(self) -> None:
         check_number("bearing_margin", self.bearing_margin, 0.0, unit=" [m]")
         check_number("agreement_distance", self.agreement_distance, 0.0, low_open=True, unit=" [m]")
         check_number("agreement_yaw", self.agreement_yaw, 0.0, math.pi, low_open=True, unit=" [rad]")
         check_number("open_corner_reach", self.open_corner_reach, 0.0, unit=" [m]")
+        check_number("confirm_pixels", self.confirm_pixels, 0.0, unit=" [px]")
+        check_number("confirm_fraction", self.confirm_fraction, 0.0)
 
 
 class FaceView(NamedTuple):
@@ -153,7 +166,8 @@ def _place_blobs(blobs, camera: CameraModel, segments, margin: float, n_claiming
                  ) -> list[list[SegmentBlob]]:
     """Per segment, the blobs whose bearings meet its line, placed along it; a blob whose bearing meets a
     segment's returns (within ``margin`` [m] of them; the nearest such of the first ``n_claiming``
-    segments, those with returns) is that segment's alone."""
+    segments, those with returns, preferring one whose returns it meets within their span) is that
+    segment's alone."""
     per_segment: list[list[SegmentBlob]] = [[] for _ in segments]
     if not blobs or not segments:
         return per_segment
@@ -163,9 +177,11 @@ def _place_blobs(blobs, camera: CameraModel, segments, margin: float, n_claiming
         horizontal = max(float(np.linalg.norm(ray[:2])), 1e-12)
         d = ray[:2] / horizontal
         hits = [seg.intersect(origin, d) for seg in segments]
-        claims = [(lam, k) for k, ((lam, s), seg) in enumerate(zip(hits[:n_claiming], segments[:n_claiming]))
+        # A bearing that meets a segment's returns beats one that only meets it within the margin beyond them.
+        claims = [(not seg.extent[0] <= s <= seg.extent[1], lam, k)
+                  for k, ((lam, s), seg) in enumerate(zip(hits[:n_claiming], segments[:n_claiming]))
                   if seg.extent[0] - margin <= s <= seg.extent[1] + margin]
-        owner = min(claims)[1] if claims else None
+        owner = min(claims)[2] if claims else None
         for k, ((lam, s), seg) in enumerate(zip(hits, segments)):
             if not math.isfinite(lam) or (owner is not None and k != owner):
                 continue
@@ -197,18 +213,25 @@ def _combine(views: list[FaceView], cfg: EstimateConfig) -> tuple[np.ndarray, li
     return np.array([xy[0], xy[1], wrap(yaw)]), agree
 
 
-def _resolve(open_: list, views: list[FaceView], cfg: EstimateConfig) -> list[FaceView]:
-    """Segments that several faces fit, settled by the faces identified on other segments: a face shows
-    once, and a neighbour's pose must agree."""
+def _resolve(open_: list, views: list[FaceView], blobs, camera: CameraModel, floor_height: float,
+             cfg: EstimateConfig) -> list[FaceView]:
+    """Segments that several faces fit, settled by the faces identified on other segments (a face shows
+    once, and a neighbour's pose must agree), else by the blobs each fit explains: its own and those of the
+    neighbouring faces its pose confirms (``_confirm_neighbours``); the fit that explains strictly the most
+    wins."""
     out = []
     for seg, matches in open_:
-        fits = []
-        for m in matches:
-            pose = _face_pose(m, seg)
-            if views and all(v.match.face != m.face for v in views) and all(
-                    np.hypot(*(v.pose[:2] - pose[:2])) <= cfg.agreement_distance
-                    and abs(wrap(v.pose[2] - pose[2])) <= cfg.agreement_yaw for v in views):
-                fits.append(FaceView(m, seg, pose))
+        fits = [FaceView(m, seg, _face_pose(m, seg)) for m in matches]
+        if views:
+            fits = [f for f in fits if all(v.match.face != f.match.face for v in views) and all(
+                np.hypot(*(v.pose[:2] - f.pose[:2])) <= cfg.agreement_distance
+                and abs(wrap(v.pose[2] - f.pose[2])) <= cfg.agreement_yaw for v in views)]
+        if len(fits) > 1:
+            explained = [len(f.match.matched) + sum(len(n.match.matched) for n in
+                                                    _confirm_neighbours(f.pose, [f], blobs, camera, floor_height, cfg))
+                         for f in fits]
+            best = max(explained)
+            fits = [f for f, e in zip(fits, explained) if e == best]
         if len(fits) == 1:
             out.append(fits[0])
     return out
@@ -307,7 +330,7 @@ def estimate_box(blobs: list[ImageBlob], ranges: np.ndarray, camera: CameraModel
             views.append(FaceView(matches[0], seg, _face_pose(matches[0], seg)))
         elif matches:
             open_.append((seg, matches))
-    views += _resolve(open_, views, config)
+    views += _resolve(open_, views, blobs, camera, floor_height, config)
     if not views:
         corner_views = [v for seg in segments for v in _open_corner_views(seg, blobs, camera, floor_height, config)]
         distinct = {(v.match.face, round(v.pose[0], 1), round(v.pose[1], 1)) for v in corner_views}
@@ -317,7 +340,60 @@ def estimate_box(blobs: list[ImageBlob], ranges: np.ndarray, camera: CameraModel
         reason = ("no blob on a laser segment" if not any(placed) else "no face pattern fits the blobs")
         return BoxObservation(False, None, (), tuple(blobs), tuple(segments), reason)
     pose, agree = _combine(views, config)
+    agree += _confirm_neighbours(pose, agree, blobs, camera, floor_height, config)
     return BoxObservation(True, pose, tuple(agree), tuple(blobs), tuple(segments), "")
+
+
+def _face_line(pose: np.ndarray, face: str) -> LineSegment:
+    """The line of ``face`` of a box at ``pose`` (robot frame), centred on the face, with no returns."""
+    a = float(pose[2]) + FACE_NORMAL_ANGLE[face]
+    normal = np.array([math.cos(a), math.sin(a)])
+    centre = np.asarray(pose[:2], dtype=float) + FACE_HALF_DEPTH[face] * normal
+    half = FACE_HALF_WIDTH[face]
+    return LineSegment(centre, normal, np.array([-normal[1], normal[0]]), (-half, half), np.zeros((0, 2)),
+                       np.zeros(0, dtype=int), 0.0)
+
+
+def _confirm_neighbours(pose: np.ndarray, views: list[FaceView], blobs, camera: CameraModel, floor_height: float,
+                        cfg: EstimateConfig) -> list[FaceView]:
+    """The other faces in view whose whole visible pattern appears where the box pose puts it: each of the
+    face's blobs whose centre projects into the image is matched by an image blob of its color (not one of
+    the identified faces' blobs) within ``confirm_pixels`` (or ``confirm_fraction`` of its image radius, the
+    larger; a blob cut by the border may lie up to its radius farther) and of its image size within the
+    face matching's ``size_ratio``. These faces are identified by their pattern; the pose stays the one the
+    laser lines gave (a face seen at a grazing angle has too few returns of its own)."""
+    known = {v.match.face for v in views}
+    used = {i for v in views for i in v.match.matched}
+    out = []
+    for face in FACE_PATTERNS:
+        if face in known:
+            continue
+        line = _face_line(pose, face)
+        if line.normal @ (camera.position[:2] - line.point) <= 0.0:
+            continue  # it faces away from the camera
+        in_view = _in_view(camera, line, floor_height)
+        matched, complete = [], True
+        for model in FACE_PATTERNS[face]:
+            visible = in_view(model.s, model.z, model.radius)
+            complete = complete and visible == 2
+            if not visible:
+                continue
+            xy = line.point + model.s * line.tangent
+            point = np.array([xy[0], xy[1], floor_height + _BOX_CENTRE_HEIGHT + model.z])
+            uv = camera.project(point[None])[0][0]
+            r_px = camera.focal * model.radius / float(np.linalg.norm(point - camera.position))
+            tol = max(cfg.confirm_pixels, cfg.confirm_fraction * r_px)
+            near = [(float(np.hypot(*(np.asarray(b.centroid) - uv))), i) for i, b in enumerate(blobs)
+                    if b.color == model.color and i not in used and i not in matched
+                    and (b.cut_rows or 1.0 / cfg.faces.size_ratio <= 0.5 * b.height / r_px <= cfg.faces.size_ratio)]
+            near = [(d, i) for d, i in near if d <= tol + (r_px if blobs[i].touches_border else 0.0)]
+            if not near:
+                matched = []
+                break
+            matched.append(min(near)[1])
+        if matched:
+            out.append(FaceView(FaceMatch(face, 0.0, tuple(sorted(matched)), complete), line, pose.copy()))
+    return out
 
 
 def to_world(pose_in_robot: np.ndarray, robot_pose: np.ndarray) -> np.ndarray:

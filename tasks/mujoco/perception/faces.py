@@ -22,6 +22,10 @@ Blobs whose bearings meet the segment's line closer to the face's edges than the
 (less the tolerance), or beyond them, belong to a neighbouring face whose laser line was perhaps not seen,
 and are left to it.
 
+A segment that ends at an edge of its object also anchors a hypothesis there (the face's edge at the
+segment's), which holds where the image border cuts every blob (a cut blob's bearing, biased, anchors
+nothing): conditions 1 to 3 still apply, so the face's blobs must still be seen where it puts them.
+
 The face is identified when the hypotheses that hold all name one face at one place, or when one of them
 matches strictly more blobs than any other; otherwise the view is ambiguous: the face is left unidentified
 rather than guessed, unless the other faces in view settle it (``box_estimate``).
@@ -143,8 +147,9 @@ def _size_fits(radius: float, model: float, ratio: float) -> bool:
 
 def _check(face: str, delta: float, blobs: Sequence[SegmentBlob], extent: tuple[float, float],
            edges: tuple[bool, bool], in_view: Callable[[float, float, float], int],
-           cfg: FaceConfig) -> FaceMatch | None:
-    """The match of ``face`` centred at ``delta``, or None where it does not hold."""
+           cfg: FaceConfig, anchored: bool = False) -> FaceMatch | None:
+    """The match of ``face`` centred at ``delta``, or None where it does not hold; ``anchored``: ``delta``
+    comes from the segment's edges (it then stands where no uncut blob refines it)."""
     half = FACE_HALF_WIDTH[face]
     tol = cfg.extent_tolerance
     lo, hi = delta - half, delta + half
@@ -174,9 +179,9 @@ def _check(face: str, delta: float, blobs: Sequence[SegmentBlob], extent: tuple[
         used.add(best.index)
         if not best.cut:
             offsets.append(best.s - model.s)
-    if len(used) != len(blobs) or not offsets:
+    if len(used) != len(blobs) or not used or (not offsets and not anchored):
         return None
-    return FaceMatch(face, float(np.mean(offsets)), tuple(sorted(used)), complete)
+    return FaceMatch(face, float(np.mean(offsets)) if offsets else delta, tuple(sorted(used)), complete)
 
 
 def identify_face(blobs: Sequence[SegmentBlob], extent: tuple[float, float], edges: tuple[bool, bool],
@@ -196,6 +201,12 @@ def identify_face(blobs: Sequence[SegmentBlob], extent: tuple[float, float], edg
         config: Tolerances.
     """
     matches: list[FaceMatch] = []
+
+    def consider(match: FaceMatch | None) -> None:
+        if match is not None and not any(m.face == match.face and abs(m.delta - match.delta)
+                                         < config.position_tolerance for m in matches):
+            matches.append(match)
+
     for face in FACES:
         for blob in blobs:
             if blob.cut:
@@ -203,10 +214,12 @@ def identify_face(blobs: Sequence[SegmentBlob], extent: tuple[float, float], edg
             for model in FACE_PATTERNS[face]:
                 if model.color != blob.color or not _size_fits(blob.radius, model.radius, config.size_ratio):
                     continue
-                match = _check(face, blob.s - model.s, blobs, extent, edges, in_view, config)
-                if match is not None and not any(m.face == match.face and abs(m.delta - match.delta)
-                                                 < config.position_tolerance for m in matches):
-                    matches.append(match)
+                consider(_check(face, blob.s - model.s, blobs, extent, edges, in_view, config))
+        # A segment that ends at an edge of its object places the face by that edge: this holds where the
+        # image border cuts every blob (their bearings are then too biased to anchor the face).
+        half = FACE_HALF_WIDTH[face]
+        for delta in [extent[0] + half] * edges[0] + [extent[1] - half] * edges[1]:
+            consider(_check(face, delta, blobs, extent, edges, in_view, config, anchored=True))
     # Where one hypothesis explains strictly more of the blobs than every other, it wins: the others would
     # leave one of the face's own blobs to a neighbouring face by coincidence.
     most = max((len(m.matched) for m in matches), default=0)

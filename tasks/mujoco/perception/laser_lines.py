@@ -9,6 +9,11 @@ does not break a cluster.
 distance exceeds ``split_distance`` (4 cm by default: four times the ``realistic`` preset's 1 cm range
 noise). The split point, a corner, is left out of both halves' fits; their extents reach it. Segments
 with fewer than ``min_points`` returns are dropped; each kept segment is fitted by total least squares.
+
+**Grazing faces.** Along a face seen at a grazing angle the range grows from beam to beam by more than
+the jump allows, so the cluster breaks although the face goes on. Where the returns on the next beams
+beyond a segment's end lie on its line (within ``split_distance``), the end is no edge: the object may go
+on there (``open_ends``), and the extent covers those returns.
 """
 
 from __future__ import annotations
@@ -227,5 +232,31 @@ def extract_segments(points: np.ndarray, beams: np.ndarray, origin: np.ndarray,
         jump = config.jump + config.jump_per_meter * ranges[lo]
         first = 2 if corner_before else _end_kind(lo, -1, points, beams, ranges, n, max_range, jump)
         last = 2 if corner_after else _end_kind(hi - 1, 1, points, beams, ranges, n, max_range, jump)
-        out.append(_fit(points[lo:hi], beams[lo:hi], origin, first, last, corners))
+        seg = _fit(points[lo:hi], beams[lo:hi], origin, first, last, corners)
+        # A face seen at a grazing angle recedes faster from beam to beam than the jump allows: where the
+        # returns beyond an end go on along the segment's line, the object goes on there (no edge).
+        more = []
+        if first == 2 and not corner_before:
+            more += _along(seg, points, beams, lo, -1, config.split_distance)
+        if last == 2 and not corner_after:
+            more += _along(seg, points, beams, hi - 1, 1, config.split_distance)
+        if more:
+            first = 1 if first == 2 and not corner_before and any(k < lo for k in more) else first
+            last = 1 if last == 2 and not corner_after and any(k >= hi for k in more) else last
+            seg = _fit(points[lo:hi], beams[lo:hi], origin, first, last, np.vstack([corners, points[more]]))
+        out.append(seg)
+    return out
+
+
+def _along(seg: LineSegment, points: np.ndarray, beams: np.ndarray, end: int, step: int,
+           tolerance: float) -> list[int]:
+    """Indices of the returns beyond ``end`` (``step`` −1: lower beams, +1: higher), on consecutive beams,
+    that lie within ``tolerance`` of the segment's line."""
+    out = []
+    k = end + step
+    while 0 <= k < len(points) and beams[k] == beams[k - step] + step:
+        if abs(float((points[k] - seg.point) @ seg.normal)) > tolerance:
+            break
+        out.append(k)
+        k += step
     return out

@@ -47,10 +47,9 @@ def test_face_and_pose_on_50_random_views(env, perceiver):
     distribution and the identification rate where a face's blobs are fully visible.
 
     Asserted: an identified face always faces the robot, median errors <= 5 cm and <= 3 deg, no error above
-    10 cm, and the fully visible face identified in at least 75% of the views that have one. The issue's
+    10 cm, and the fully visible face identified in at least 90% of the views that have one. The issue's
     goal is 98%: over 300 views (``test_identification_over_300_views``, an experiment) the detector reaches
-    99/124 = 80% under ``perfect`` (111/124 = 90% counting views where another visible face gives the right
-    pose instead).
+    159/172 = 92% under ``perfect``; 6 of the 13 misses are faces wholly beyond the laser's 1.5 m range.
     """
     full_views = identified = 0
     errors = []
@@ -70,7 +69,7 @@ def test_face_and_pose_on_50_random_views(env, perceiver):
     print("position error [cm] p50/p90/max:", np.round(np.percentile(pos, q) * 100, 2))
     print("yaw error [deg] p50/p90/max:", np.round(np.degrees(np.percentile(yaw, q)), 2))
     assert full_views >= 15
-    assert identified >= 0.75 * full_views
+    assert identified >= 0.9 * full_views
     assert np.median(pos) <= 0.05 and np.degrees(np.median(yaw)) <= 3.0
     assert pos.max() <= 0.1
 
@@ -163,5 +162,5 @@ def test_identification_over_300_views(preset):
           f"lenient {lenient} ({lenient / full_views:.0%}); seen {len(errors)}/300; position p50/p90/max "
           f"{np.round(np.percentile(pos, (50, 90, 100)) * 100, 2)} cm, yaw "
           f"{np.round(np.degrees(np.percentile(yaw, (50, 90, 100))), 2)} deg")
-    assert strict >= 0.7 * full_views and lenient >= 0.75 * full_views
+    assert strict >= 0.85 * full_views and lenient >= 0.85 * full_views
     assert np.median(pos) <= 0.05 and np.degrees(np.median(yaw)) <= 3.0
