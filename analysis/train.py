@@ -168,6 +168,21 @@ def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layo
     rewards: list[float] = []
     local: list[np.ndarray] = []  # the round's r_i and d_i, reduced once per round (cheaper than per step)
     diff: list[np.ndarray] = []
+    if recording is None:  # the same loop with its lookups hoisted (the planar world's per-step cost matters)
+        act, step, learn = learner.act, world.step, learner.learn
+        add_g, add_r, add_d = rewards.append, local.append, diff.append
+        while True:
+            actions, moved = act(state)
+            result = step(actions)
+            next_state, g, terminated, truncated, info = result
+            # Learn from what was executed: action noise may replace a chosen location (a failed approach).
+            add_r(learn(state, info.get("actions", actions), g, next_state, terminated).local_rewards)
+            add_g(g)
+            add_d(info["difference_rewards"])
+            conflicts += moved
+            state = next_state
+            if terminated or truncated:
+                return rewards, local, diff, conflicts, result
     while True:
         decision = learner.act(state)
         if recording is not None:
