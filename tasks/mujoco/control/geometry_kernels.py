@@ -18,7 +18,8 @@ import numpy as np
 from numba import njit
 
 __all__ = ["axes", "clearance_with_axes", "point_clearance", "points_clearance", "rectangle_clearance",
-           "rectangle_distance", "rectangles_clearance", "rectangles_overlap", "segment_clear"]
+           "rectangle_distance", "rectangles_clearance", "rectangles_overlap", "segment_clear",
+           "segment_clear_spaced"]
 
 
 @njit(cache=True)
@@ -167,3 +168,17 @@ def rectangles_clearance(queries, arena_half, discs, rects):
     for k in range(queries.shape[0]):
         out[k] = rectangle_clearance(queries[k], arena_half, discs, rects)
     return out
+
+
+@njit(cache=True)
+def segment_clear_spaced(ax, ay, bx, by, step, clearance, arena_half, discs, ax_rects):
+    """Whether the segment a–b keeps ``clearance`` [m], checked at n = max(2, ⌈|b − a| / step⌉ + 1) points
+    evenly spaced from a to b (the fractions of ``np.linspace(0, 1, n)``); rectangles as ``axes`` gives them."""
+    dx, dy = bx - ax, by - ay
+    n = max(2, int(math.ceil(math.sqrt(dx * dx + dy * dy) / step)) + 1)
+    fraction = 1.0 / (n - 1)
+    for k in range(n):
+        t = k * fraction if k < n - 1 else 1.0
+        if clearance_with_axes(ax + t * dx, ay + t * dy, arena_half, discs, ax_rects) < clearance:
+            return False
+    return True

@@ -1,4 +1,5 @@
-"""Shortest paths over the planner's 8-connected grid, compiled (numba, cached next to the sources).
+"""Shortest paths over the planner's 8-connected grid, and their shortcuts, compiled (numba, cached next to
+the sources).
 
 The search runs on the implicit grid: no graph is built. A cell is free where its clearance (the distance of
 its centre to the nearest shape, ``geometry_kernels.point_clearance``) is at least the required clearance;
@@ -19,9 +20,9 @@ import math
 import numpy as np
 from numba import njit
 
-from tasks.mujoco.control.geometry_kernels import axes, clearance_with_axes
+from tasks.mujoco.control.geometry_kernels import axes, clearance_with_axes, segment_clear_spaced
 
-__all__ = ["NO_PREDECESSOR", "search"]
+__all__ = ["NO_PREDECESSOR", "entry", "search", "shortcut"]
 
 #: Predecessor of the start and of unreached cells (scipy's ``dijkstra`` convention).
 NO_PREDECESSOR = -9999
@@ -136,3 +137,67 @@ def search(n, cells, memo, arena_half, discs, rects, clearance, weight, lengths,
                     key += straight * max(a, b) + diagonal * min(a, b)
                 size = _push(keys, items, size, key, v)
     return dist, pred
+
+
+@njit(cache=True)
+def _length(p, q):
+    dx, dy = q[0] - p[0], q[1] - p[1]
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def shortcut(path, clearance, start_clearance, check_step, short_leg, arena_half, discs, rects):
+    """The planner's shortcuts of a path (k, 2) of cell centres between its start and end: greedy line of
+    sight from each kept corner to the farthest one joined by a clear segment, then corners dropped that make
+    a leg shorter than ``short_leg`` where the leg replacing them stays clear (the first leg at
+    ``start_clearance``, the start's own). Segments are checked every ``check_step`` [m]."""
+    ax = axes(rects)
+    k = path.shape[0]
+    out = np.empty((k, 2))
+    out[0] = path[0]
+    size, i = 1, 0
+    while i < k - 1:
+        j = k - 1
+        while j > i + 1 and not segment_clear_spaced(path[i, 0], path[i, 1], path[j, 0], path[j, 1], check_step,
+                                                     clearance, arena_half, discs, ax):
+            j -= 1
+        out[size] = path[j]
+        size += 1
+        i = j
+    m = 1
+    while m < size - 1:
+        short = min(_length(out[m - 1], out[m]), _length(out[m], out[m + 1])) < short_leg
+        need = clearance if m > 1 else start_clearance
+        if short and segment_clear_spaced(out[m - 1, 0], out[m - 1, 1], out[m + 1, 0], out[m + 1, 1], check_step,
+                                          need, arena_half, discs, ax):
+            out[m:size - 1] = out[m + 1:size].copy()
+            size -= 1
+        else:
+            m += 1
+    return out[:size].copy()
+
+
+@njit(cache=True)
+def entry(n, cells, memo, arena_half, discs, rects, resolution, px, py, clearance, free_clearance, check_step):
+    """The cell nearest (px, py), within 4 cells, whose clearance is at least ``free_clearance`` and which a
+    segment keeping ``clearance`` (checked every ``check_step`` [m]) joins to the point; −1 where none."""
+    ax = axes(rects)
+    reach = 4 * resolution
+    i, j = int(math.floor((px + arena_half) / resolution)), int(math.floor((py + arena_half) / resolution))
+    found = np.empty(121, dtype=np.int64)
+    distance = np.empty(121)
+    size = 0
+    for r in range(max(0, i - 5), min(n, i + 6)):
+        for c in range(max(0, j - 5), min(n, j + 6)):
+            cell = r * n + c
+            dx, dy = cells[cell, 0] - px, cells[cell, 1] - py
+            d = math.sqrt(dx * dx + dy * dy)
+            if d < reach and _clear(memo, cells, cell, arena_half, discs, ax) >= free_clearance:
+                found[size], distance[size] = cell, d
+                size += 1
+    order = np.argsort(distance[:size], kind="mergesort")
+    for k in order:
+        cell = found[k]
+        if segment_clear_spaced(px, py, cells[cell, 0], cells[cell, 1], check_step, clearance, arena_half, discs, ax):
+            return cell
+    return -1

@@ -22,7 +22,7 @@ import numpy as np
 from sqkf.errors import ConfigError
 from tasks.mujoco.control import geometry_kernels
 from tasks.mujoco.control.geometry import Scene
-from tasks.mujoco.control.grid_search import NO_PREDECESSOR, search
+from tasks.mujoco.control.grid_search import NO_PREDECESSOR, entry, search, shortcut
 
 __all__ = ["GridPlanner", "points_polyline_distance", "polyline_distance", "segment_clear"]
 
@@ -134,28 +134,12 @@ class GridPlanner:
 
     def _entry(self, scene: Scene, point, clearance: float, free_clearance: float) -> int | None:
         """The nearest cell whose clearance is at least ``free_clearance`` and that a straight segment keeping
-        ``clearance`` joins to ``point``, within 4 cells."""
+        ``clearance`` joins to ``point``, within 4 cells (``grid_search.entry``)."""
         point = np.asarray(point, dtype=float)
-        n, reach = self._n, 4 * self.resolution
-        i, j = (int(math.floor((float(v) + self.arena_half) / self.resolution)) for v in point[:2])
-        rows = np.arange(max(0, i - 5), min(n, i + 6))
-        cols = np.arange(max(0, j - 5), min(n, j + 6))
-        window = (rows[:, None] * n + cols[None, :]).ravel()  # ascending cell indices
-        if not len(window):
-            return None
-        d = np.linalg.norm(self.cells[window] - point, axis=1)
-        near = window[d < reach]
-        if not len(near):
-            return None
-        memo = self._clearances(scene)
-        todo = near[np.isnan(memo[near])]
-        memo[todo] = scene.clearance(self.cells[todo])
-        near = near[memo[near] >= free_clearance]
-        dn = np.linalg.norm(self.cells[near] - point, axis=1)
-        for k in near[np.argsort(dn)]:
-            if segment_clear(scene, point, self.cells[k], clearance):
-                return int(k)
-        return None
+        k = entry(self._n, self.cells, self._clearances(scene), scene.arena_half, scene.discs, scene.rectangles,
+                  self.resolution, float(point[0]), float(point[1]), float(clearance), float(free_clearance),
+                  _CHECK_STEP)
+        return None if k < 0 else int(k)
 
     def _start_clearance(self, scene: Scene, start, clearance: float) -> float:
         """The clearance the first few centimetres from ``start`` must keep: ``clearance``, or a little less
@@ -202,22 +186,11 @@ class GridPlanner:
 
     @staticmethod
     def _shortcut(scene: Scene, path: np.ndarray, clearance: float) -> np.ndarray:
-        out, i = [path[0]], 0
-        while i < len(path) - 1:
-            j = len(path) - 1
-            while j > i + 1 and not segment_clear(scene, path[i], path[j], clearance):
-                j -= 1
-            out.append(path[j])
-            i = j
-        # Drop corners that make legs shorter than _SHORT_LEG where the leg that replaces them stays clear
-        # (a robot turns in place at every corner, which costs more than the few centimetres). The start may
-        # keep less than ``clearance`` (see ``plan``), so a first leg is merged at the start's own.
-        k = 1
-        while k < len(out) - 1:
-            short = min(np.linalg.norm(out[k] - out[k - 1]), np.linalg.norm(out[k + 1] - out[k])) < _SHORT_LEG
-            need = clearance if k > 1 else min(clearance, float(scene.clearance(out[0][None])[0]) - 0.005)
-            if short and segment_clear(scene, out[k - 1], out[k + 1], need):
-                out.pop(k)
-            else:
-                k += 1
-        return np.array(out)
+        """Greedy line-of-sight shortcuts of ``path``, then corners that make legs shorter than ``_SHORT_LEG``
+        dropped where the leg that replaces them stays clear (a robot turns in place at every corner, which
+        costs more than the few centimetres). The start may keep less than ``clearance`` (see ``plan``), so a
+        first leg is merged at the start's own (``grid_search.shortcut``)."""
+        path = np.ascontiguousarray(path, dtype=float)
+        own = min(clearance, float(scene.clearance(path[0][None])[0]) - 0.005)
+        return shortcut(path, float(clearance), own, _CHECK_STEP, _SHORT_LEG, scene.arena_half, scene.discs,
+                        scene.rectangles)
