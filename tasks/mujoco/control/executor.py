@@ -21,6 +21,7 @@ from tasks.mujoco.control.maneuvers import wrap
 from tasks.mujoco.control.push import PushController
 from tasks.mujoco.control.substitution import substitute_locations
 from tasks.mujoco.control.synchronization import PushSynchronizer
+from tasks.mujoco.control.wall_fix import wall_correction
 from tasks.mujoco.control.wheel_velocity import AccelerationLimits, WheelVelocityController, drive_geometry
 
 __all__ = ["ExecutorConfig", "StepReport", "DecisionStepExecutor"]
@@ -45,6 +46,8 @@ class ExecutorConfig:
             (position [m], heading [rad]) drives there like a moving robot.
         substitute: A robot whose chosen location has no room for it (against a wall or a known obstacle)
             pushes from its current or the nearest free location instead (``substitution``).
+        wall_relocalization: Correct each robot's position estimate across the arena walls its laser sees,
+            on every fresh scan (``wall_fix``).
     """
 
     approach: ApproachConfig = field(default_factory=ApproachConfig)
@@ -54,6 +57,7 @@ class ExecutorConfig:
     push_speed: float = 0.3
     keep_tolerance: tuple[float, float] = (0.15, math.radians(10.0))
     substitute: bool = True
+    wall_relocalization: bool = True
 
 
 @dataclass
@@ -129,6 +133,8 @@ class DecisionStepExecutor:
                                      dt=self.dt)
         self.sync = PushSynchronizer(self.n, self.config.sync_timeout)
         self.locations: list[int] | None = None
+        self._exact = getattr(task.config, "localization", None) == "ground_truth"
+        self._box_rect = None
         self._timestep = None
         self.reset(timestep)
 
@@ -175,7 +181,7 @@ class DecisionStepExecutor:
             (n,) the size of each robot's correction this time [m] (0 where it could not relocalize).
         """
         changed = np.zeros(self.n)
-        if self.locations is None or getattr(self.env.task.config, "localization", None) == "ground_truth":
+        if self.locations is None or self._exact:
             return changed  # exact poses need no fix
         task = self.env.task
         for i, obs in enumerate(observation):
@@ -303,6 +309,7 @@ class DecisionStepExecutor:
             lasers = [np.asarray(o["laser"], dtype=float) for o in obs]
             fresh = [last_scan[i] is None or not np.array_equal(lasers[i], last_scan[i]) for i in range(self.n)]
             last_scan = lasers
+            self._fix_from_walls(lasers, fresh, views)
             steps += 1
             if live_obstacles is not None and steps % _OBSTACLE_EVERY == 0 and not self.approach.finished:
                 self.approach.update_obstacles(live_obstacles())
@@ -356,6 +363,19 @@ class DecisionStepExecutor:
             timestep=self._timestep, locations=list(locations),
             fell_back=[bool(substituted[i] or i in self.approach.fell_back) for i in range(self.n)])
 
+    def _fix_from_walls(self, lasers, fresh, views) -> None:
+        """Shift the position estimate of each robot with a fresh scan across the arena walls it sees
+        (``wall_fix``; not under ground-truth localization, nor with ``wall_relocalization`` off)."""
+        if not self.config.wall_relocalization or self._exact:
+            return
+        for i in range(self.n):
+            if not fresh[i]:
+                continue
+            peers = np.delete(views[i][:, :2], i, axis=0)
+            shift = wall_correction(lasers[i], self.lasers[i], views[i][i], self.arena_half, self._box_rect, peers)
+            if np.linalg.norm(shift) <= _MAX_RELOCALIZATION:
+                self.corrections[i] += shift
+
     def _begin(self, locations: list[int], box, obstacles, order, views):
         """Substitute locations without room (``substitution``; `locations` is changed in place), choose the
         movers and start their approach. Returns the movers' targets, the substituted robots, and the
@@ -374,7 +394,7 @@ class DecisionStepExecutor:
             if old != locations[i] and old not in locations and self.at_face[i]:
                 fallbacks[i] = (np.array(self.env.task.pushing_pose(box, i, old), dtype=float), self.face_span(old))
                 back_to[i] = old
-        box_rect = np.array([box[0], box[1], box[2], *self.box_half])
+        box_rect = self._box_rect = np.array([box[0], box[1], box[2], *self.box_half])
         self.approach.start(targets, order, box_rect, obstacles, views,
                             {i: self.face_span(locations[i]) for i in targets}, fallbacks)
         return targets, substituted, back_to
