@@ -7,8 +7,9 @@ obstacles, the robots docked at random distinct pushing locations), draws new ra
 locations and a random decision order, and runs the approach of ``DecisionStepExecutor`` (no push). The
 robots get the true box pose and the obstacles' discs (what a perfect perception would give them); they
 plan and drive on their own pose estimates. A robot *reached* its target if its true pose ends within
-5 cm and 5° of the pushing pose for the box's true pose. Contacts are read from ``physics.data.contact``
-after every physics step, for this analysis only.
+5 cm and 5° of the pushing pose for the box's true pose; one that pushed elsewhere (its target had no
+room, ``control.substitution``, or no way led there and it went back) did not, and is counted apart.
+Contacts are read from ``physics.data.contact`` after every physics step, for this analysis only.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ class TrialSummary:
     trials: int = 0
     manoeuvres: int = 0
     reached: int = 0
+    fell_back: int = 0
     touched_box: int = 0
     touched_peer: int = 0
     touched_obstacle: int = 0
@@ -53,6 +55,7 @@ class TrialSummary:
         return [
             f"trials: {self.trials} ({self.manoeuvres} robot manoeuvres)",
             f"reached within 5 cm and 5 deg: {self.reached} ({100.0 * self.reached / m:.1f} %)",
+            f"pushed elsewhere (the chosen location had no room or no way led there): {self.fell_back}",
             f"touched the box before pushing: {self.touched_box}",
             f"touched a peer: {self.touched_peer}",
             f"touched an obstacle: {self.touched_obstacle}",
@@ -169,7 +172,10 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
             yaw = abs(math.remainder(poses[i, 2] - target[2], 2 * math.pi))
             errors.append((i, round(err, 3), round(math.degrees(yaw), 1)))
             summary.manoeuvres += 1
-            summary.reached += int(report.docked[i] and err <= _POSITION_TOLERANCE and yaw <= _HEADING_TOLERANCE)
+            fell_back = bool(report.fell_back[i]) if report.fell_back else False
+            summary.fell_back += int(fell_back)
+            summary.reached += int(report.docked[i] and not fell_back and err <= _POSITION_TOLERANCE
+                                   and yaw <= _HEADING_TOLERANCE)
             summary.position_errors.append(err)
             summary.heading_errors.append(yaw)
             summary.approach_times.append(report.approach_time[i])
@@ -180,6 +186,7 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
         summary.touched_wall += int(monitor.wall.sum())
         if progress:
             print(f"trial {k}: from {current} to {targets} order {order}: docked {report.docked} "
+                  f"fell back {report.fell_back} "
                   f"times {[round(x, 1) for x in report.approach_time]} launches {report.launches} "
                   f"box {monitor.box.tolist()} peer {monitor.peer.tolist()} obstacle {monitor.obstacle.tolist()} "
                   f"errors (robot, m, deg) {errors}",
