@@ -147,14 +147,14 @@ class PeriodicEvaluation:
 
     def evaluate_policy(self, greedy: Any, completed_rounds: int) -> EvaluationPoint:
         """Greedy and threshold-keep success and steps of a :class:`sqkf.GreedyPolicy` (not recorded)."""
-        from analysis.evaluate import play_round
         from sqkf import ThresholdKeepPolicy
 
         out = []
-        for policy in (greedy, ThresholdKeepPolicy(greedy, self.threshold)):
+        memo = _Memo(greedy)  # one evaluation plays fixed tables: each state's greedy choice is computed once
+        for policy in (memo, ThresholdKeepPolicy(memo, self.threshold)):
             rng = np.random.default_rng([self.eval_seed, _NOISE_KEY])
-            rounds = [play_round(self.world, policy, rng, layout) for layout in self.layouts]
-            out += [float(np.mean([r.success for r in rounds])), float(np.mean([len(r.actions) for r in rounds]))]
+            rounds = [_play(self.world, policy, rng, layout) for layout in self.layouts]
+            out += [float(np.mean([success for success, _ in rounds])), float(np.mean([n for _, n in rounds]))]
         return EvaluationPoint(int(completed_rounds), *out)
 
     @property
@@ -181,6 +181,39 @@ class PeriodicEvaluation:
         for p in self.points:
             writer.writerow(tuple(p))
         atomic_write_text(Path(path), buf.getvalue())
+
+
+class _Memo:
+    """A deterministic policy's choices, remembered per state (the tables do not change within an evaluation)."""
+
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy
+        self._choice: dict[int, Any] = {}
+
+    def act(self, state: int) -> Any:
+        decision = self._choice.get(state)
+        if decision is None:
+            decision = self._choice[state] = self.policy.act(state)
+        return decision
+
+
+def _play(world: Any, policy: Any, rng: np.random.Generator, layout: Any) -> tuple[bool, int]:
+    """(success, decision steps) of one round, played as :func:`analysis.evaluate.play_round` plays it (the
+    same choices, steps and draws) without keeping its poses and actions."""
+    state = world.reset(rng, layout)
+    keep = hasattr(policy, "threshold")
+    if hasattr(policy, "reset"):
+        policy.reset()
+    last = None
+    steps = 0
+    while True:
+        decision = policy.act(state, last) if keep else policy.act(state)
+        result = world.step(decision.actions)
+        steps += 1
+        last = result.reward
+        state = result.state
+        if result.terminated or result.truncated:
+            return bool(result.info["success"]), steps
 
 
 def curve_of(points: list[EvaluationPoint]) -> EvaluationCurve:

@@ -139,3 +139,23 @@ def test_bad_arguments_raise_one_config_error(kwargs, message):
 def test_missing_curve_file_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match="^no evaluation curve at"):
         read_curve(tmp_path / "evaluation.csv")
+
+
+def test_point_equals_play_round_under_world_noise():
+    """The evaluation's own loop (choices remembered per state) plays exactly as `play_round` plays."""
+    from analysis.evaluate import play_round
+    from analysis.periodic_evaluation import _NOISE_KEY, greedy_policy_of
+    from sqkf import ThresholdKeepPolicy
+
+    noisy = TrainConfig(rounds=60, seed=2, learner="sequential_q",
+                        planar=CONFIG.planar.__class__(action_noise_probability=0.2, push_force_noise_std=0.1))
+    learner, _ = _train(noisy, 60)
+    evaluation = PeriodicEvaluation(noisy, every=1, layouts=12, threshold=0.1)
+    point = evaluation.evaluate(learner, 60)
+    greedy = greedy_policy_of(learner)
+    expected = []
+    for policy in (greedy, ThresholdKeepPolicy(greedy, 0.1)):
+        rng = np.random.default_rng([EVAL_SEED, _NOISE_KEY])
+        rounds = [play_round(evaluation.world, policy, rng, layout) for layout in evaluation.layouts]
+        expected += [np.mean([r.success for r in rounds]), np.mean([len(r.actions) for r in rounds])]
+    assert tuple(point)[1:] == tuple(float(v) for v in expected)
