@@ -15,7 +15,8 @@ import numpy as np
 
 from tasks.mujoco.control import geometry_kernels as _kernels
 
-__all__ = ["Footprint", "Scene", "footprint_of", "rectangle", "rectangles_overlap", "rectangle_distance"]
+__all__ = ["Footprint", "Scene", "footprint_of", "rectangle", "rectangles", "rectangles_overlap",
+           "rectangle_distance"]
 
 _NO_DISCS = np.zeros((0, 3))
 
@@ -75,6 +76,14 @@ def rectangle(pose, footprint: Footprint, inflate: float = 0.0) -> np.ndarray:
     c = footprint.centre
     return np.array([x + c * math.cos(yaw), y + c * math.sin(yaw), yaw,
                      footprint.half_length + inflate, footprint.half_width + inflate])
+
+
+def rectangles(poses, footprint: Footprint, inflate: float = 0.0) -> np.ndarray:
+    """``rectangle`` at each pose (k, 3), as one (k, 5) array: for checking a swept footprint in one call
+    (``Scene.rectangles_clearance``)."""
+    p = np.ascontiguousarray(poses, dtype=float).reshape(-1, 3)
+    return _kernels.footprint_rectangles(p, footprint.centre, footprint.half_length + inflate,
+                                         footprint.half_width + inflate)
 
 
 def _rect_array(rect) -> np.ndarray:

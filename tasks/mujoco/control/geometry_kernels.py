@@ -17,9 +17,9 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["axes", "clearance_with_axes", "point_clearance", "points_clearance", "rectangle_clearance",
-           "rectangle_distance", "rectangles_clearance", "rectangles_overlap", "segment_clear",
-           "segment_clear_spaced"]
+__all__ = ["axes", "clearance_with_axes", "footprint_rectangles", "point_clearance", "points_clearance",
+           "rectangle_clearance", "rectangle_distance", "rectangles_clearance", "rectangles_overlap",
+           "segment_clear", "segment_clear_spaced"]
 
 
 @njit(cache=True)
@@ -182,3 +182,15 @@ def segment_clear_spaced(ax, ay, bx, by, step, clearance, arena_half, discs, ax_
         if clearance_with_axes(ax + t * dx, ay + t * dy, arena_half, discs, ax_rects) < clearance:
             return False
     return True
+
+
+@njit(cache=True)
+def footprint_rectangles(poses, centre, half_length, half_width):
+    """(k, 5) oriented rectangles of a footprint (its centre at robot frame x = ``centre``) at poses (k, 3)."""
+    out = np.empty((poses.shape[0], 5))
+    for k in range(poses.shape[0]):
+        x, y, yaw = poses[k, 0], poses[k, 1], poses[k, 2]
+        out[k, 0] = x + centre * math.cos(yaw)
+        out[k, 1] = y + centre * math.sin(yaw)
+        out[k, 2], out[k, 3], out[k, 4] = yaw, half_length, half_width
+    return out

@@ -119,6 +119,7 @@ class GridPlanner:
                                   for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)])
         self._memo_key: tuple | None = None
         self._memo = np.full(n * n, np.nan)
+        self._entries: dict = {}
 
     def _clearances(self, scene: Scene) -> np.ndarray:
         """The memo of cell clearances for ``scene`` (NaN where not computed yet), shared while it is the same."""
@@ -126,6 +127,7 @@ class GridPlanner:
         if key != self._memo_key:
             self._memo_key = key
             self._memo = np.full(self._n * self._n, np.nan)
+            self._entries.clear()
         return self._memo
 
     def _search(self, scene: Scene, clearance: float, start: int, goal: int):
@@ -134,12 +136,16 @@ class GridPlanner:
 
     def _entry(self, scene: Scene, point, clearance: float, free_clearance: float) -> int | None:
         """The nearest cell whose clearance is at least ``free_clearance`` and that a straight segment keeping
-        ``clearance`` joins to ``point``, within 4 cells (``grid_search.entry``)."""
+        ``clearance`` joins to ``point``, within 4 cells (``grid_search.entry``); kept for the scene, since the
+        approach asks for the same start at several goals and margins."""
         point = np.asarray(point, dtype=float)
-        k = entry(self._n, self.cells, self._clearances(scene), scene.arena_half, scene.discs, scene.rectangles,
-                  self.resolution, float(point[0]), float(point[1]), float(clearance), float(free_clearance),
-                  _CHECK_STEP)
-        return None if k < 0 else int(k)
+        memo = self._clearances(scene)  # clears the kept entries when the scene changed
+        key = (float(point[0]), float(point[1]), float(clearance), float(free_clearance))
+        if key not in self._entries:
+            k = entry(self._n, self.cells, memo, scene.arena_half, scene.discs, scene.rectangles, self.resolution,
+                      key[0], key[1], key[2], key[3], _CHECK_STEP)
+            self._entries[key] = None if k < 0 else int(k)
+        return self._entries[key]
 
     def _start_clearance(self, scene: Scene, start, clearance: float) -> float:
         """The clearance the first few centimetres from ``start`` must keep: ``clearance``, or a little less
@@ -155,7 +161,7 @@ class GridPlanner:
         if segment_clear(scene, start, goal, clearance):
             return np.array([start, goal])
         s = self._entry(scene, start, self._start_clearance(scene, start, clearance), clearance)
-        g = self._entry(scene, goal, clearance, clearance)
+        g = None if s is None else self._entry(scene, goal, clearance, clearance)
         if s is None or g is None:
             return None
         _, pred = self._search(scene, clearance, s, g)

@@ -122,3 +122,15 @@ def test_cell_clearances_are_cached_per_scene_content():
     assert planner._clearances(Scene(4.0, [(0.0, 1.4, 0.3)], [(0.0, 0.0, 0.3, 0.6, 0.4)])) is memo
     moved = Scene(4.0, [(0.0, 1.5, 0.3)], [(0.0, 0.0, 0.3, 0.6, 0.4)])
     assert np.isnan(planner._clearances(moved)).all()
+
+
+def test_batched_footprint_rectangles_are_those_of_rectangle():
+    rng = np.random.default_rng(6)
+    poses = np.column_stack([rng.uniform(-3, 3, (50, 2)), rng.uniform(-4, 4, 50)])
+    for inflate in (0.0, 0.03):
+        batch = geometry.rectangles(poses, P3DX, inflate)
+        np.testing.assert_array_equal(batch, np.array([rectangle(p, P3DX, inflate) for p in poses]))
+    scene = Scene(4.0, [(0.0, 1.4, 0.3)], [(0.0, 0.0, 0.3, 0.6, 0.4)])
+    clear = scene.rectangles_clearance(geometry.rectangles(poses, P3DX))
+    assert clear.min() == 0.0 < clear.max()  # some overlap a shape, some do not
+    np.testing.assert_array_equal(clear, [scene.rectangle_clearance(rectangle(p, P3DX)) for p in poses])
