@@ -77,8 +77,8 @@ class StepReport:
         approach_duration: Simulated time until the last push began [s].
         launches: Number of routes driven (to a face, or out of another robot's way).
         timestep: The environment's last time step.
-        locations: The location each robot stands at after the step (its chosen one, or the one it came from
-            where it fell back).
+        locations: The location each robot stands at after the step (its chosen one, or the one it pushed
+            from instead, see ``fell_back``).
         fell_back: Whether each robot pushed elsewhere than it chose: its location had no room for it
             (``substitution``), or proved unreachable and it went back to the one it came from
             (``TeamApproach.start``).
