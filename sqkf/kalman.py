@@ -101,6 +101,16 @@ class KalmanRewardEstimator:
     residual contradicts the model, and the filter keeps its estimate rather than divide by zero.
     `ReferenceKalmanRewardEstimator` follows the same rule.
 
+    **Key window (approximate, off by default).** With ``max_active_keys`` = N > 0 the dense block holds at
+    most N keys. When a key outside it is observed and the block is full, the least recently observed key
+    leaves it: its estimate x(key) and its variance P(key, key) are kept, its covariances with b and every
+    other key are set to 0 (a block-diagonal covariance, still positive semi-definite), and the returning key
+    re-enters with its kept estimate and variance and no correlations. Until the block overflows the filter
+    is the exact one (same code, same bits); afterwards it forgets the couplings of keys not seen lately, so
+    an evicted key no longer moves with the keys it was correlated with. A step then costs O(N²) instead of
+    O(n²) in the n keys seen. This is our approximation, not the paper's filter; see
+    `analysis.benchmarks.learners` for its speed and its distance from the exact estimate.
+
     Args:
         n_keys: K, the number of keys (|S| in `state` key mode, |S|·m_i in `state_action` mode).
         sigma_w2: σ_w² [reward² per step], fixed, or the warm-up value when `estimate_noise` is True.
@@ -111,11 +121,23 @@ class KalmanRewardEstimator:
         sigma_w2_min: Floor of the online σ_w² estimate.
         compiled: Run each step's arithmetic in the compiled kernel (`sqkf.kalman_kernels`, default); False
             runs the same operations in numpy, the reference that the kernel is tested against bit for bit.
+        max_active_keys: N of the key window above (an approximation); 0 (default) keeps every key seen: the
+            exact filter.
     """
 
     def __init__(self, n_keys: int, *, sigma_w2: float = 0.1, mu_b: float = 0.0, estimate_noise: bool = False,
-                 window: int = 250, sigma_w2_min: float = 1e-8, compiled: bool = True) -> None:
+                 window: int = 250, sigma_w2_min: float = 1e-8, compiled: bool = True,
+                 max_active_keys: int = 0) -> None:
         self.n_keys = positive_int("n_keys", n_keys)
+        if isinstance(max_active_keys, bool) or not isinstance(max_active_keys, (int, np.integer)) \
+                or max_active_keys < 0:
+            raise ConfigError(f"max_active_keys must be an integer >= 0 (0: every key, the exact filter), "
+                              f"got {max_active_keys!r}")
+        self.max_active_keys = int(max_active_keys)
+        self._cap_limit = self.n_keys + 1 if not self.max_active_keys else min(self.n_keys, self.max_active_keys) + 1
+        self._parked: dict[int, tuple[float, float]] = {}  # key → (x, variance) of keys evicted from the block
+        self._clock = 0  # observations so far, for the least-recently-observed order of the key window
+        self._last_seen = np.zeros(self._cap_limit, dtype=np.int64)  # per slot: the clock at its last observation
         # The scalar state (μ_b, σ_w², pending count, step counters) in one array that `filter_step` updates.
         self._fs = np.zeros(FILTER_FIELDS)
         self._fs[FILTER_RTOL] = DEGENERATE_S_RTOL
@@ -134,7 +156,7 @@ class KalmanRewardEstimator:
         self._keys: list[int] = []  # key of slot 1, 2, ...
         self._t = 0  # pending updates: columns of W
         self._fold_every = FOLD_EVERY
-        self._alloc(min(_INITIAL_CAPACITY, self.n_keys + 1))
+        self._alloc(min(_INITIAL_CAPACITY, self._cap_limit))
 
     # The scalar state by name (`_fs`; counts below 2**53 are exact in a float64).
     mu_b = property(lambda self: self._fs.item(FILTER_MU_B), lambda self, v: self._fs.__setitem__(FILTER_MU_B, v),
@@ -188,11 +210,40 @@ class KalmanRewardEstimator:
         if not 0 <= key < self.n_keys:
             raise ConfigError(f"key must lie in [0, {self.n_keys}), got {key}")
         slot = self.n_active
+        if slot >= self._cap_limit:  # the key window is full: the least recently observed key leaves
+            return self._replace_key(key)
         if slot >= self._cap:
-            self._alloc(min(2 * self._cap, self.n_keys + 1))
+            self._alloc(min(2 * self._cap, self._cap_limit))
         self._keys.append(key)
         self._slot[key] = slot
+        if self._parked:
+            self._enter(key, slot)
         return slot
+
+    def _replace_key(self, key: int) -> int:
+        """Move the least recently observed key out of the block (key window) and `key` into its slot."""
+        n = self.n_active
+        slot = int(np.argmin(self._last_seen[1:n])) + 1
+        old = self._keys[slot - 1]
+        t = self._t
+        w = self._W[slot, :t]
+        self._parked[old] = (self._x.item(slot), self._P.item(slot, slot) - float(w @ w))
+        self._slot[old] = 0
+        self._P[slot, :] = 0.0  # no covariance with b or any other key (both triangles)
+        self._P[:, slot] = 0.0
+        self._W[slot, :] = 0.0
+        self._P[slot, slot] = 1.0
+        self._x[slot] = 0.0
+        self._keys[slot - 1] = key
+        self._slot[key] = slot
+        self._enter(key, slot)
+        return slot
+
+    def _enter(self, key: int, slot: int) -> None:
+        """A key returning to the block takes its kept estimate and variance (a new key keeps x0, P0)."""
+        kept = self._parked.pop(key, None)
+        if kept is not None:
+            self._x[slot], self._P[slot, slot] = kept
 
     def _fold(self) -> None:
         """P_base −= W Wᵀ over the active block; W becomes empty."""
@@ -215,6 +266,9 @@ class KalmanRewardEstimator:
         if j == 0:
             j = self._add_key(key)
         n = len(self._keys) + 1
+        if self.max_active_keys:
+            self._clock += 1
+            self._last_seen[j] = self._clock
         if self.compiled:
             flags = filter_step(self._P_flat, self._W_flat, self._x, self._work, self._fs, self._nbuf, self._nst, j, n,
                                 float(g))
@@ -286,7 +340,9 @@ class KalmanRewardEstimator:
     def reward(self, key: int) -> float:
         """x(key), the current local-reward estimate (0 for a key never seen)."""
         j = self._slot[key]
-        return float(self._x[j]) if j else 0.0
+        if j:
+            return float(self._x[j])
+        return self._parked[key][0] if key in self._parked else 0.0
 
     @property
     def b(self) -> float:
@@ -322,6 +378,8 @@ class KalmanRewardEstimator:
         out = np.zeros(self.n_keys + 1)
         n = self.n_active
         out[self._keys] = self._x[1:n]
+        for key, (value, _) in self._parked.items():
+            out[key] = value
         out[-1] = self._x[0]
         return out
 
@@ -331,6 +389,8 @@ class KalmanRewardEstimator:
         idx = np.asarray([self.n_keys] + self._keys, dtype=np.int64)
         out = np.eye(self.n_keys + 1)
         out[np.ix_(idx, idx)] = self.compact_covariance()
+        for key, (_, var) in self._parked.items():
+            out[key, key] = var
         return out
 
     # ----------------------------------------------------------------------------------------------------
@@ -348,6 +408,12 @@ class KalmanRewardEstimator:
             "n_steps": self.n_steps,
             "n_degenerate": self.n_degenerate,
         }
+        if self.max_active_keys:
+            parked = sorted(self._parked)
+            out.update({"window/parked_keys": np.asarray(parked, dtype=np.int64),
+                        "window/parked_x": np.asarray([self._parked[k][0] for k in parked], dtype=float),
+                        "window/parked_var": np.asarray([self._parked[k][1] for k in parked], dtype=float),
+                        "window/last_seen": self._last_seen[: self.n_active].copy(), "window/clock": self._clock})
         if self.noise is not None:
             out.update({f"noise/{k}": v for k, v in self.noise.state_dict().items()})
         return out
@@ -357,9 +423,12 @@ class KalmanRewardEstimator:
         n = 1 + len(keys)
         if any(not 0 <= k < self.n_keys for k in keys) or len(set(keys)) != len(keys):
             raise ConfigError(f"filter state holds keys outside [0, {self.n_keys}) or repeated keys")
-        cap = min(_INITIAL_CAPACITY, self.n_keys + 1)
+        if n > self._cap_limit:
+            raise ConfigError(f"filter state holds {n - 1} keys in its block, more than max_active_keys = "
+                              f"{self.max_active_keys}")
+        cap = min(_INITIAL_CAPACITY, self._cap_limit)
         while cap < n:
-            cap = min(2 * cap, self.n_keys + 1)
+            cap = min(2 * cap, self._cap_limit)
         self._P = None
         self._keys = []
         self._t = 0
@@ -380,6 +449,15 @@ class KalmanRewardEstimator:
         self.sigma_w2 = float(state["sigma_w2"])
         self.n_steps = int(state["n_steps"])
         self.n_degenerate = int(state["n_degenerate"])
+        self._parked = {}
+        self._last_seen[:] = 0
+        self._clock = 0
+        if self.max_active_keys and "window/clock" in state:
+            self._parked = {int(k): (float(v), float(var)) for k, v, var in zip(
+                np.asarray(state["window/parked_keys"]).tolist(), np.asarray(state["window/parked_x"]).tolist(),
+                np.asarray(state["window/parked_var"]).tolist())}
+            self._last_seen[:n] = np.asarray(state["window/last_seen"], dtype=np.int64)
+            self._clock = int(state["window/clock"])
         if self.noise is not None:
             p = "noise/"
             self.noise.load_state_dict({k[len(p):]: v for k, v in state.items() if k.startswith(p)})

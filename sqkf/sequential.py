@@ -320,6 +320,9 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
         estimate_noise: Online μ_b/σ_w² estimation (paper III.C), default True.
         window: n of the noise estimator, > 200, default 250.
         sigma_w2_min: Floor of the estimated σ_w², default 1e-8.
+        max_active_keys: 0 (default): the exact filter. N > 0: each filter keeps the covariance of at most N
+            keys (`KalmanRewardEstimator`'s key window, an approximation beyond the paper, for the
+            ``state_action`` key's speed); recorded in the parameters only when set.
         **kwargs: See `SequentialQLearner`.
     """
 
@@ -327,9 +330,11 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
 
     def __init__(self, spec: TaskSpec, rng: np.random.Generator, *, key_mode: str = "state",
                  sigma_w2: float = 0.1, estimate_noise: bool = True, window: int = 250,
-                 sigma_w2_min: float = 1e-8, **kwargs: Any) -> None:
+                 sigma_w2_min: float = 1e-8, max_active_keys: int = 0, **kwargs: Any) -> None:
         self._kalman = {"key_mode": key_mode, "sigma_w2": float(sigma_w2), "mu_b": 0.0,
                         "estimate_noise": bool(estimate_noise), "window": int(window),
                         "sigma_w2_min": float(sigma_w2_min)}
+        if max_active_keys:
+            self._kalman["max_active_keys"] = max_active_keys
         super().__init__(spec, rng, **kwargs)
         self.params.update(self._kalman)
