@@ -7,7 +7,9 @@ A moving robot's manoeuvre has three parts:
 1. **Undock.** A robot standing at a face backs straight out (its swept footprint checked against the box,
    its peers and the obstacles) until the disc that holds its footprint is clear of everything by the safety
    margin, so it may turn. All movers undock together: at distinct faces they back away from each other.
-   A robot that the push left against a peer or the box backs out as long as it comes no closer to them;
+   Each keeps clear of the footprints that the robots before it (in priority order) sweep as they back out
+   at the same time. A robot that the push left against a peer or the box backs out as long as it comes no
+   closer to them;
    where still nobody can start, the robots that cannot turn yet back out again from where all stand now
    (``undock_retries``). A robot whose new location proves unreachable (the push left it against a wall
    or an obstacle) goes back to the location it came from where no robot takes it now, before it gives up.
@@ -246,8 +248,22 @@ class TeamApproach:
         self._steps = 0
         self._undocking = True
         self._retries = 0
-        for i in self._order:
-            self._movers[i].queue = self._undock(i, views[i])
+        self._undock_all(self._order, views)
+
+    def _undock_all(self, robots, views) -> bool:
+        """Plan the undocking of ``robots`` in priority order: each one's swept footprint keeps clear of where
+        the robots before it will sweep as they back out at the same time. Returns whether any will move."""
+        swept: list[np.ndarray] = []
+        moved = False
+        for i in robots:
+            legs = self._undock(i, views[i], swept)
+            self._movers[i].queue = legs
+            for leg in legs:
+                moved = True
+                for t in np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(leg.end - leg.start) / 0.05) + 1)):
+                    swept.append(rectangle((*(leg.start + t * (leg.end - leg.start)), views[i][i][2]),
+                                           self.footprints[i]))
+        return moved
 
     def update_obstacles(self, obstacles) -> list[int]:
         """Take in the obstacles known now (k, 3) discs [m]: a robot whose remaining travel legs come closer to
@@ -291,11 +307,14 @@ class TeamApproach:
         rects += [rectangle(view[j], self.footprints[j]) for j in range(len(view)) if j != i and j not in skip]
         return Scene(self.arena_half, self.obstacles, rects)
 
-    def _undock(self, i: int, view) -> list:
+    def _undock(self, i: int, view, swept=()) -> list:
         """Back out (or drive out) straight until the robot may turn: its disc clear of the box, the obstacles
-        and the walls by the margin, and not overlapping a peer's footprint."""
+        and the walls by the margin, and not overlapping a peer's footprint; ``swept``: footprints (k, 5) that
+        robots backing out at the same time will pass through, kept clear like the peers."""
         cfg, fp = self.config, self.footprints[i]
         static, others = self._scene(i, view, skip=range(len(view))), self._scene(i, view, box=False)
+        if len(swept):
+            others = Scene(self.arena_half, others.discs, np.vstack([others.rectangles, np.asarray(swept)]))
         pose = np.asarray(view[i], dtype=float)
 
         def turnable(q) -> bool:
@@ -469,12 +488,10 @@ class TeamApproach:
         if self._retries >= self.config.undock_retries:
             return False
         self._retries += 1
-        moved = False
+        moved = self._undock_all(remaining, views)
         for i in remaining:
-            legs = self._undock(i, views[i])
-            if legs:
-                self._movers[i].queue, self._movers[i].state = legs, "waiting"
-                moved = True
+            if self._movers[i].queue:
+                self._movers[i].state = "waiting"
         if moved:
             self._undocking = True
         return moved

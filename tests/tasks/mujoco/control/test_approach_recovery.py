@@ -53,3 +53,33 @@ def test_a_newly_found_obstacle_on_the_route_stops_the_robot_to_plan_again():
     assert mover.state == "waiting" and not mover.queue
     _run(team, _views(poses), 6)
     assert mover.state == "moving", "it planned again round the obstacle"
+
+
+def _sweep(leg, heading, foot):
+    from tasks.mujoco.control.geometry import rectangle
+
+    return [rectangle((*(leg.start + t * (leg.end - leg.start)), heading), foot) for t in np.linspace(0, 1, 30)]
+
+
+def test_robots_backing_out_together_keep_clear_of_each_others_sweep():
+    from tasks.mujoco.control.geometry import rectangles_overlap
+
+    box = np.array([0.45, 0.2, 0.0, 0.6, 0.4])
+    # Two 3-DX just above the box's top face, their backs turned toward each other's way out.
+    poses = [(2.5, -2.5, 0.0), (0.0, 0.95, np.radians(210.0)), (0.9, 0.95, np.radians(-30.0))]
+    targets = {1: np.array([-0.45, -1.5, 0.0]), 2: np.array([1.35, -1.5, 0.0])}
+    team = TeamApproach(FOOT, 4.0)
+    views = _views(poses)
+    alone = team  # each robot's own way out, ignoring the other's motion, crosses the other's
+    alone.targets, alone.box_rect, alone.obstacles = targets, box, np.zeros((0, 3))
+    first, second = alone._undock(1, views[1]), alone._undock(2, views[2])
+    assert first and second
+    crossing = any(rectangles_overlap(a, b) for a in _sweep(first[0], poses[1][2], FOOT[1])
+                   for b in _sweep(second[0], poses[2][2], FOOT[2]))
+    assert crossing, "the layout must make the two straight ways out meet"
+    team = TeamApproach(FOOT, 4.0)
+    team.start(targets, [1, 2], box, np.zeros((0, 3)), views)
+    legs = {i: team._movers[i].queue for i in (1, 2)}
+    sweeps = {i: [r for leg in legs[i] for r in _sweep(leg, poses[i][2], FOOT[i])] for i in (1, 2)}
+    assert not any(rectangles_overlap(a, b) for a in sweeps[1] for b in sweeps[2])
+    assert legs[1], "the first in priority order backs out as before"
