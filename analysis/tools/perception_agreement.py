@@ -12,17 +12,21 @@ bits, and the whole state s, each counted separately. A round in which nobody fi
 search's bound counts as failed and adds no comparisons. The ``sensed`` source, fed the same observations,
 is compared beside it: its box comes from the lasers alone (the docked start, then face tracking), its
 obstacles from the same laser logic, so the difference between the two rows is what the cameras add.
-Neither source reads the simulator's box pose.
+Neither source reads the simulator's box pose. ``--causes`` also prints what each differing obstacle
+sector came from (``_causes``, from ground truth: this tool is analysis).
 """
 
 from __future__ import annotations
 
-import argparse
+import math
 import time
+from collections import Counter
 
 import numpy as np  # noqa: E402
 
+from analysis.subcommand import OneLineParser  # noqa: E402
 from tasks import state_encoding  # noqa: E402
+from tasks.mujoco import preset_names  # noqa: E402
 from tasks.mujoco.decision_world import MujocoDecisionWorld  # noqa: E402
 from tasks.mujoco.perception.state_source import BoxNotFoundError, PerceivedState  # noqa: E402
 from tasks.mujoco.state_sources import PrivilegedState, SensedState  # noqa: E402
@@ -49,6 +53,60 @@ class _Tee:
         return self.perceived.obstacles()
 
 
+def _sector_discs(box, discs, half_extents, radius) -> dict[int, list]:
+    """The discs (k, 3) that set each occupancy bit of a box at ``box``."""
+    out: dict[int, list] = {}
+    for d in discs:
+        bits = state_encoding.encode_world(box, (box[0] + 1.0, box[1]), [tuple(d)], half_extents, radius)
+        bits %= state_encoding.N_OCCUPANCY
+        for k in range(state_encoding.N_SECTORS):
+            if bits & (1 << k):
+                out.setdefault(k, []).append(np.asarray(d, dtype=float))
+    return out
+
+
+def _rectangle_distance(point, box, half_extents) -> float:
+    c, s = math.cos(box[2]), math.sin(box[2])
+    dx, dy = point[0] - box[0], point[1] - box[1]
+    bx, by = c * dx + s * dy, -s * dx + c * dy
+    return math.hypot(max(abs(bx) - half_extents[0], 0.0), max(abs(by) - half_extents[1], 0.0))
+
+
+def _causes(world: MujocoDecisionWorld, source, truth: PrivilegedState) -> Counter:
+    """Why the source's occupancy bits differ from the privileged ones (analysis only: reads ground truth).
+
+    An extra bit is counted once per disc that sets it, by what the disc lies at: a true obstacle (its
+    disc, place or size sets another sector or reaches into range: "boundary"), the box, a robot, a wall,
+    or nothing. A missed bit is counted per true obstacle that sets it: one the source knows of elsewhere
+    ("boundary") or one no robot has sensed."""
+    task = world.task
+    half, radius = task.half_extents, task.sensing_radius
+    box, true_box = source.box_pose(), truth.box_pose()
+    mine = _sector_discs(box, source.obstacles(), half, radius)
+    real = _sector_discs(true_box, truth.obstacles(), half, radius)
+    obstacles, robots = truth.obstacles(), world.env.task.true_poses(world.env.physics)
+    arena = task.arena_size / 2
+    out: Counter = Counter()
+    for k in set(mine) - set(real):
+        for x, y, r in mine[k]:
+            if any(math.hypot(x - ox, y - oy) <= r + orad + 0.1 for ox, oy, orad in obstacles):
+                out["extra: a true obstacle (boundary)"] += 1
+            elif _rectangle_distance((x, y), true_box, half) <= 0.35:
+                out["extra: the box"] += 1
+            elif min(math.hypot(x - px, y - py) for px, py, _ in robots) <= 0.5:
+                out["extra: a robot"] += 1
+            elif arena - max(abs(x), abs(y)) <= 0.35:
+                out["extra: a wall"] += 1
+            else:
+                out["extra: nothing"] += 1
+    known = source.obstacles()
+    for k in set(real) - set(mine):
+        for ox, oy, orad in real[k]:
+            near = any(math.hypot(x - ox, y - oy) <= r + orad + 0.1 for x, y, r in known)
+            out["missed: known elsewhere (boundary)" if near else "missed: never sensed"] += 1
+    return out
+
+
 def _encode(world: MujocoDecisionWorld, source) -> int:
     task = world.task
     return state_encoding.encode_world(source.box_pose(), world.goal, source.obstacles().tolist(),
@@ -61,7 +119,8 @@ def _states(world: MujocoDecisionWorld, tee: _Tee, truth: PrivilegedState) -> tu
 
 
 def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realistic", progress=print) -> dict:
-    """Compare perceived and privileged states over ``rounds`` rounds; returns the counts."""
+    """Compare perceived and privileged states over ``rounds`` rounds; returns the counts, with the
+    causes of the obstacle-sector differences (``_causes``) per source."""
     world = MujocoDecisionWorld(preset=preset, state="sensed")
     source = PerceivedState(world.env)
     tee = _Tee(source, SensedState(world.env))
@@ -70,16 +129,23 @@ def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realisti
     rng = np.random.default_rng(seed)
     n = len(world.task.robot_kinds)
     pairs: list[tuple[int, int, int]] = []
+    causes = {"perceived": Counter(), "sensed": Counter()}
     failed = 0
+
+    def compare() -> None:
+        pairs.append(_states(world, tee, truth))
+        causes["perceived"].update(_causes(world, tee.perceived, truth))
+        causes["sensed"].update(_causes(world, tee.sensed, truth))
+
     for r in range(rounds):
         t0 = time.perf_counter()
         try:
             world.reset(rng)
-            pairs.append(_states(world, tee, truth))
+            compare()
             for _ in range(steps):
                 actions = tuple(int(a) for a in rng.choice(6, size=n, replace=False))
                 result = world.step(actions)
-                pairs.append(_states(world, tee, truth))
+                compare()
                 if result.terminated or result.truncated:
                     break
         except BoxNotFoundError:
@@ -97,17 +163,27 @@ def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realisti
         out[name] = {"goal_sector": float(np.mean(goal[:, col] == goal[:, 1])),
                      "obstacle_sectors": float(np.mean(occ[:, col] == occ[:, 1])),
                      "state": float(np.mean(p[:, col] == p[:, 1])),
-                     "missed_bits": int(missed.sum()), "extra_bits": int(extra.sum())}
+                     "missed_bits": int(missed.sum()), "extra_bits": int(extra.sum()),
+                     "causes": dict(causes[name].most_common())}
     return out
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python -m analysis.tools.perception_agreement",
+                           description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=20, help="randomized rounds (default 20)")
     parser.add_argument("--steps", type=int, default=3, help="decision steps per round (default 3)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
     parser.add_argument("--preset", default="realistic", help="sensor noise preset (default realistic)")
+    parser.add_argument("--causes", action="store_true",
+                        help="also print what each differing obstacle sector came from (ground truth)")
     args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be at least 1, got {args.rounds}")
+    if args.steps < 0:
+        parser.error(f"--steps must be at least 0, got {args.steps}")
+    if args.preset not in preset_names():
+        parser.error(f"unknown --preset {args.preset!r}; accepted: {', '.join(preset_names())}")
     res = run(args.rounds, args.steps, args.seed, args.preset)
     print(f"{res['rounds']} rounds ({res['failed_rounds']} failed: box not found), {res['comparisons']} states "
           f"compared, preset {args.preset}")
@@ -118,6 +194,8 @@ def main(argv=None) -> None:
         print(f"{name:>9}: goal sector {r['goal_sector']:.1%}, obstacle sectors {r['obstacle_sectors']:.1%}, "
               f"whole state {r['state']:.1%} agree with privileged (goal: at least 95%); occupied sectors "
               f"missed {r['missed_bits']}, extra {r['extra_bits']}")
+        if args.causes:
+            print("           " + "; ".join(f"{k} {v}" for k, v in r["causes"].items()))
 
 
 if __name__ == "__main__":

@@ -10,8 +10,11 @@ and the obstacles. A *source* supplies them:
                 lasers track from then on (``perception.laser_box``); obstacles exist only once some
                 robot's laser has hit them within its 1.5 m range (``perception.obstacle_map``: the
                 returns that neither the box estimate, a peer nor a wall explains, put into the world
-                frame from the robot's own dead-reckoned pose, kept on a grid and clustered into discs).
-                A robot's pose includes the drive controllers' relocalization at its face.
+                frame from the robot's own dead-reckoned pose, aligned onto the team's box estimate by
+                the face lines it sees (``laser_box.alignment``), kept on a grid, cleared where later
+                beams pass, and clustered into discs of the obstacle kinds' sizes; straight runs longer
+                than any obstacle, walls and box faces, are never obstacles). A robot's pose
+                includes the drive controllers' relocalization at its face.
 ``perceived``   the robots' cameras and lasers (``perception.state_source``): camera blobs identify the
                 faces, the lasers place them; obstacles as ``sensed``.
 ==============  ============================================================================================
@@ -40,9 +43,9 @@ import numpy as np
 
 from sqkf.errors import ConfigError
 from tasks.mujoco.control.geometry import footprint_of
-from tasks.mujoco.perception.laser_box import laser_segments, start_estimate, track_box
+from tasks.mujoco.perception.laser_box import align, alignment, laser_segments, start_estimate, track_box
 from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig
-from tasks.mujoco.perception.obstacle_map import MapConfig, ObstacleMap, world_hits
+from tasks.mujoco.perception.obstacle_map import LONGEST_OBSTACLE, MapConfig, ObstacleMap, world_hits
 from tasks.mujoco.perception.obstacle_map import cluster_discs as _cluster_discs  # noqa: F401  (tests use it)
 from tasks.mujoco.perception.tracking import TrackingConfig
 from tasks.mujoco.validation import check_number
@@ -141,6 +144,9 @@ class SensedState(WorldStateSource):
         self.confirmed = [False] * self._n
         #: Laser measurements of known faces in the last look (``tracking.track_faces``).
         self.tracked = 0
+        #: Each robot's alignment onto the team's box estimate (``laser_box.alignment``; None: none yet).
+        self.alignments: list[np.ndarray | None] = [None] * self._n
+        self._aligned_corrections = [np.zeros(2) for _ in range(self._n)]
 
     def _now(self) -> float:
         return float(self.env.physics.data.time)
@@ -184,10 +190,22 @@ class SensedState(WorldStateSource):
     def _look(self) -> bool:
         """Re-fit the box to the face lines the robots' lasers find; returns whether any was found."""
         self._looked_at = self._now()
-        self._estimate, lines = track_box(self._estimate, [self._pose(i) for i in range(self._n)],
-                                          [self._segments(i) for i in range(self._n)], self.tracking)
-        self.tracked = len(lines)
-        return bool(lines)
+        self._estimate, per_robot = track_box(self._estimate, [self._pose(i) for i in range(self._n)],
+                                              [self._segments(i) for i in range(self._n)], self.tracking)
+        self._align(per_robot)
+        self.tracked = sum(len(own) for own in per_robot)
+        return bool(self.tracked)
+
+    def _align(self, per_robot) -> None:
+        """Each robot's alignment onto the team's box estimate from its own face lines (kept from its last
+        look at the box while it sees none)."""
+        for i, own in enumerate(per_robot):
+            shift = alignment(self._estimate, own, self.tracking)
+            if shift is not None:
+                self.alignments[i] = shift
+                # The alignment holds for the pose it was found with; a later relocalization would count twice.
+                self._aligned_corrections[i] = (np.zeros(2) if self._corrections is None
+                                                else np.asarray(self._corrections[i], dtype=float).copy())
 
     def _map_scans(self, observation) -> None:
         """Put each robot's new scan's unexplained returns on the obstacle map."""
@@ -196,9 +214,36 @@ class SensedState(WorldStateSource):
             if self._last[i] is not None and np.array_equal(ranges, self._last[i]):
                 continue  # no new scan this control step
             self._last[i] = ranges
+            others = [j for j in range(self._n) if j != i]
             peers = np.asarray(obs["peer_pose_estimates"], dtype=float).reshape(-1, 3)
-            self.map.add(world_hits(self.lasers[i], ranges, self._pose(i)), self._estimate, peers,
-                         np.delete(self._radii, i))
+            peers = np.array([self._aligned(p, j) for p, j in zip(peers, others)]).reshape(-1, 3)
+            pose = self._aligned(obs["pose_estimate"], i)
+            self.map.clear_free(self.lasers[i], ranges, pose)
+            self.map.add(world_hits(self.lasers[i], self._off_structure(ranges, i), pose), self._estimate, peers,
+                         self._radii[others], pose[:2])
+
+    def _off_structure(self, ranges: np.ndarray, i: int) -> np.ndarray:
+        """The scan without the returns of straight runs longer than any obstacle (a wall, a box face): those
+        are no obstacle wherever the robot's pose estimate puts them (``obstacle_map.LONGEST_OBSTACLE``)."""
+        long = [seg for seg in laser_segments(self.lasers[i], ranges, self.lines) if seg.length > LONGEST_OBSTACLE]
+        if not long:
+            return ranges
+        out = ranges.copy()
+        for seg in long:
+            out[seg.beams] = self.lasers[i].max_range
+        return out
+
+    def _aligned(self, raw_pose, i: int) -> np.ndarray:
+        """Robot ``i``'s pose estimate (as it reads or shares it, ``raw_pose``) in the frame of the team's box
+        estimate: with the correction and alignment of its last look at the box (``_align``), else with the
+        drive controllers' current correction."""
+        pose = np.asarray(raw_pose, dtype=float).copy()
+        if self.alignments[i] is not None:
+            pose[:2] += self._aligned_corrections[i]
+            return align(pose, self.alignments[i])
+        if self._corrections is not None:
+            pose[:2] += np.asarray(self._corrections[i], dtype=float)
+        return pose
 
     def _not_found(self) -> Exception:
         from tasks.mujoco.perception.state_source import BoxNotFoundError  # it subclasses this module's source

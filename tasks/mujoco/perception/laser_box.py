@@ -14,6 +14,10 @@ the centre along them, a whole face between two edges the centre along it), with
 weak prior for what no line fixes (``tracking.fit_box``). Looks must come often enough that a pushed box
 stays within the tracking gates (``TrackingConfig.max_offset``) between two of them.
 
+**Alignment.** Each robot's own face lines also give its own view of the box; the rigid motion that
+carries that view onto the team's estimate (``alignment``) takes the robot's dead-reckoning drift out of
+what it maps relative to the box (its laser returns, for the obstacle map).
+
 Only the robots' own data enter: their laser ranges, pose estimates and start locations.
 """
 
@@ -28,7 +32,7 @@ from tasks.mujoco.perception.box_estimate import wrap
 from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig, extract_segments
 from tasks.mujoco.perception.tracking import LineMeasurement, TrackingConfig, fit_box, track_faces
 
-__all__ = ["docked_box", "laser_segments", "start_estimate", "track_box"]
+__all__ = ["align", "alignment", "docked_box", "laser_segments", "start_estimate", "track_box"]
 
 
 def laser_segments(laser: LaserModel, ranges: np.ndarray, config: LineConfig | None = None) -> list:
@@ -81,16 +85,42 @@ def start_estimate(poses: Sequence[np.ndarray], docked: Sequence[Sequence[float]
 
 
 def track_box(estimate: np.ndarray, poses: Sequence[np.ndarray], segments: Sequence[list],
-              config: TrackingConfig | None = None) -> tuple[np.ndarray, list[LineMeasurement]]:
-    """The box re-fitted to the face lines the robots' lasers find near ``estimate`` (3,), and those lines;
-    the estimate itself where none is found."""
+              config: TrackingConfig | None = None) -> tuple[np.ndarray, list[list[LineMeasurement]]]:
+    """The box re-fitted to the face lines the robots' lasers find near ``estimate`` (3,), and those lines
+    per robot; the estimate itself where none is found."""
     config = config or TrackingConfig()
-    lines: list[LineMeasurement] = []
-    for pose, segs in zip(poses, segments):
-        lines += track_faces(segs, estimate, pose, config)
+    per_robot = [track_faces(segs, estimate, pose, config) for pose, segs in zip(poses, segments)]
+    lines = [m for own in per_robot for m in own]
     if not lines:
-        return np.asarray(estimate, dtype=float).copy(), lines
-    return fit_box(estimate, [], lines, config), lines
+        return np.asarray(estimate, dtype=float).copy(), per_robot
+    return fit_box(estimate, [], lines, config), per_robot
+
+
+def alignment(team: np.ndarray, lines: list[LineMeasurement], config: TrackingConfig | None = None
+              ) -> np.ndarray | None:
+    """The shift of one robot's frame onto the team's box estimate: its own box estimate is the team's
+    re-fitted to its own face lines alone (what they do not fix stays the team's), and the rigid motion
+    (dx [m], dy [m], dθ [rad]) that carries its own estimate onto the team's is returned (``align`` applies
+    it); None without lines. A robot whose dead reckoning drifted sees the box where the drift puts it:
+    the alignment takes the drift out of what it maps relative to the box."""
+    if not lines:
+        return None
+    own = fit_box(team, [], lines, config or TrackingConfig())
+    dth = wrap(float(team[2] - own[2]))
+    c, s = math.cos(dth), math.sin(dth)
+    # p -> R(dth) (p - own) + team, as a rotation about the origin followed by a shift.
+    shift = np.asarray(team[:2], dtype=float) - np.array([c * own[0] - s * own[1], s * own[0] + c * own[1]])
+    return np.array([shift[0], shift[1], dth])
+
+
+def align(pose: np.ndarray, shift: np.ndarray | None) -> np.ndarray:
+    """``pose`` (x, y, θ) carried by an ``alignment`` (None: unchanged)."""
+    pose = np.asarray(pose, dtype=float)
+    if shift is None:
+        return pose.copy()
+    c, s = math.cos(shift[2]), math.sin(shift[2])
+    return np.array([c * pose[0] - s * pose[1] + shift[0], s * pose[0] + c * pose[1] + shift[1],
+                     wrap(float(pose[2] + shift[2]))])
 
 
 def _mean_pose(poses: Sequence[np.ndarray]) -> np.ndarray:

@@ -6,11 +6,22 @@ explained by
 
 - the box when it lies within ``box_margin`` of the estimated box's rectangle,
 - a peer when it lies within ``peer_margin`` of the peer's footprint disc (at the peer's shared pose),
-- a wall when it lies within ``wall_margin`` of the arena's walls;
+- a wall when it lies within ``wall_margin`` of the arena's walls (obstacles keep the task's
+  ``wall_clearance``, 0.3 m, from them, so the margin can absorb the robots' localization error);
 
-the rest are kept on a ``cell`` grid. The kept cells are clustered (cells within ``link`` join); a cluster of
-fewer than ``min_cells`` cells is dropped as noise, and each other becomes a disc around it: its centroid,
-its covering radius, at least the smallest obstacle's footprint radius.
+the rest are kept on a ``cell`` grid, each cell with the place of the robot that saw it last. The kept cells
+are clustered (cells within ``link`` join); a cluster of fewer than ``min_cells`` cells is dropped as noise.
+A kept cell goes again when a later beam passes through it (``clear_free``: what stood there has moved,
+like a pushed box or a peer, or was a return misplaced by a pose error) or when the box now covers it.
+
+**Known shapes.** The laser sees an obstacle's near side only, so a cluster's centroid lies in front of
+the obstacle's centre. Each cluster is fitted with the obstacle kinds' footprint circles
+(``tasks.layout.footprint_radius``: a bin's 0.25 m, a crate's circumscribed 0.32 m), smallest first: the
+cells' smallest enclosing circle spans the chord of the footprint that the laser saw, so the footprint's
+centre lies behind that circle's centre (away from where the cells were seen from) by what the kind's
+radius leaves; a bin must also put the cells on its circle. The disc is then the kind's footprint circle,
+as the privileged state gives the obstacle. A cluster no kind fits (a smear of returns) keeps its covering
+disc around its centroid, at least the smallest kind's radius.
 """
 
 from __future__ import annotations
@@ -21,13 +32,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from models.specs import OBSTACLES
+from tasks.layout import OBSTACLE_KINDS, footprint_radius
 from tasks.mujoco.perception.laser_lines import LaserModel
 from tasks.mujoco.validation import check_integer, check_number
 
-__all__ = ["MapConfig", "ObstacleMap", "cluster_discs", "world_hits"]
+__all__ = ["KIND_RADII", "LONGEST_OBSTACLE", "MapConfig", "ObstacleMap", "cluster_discs", "world_hits"]
 
 #: The smallest obstacle kind's footprint radius [m].
 MIN_RADIUS = float(OBSTACLES.bin_radius)
+#: The obstacle kinds' footprint radii, smallest first [m].
+KIND_RADII = tuple(sorted({footprint_radius(k) for k in OBSTACLE_KINDS}))
+#: A straight run of laser returns longer than this is no obstacle (a crate's longest side is 0.5 m, its
+#: diagonal 0.64 m) but a wall or a box face [m].
+LONGEST_OBSTACLE = 2.0 * max(KIND_RADII) + 0.1
 
 
 @dataclass(frozen=True)
@@ -41,6 +58,7 @@ class MapConfig:
         box_margin: Returns this close to the box's rectangle are the box [m].
         peer_margin: Returns this close to a peer's footprint disc are the peer [m].
         wall_margin: Returns this close to a wall are the wall [m].
+        free_margin: A kept cell is cleared by a beam that returned from this far beyond it [m].
     """
 
     cell: float = 0.05
@@ -48,12 +66,13 @@ class MapConfig:
     min_cells: int = 3
     box_margin: float = 0.2
     peer_margin: float = 0.15
-    wall_margin: float = 0.1
+    wall_margin: float = 0.25
+    free_margin: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("cell", "link"):
             check_number(name, getattr(self, name), 0.0, low_open=True, unit=" [m]")
-        for name in ("box_margin", "peer_margin", "wall_margin"):
+        for name in ("box_margin", "peer_margin", "wall_margin", "free_margin"):
             check_number(name, getattr(self, name), 0.0, unit=" [m]")
         check_integer("min_cells", self.min_cells, 1)
 
@@ -79,7 +98,7 @@ class ObstacleMap:
         self.config = config
         self.half_arena = float(half_arena)
         self.half_box = (float(half_box[0]), float(half_box[1]))
-        self._cells: set[tuple[int, int]] = set()
+        self._cells: dict[tuple[int, int], tuple[float, float]] = {}
         self._discs: np.ndarray | None = None
 
     def clear(self) -> None:
@@ -100,27 +119,78 @@ class ObstacleMap:
             out |= np.hypot(points[:, 0] - px, points[:, 1] - py) <= r + cfg.peer_margin
         return out
 
-    def add(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray) -> None:
-        """Keep the points (k, 2) of one scan that nothing explains."""
+    def add(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray,
+            observer: np.ndarray | None = None) -> None:
+        """Keep the points (k, 2) of one scan that nothing explains; ``observer`` (2,): where the scanning
+        robot stood (None: at the points' centroid, no side known). Kept cells that the box now covers
+        are dropped (nothing else can stand there)."""
+        self._drop_under_box(box)
         if not len(points):
             return
         points = points[~self.explained(points, box, peers, radii)]
         if len(points):
+            seen_from = tuple(float(v) for v in (points.mean(axis=0) if observer is None else observer[:2]))
             before = len(self._cells)
-            self._cells.update(map(tuple, np.floor(points / self.config.cell).astype(np.int64).tolist()))
+            for cell in map(tuple, np.floor(points / self.config.cell).astype(np.int64).tolist()):
+                self._cells[cell] = seen_from
             if len(self._cells) != before:
                 self._discs = None
+
+    def _keys(self) -> tuple[list, np.ndarray]:
+        keys = list(self._cells)
+        return keys, (np.array(keys, dtype=float).reshape(-1, 2) + 0.5) * self.config.cell
+
+    def _drop(self, keys: list, gone: np.ndarray) -> None:
+        if gone.any():
+            for k in np.flatnonzero(gone):
+                del self._cells[keys[k]]
+            self._discs = None
+
+    def _drop_under_box(self, box: np.ndarray) -> None:
+        if not self._cells:
+            return
+        keys, centres = self._keys()
+        c, s = math.cos(box[2]), math.sin(box[2])
+        dx, dy = centres[:, 0] - box[0], centres[:, 1] - box[1]
+        self._drop(keys, (np.abs(c * dx + s * dy) < self.half_box[0] - self.config.cell)
+                   & (np.abs(c * dy - s * dx) < self.half_box[1] - self.config.cell))
+
+    def clear_free(self, laser: LaserModel, ranges: np.ndarray, pose: np.ndarray) -> None:
+        """Drop the kept cells that one scan sees through: a beam that returned from beyond a cell (by more
+        than ``free_margin``) passed where the cell is, so whatever was there has gone (a pushed box, a
+        peer that drove on) or was never there (a return misplaced by a pose error). Beams that read the
+        laser's range (nothing, or a dropout) clear nothing."""
+        if not self._cells:
+            return
+        keys, centres = self._keys()
+        c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+        dx, dy = centres[:, 0] - pose[0], centres[:, 1] - pose[1]
+        local = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1) - laser.origin
+        dist = np.hypot(local[:, 0], local[:, 1])
+        bearing = np.arctan2(local[:, 1], local[:, 0])
+        beam_angles = np.arctan2(laser.directions[:, 1], laser.directions[:, 0])
+        step = (beam_angles[-1] - beam_angles[0]) / max(len(beam_angles) - 1, 1)
+        beam = np.rint((bearing - beam_angles[0]) / step).astype(int)
+        inside = (beam >= 0) & (beam < len(beam_angles))
+        measured = np.asarray(ranges, dtype=float)[np.clip(beam, 0, len(beam_angles) - 1)]
+        returned = measured < laser.max_range * (1.0 - 1e-6)
+        self._drop(keys, inside & returned & (dist + self.config.free_margin < measured))
 
     def discs(self) -> np.ndarray:
         """The obstacles as discs (k, 3): x [m], y [m], radius [m]."""
         if self._discs is None:
-            cells = np.array(sorted(self._cells), dtype=float).reshape(-1, 2)
-            self._discs = cluster_discs(cells, self.config)
+            keys = sorted(self._cells)
+            cells = np.array(keys, dtype=float).reshape(-1, 2)
+            observers = np.array([self._cells[k] for k in keys], dtype=float).reshape(-1, 2)
+            self._discs = cluster_discs(cells, self.config, observers)
         return self._discs.copy()
 
 
-def cluster_discs(cells: np.ndarray, config: MapConfig = MapConfig()) -> np.ndarray:
-    """Discs (k, 3) around the clusters of grid cells (m, 2) (cell indices): centroid and covering radius."""
+def cluster_discs(cells: np.ndarray, config: MapConfig = MapConfig(), observers: np.ndarray | None = None
+                  ) -> np.ndarray:
+    """Discs (k, 3) of the clusters of grid cells (m, 2) (cell indices): the fitted kind's circle where
+    ``observers`` (m, 2) (where each cell was seen from) are given and a kind fits (module docstring),
+    else the centroid and covering radius."""
     if not len(cells):
         return np.zeros((0, 3))
     points = (cells + 0.5) * config.cell
@@ -140,7 +210,66 @@ def cluster_discs(cells: np.ndarray, config: MapConfig = MapConfig()) -> np.ndar
         if len(members) < config.min_cells:
             continue
         group = points[members]
+        fitted = None if observers is None else _fit_kind(group, observers[members].mean(axis=0), config.cell)
+        if fitted is not None:
+            discs.append(fitted)
+            continue
         centre = group.mean(axis=0)
         radius = max(float(np.max(np.hypot(*(group - centre).T))) + config.cell, MIN_RADIUS)
         discs.append((centre[0], centre[1], radius))
     return np.array(discs, dtype=float).reshape(-1, 3)
+
+
+def _fit_kind(points: np.ndarray, observer: np.ndarray, cell: float) -> tuple[float, float, float] | None:
+    """The footprint circle of the smallest kind that fits the points (k, 2) seen from ``observer`` (2,), or
+    None (module docstring). The laser sees a chord of the footprint: the points' smallest enclosing circle
+    (centre c0, radius r0) spans it, so a footprint of radius R has its centre sqrt(R² − r0²) behind c0. A
+    bin must also put the points on its circle (mean deviation within ``cell``); a crate's sides lie
+    inside its circumscribed circle, so only its size is checked."""
+    c0, r0 = _enclosing_circle(points)
+    away = c0 - observer
+    norm = float(np.hypot(*away))
+    away = away / norm if norm > 1e-9 else np.zeros(2)
+    for i, radius in enumerate(KIND_RADII):
+        if r0 > radius + cell:
+            continue
+        centre = c0 + away * math.sqrt(max(radius * radius - r0 * r0, 0.0))
+        round_kind = i == 0  # the bin: a circle
+        if round_kind and float(np.mean(np.abs(np.hypot(*(points - centre).T) - radius))) > cell:
+            continue
+        return float(centre[0]), float(centre[1]), float(radius)
+    return None
+
+
+def _enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """The smallest circle (centre (2,), radius) holding every point (k, 2) (Welzl's incremental form)."""
+    pts = points[np.random.default_rng(0).permutation(len(points))]  # a fixed order: deterministic
+
+    def holds(c, r, q) -> bool:
+        return float(np.hypot(*(q - c))) <= r + 1e-9
+
+    c, r = pts[0].copy(), 0.0
+    for i in range(1, len(pts)):
+        if holds(c, r, pts[i]):
+            continue
+        c, r = pts[i].copy(), 0.0
+        for j in range(i):
+            if holds(c, r, pts[j]):
+                continue
+            c, r = 0.5 * (pts[i] + pts[j]), 0.5 * float(np.hypot(*(pts[i] - pts[j])))
+            for k in range(j):
+                if not holds(c, r, pts[k]):
+                    c, r = _circumcircle(pts[i], pts[j], pts[k])
+    return c, r
+
+
+def _circumcircle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, float]:
+    """The circle through three points; for (nearly) collinear ones, the circle on the farthest pair."""
+    d = 2.0 * float(a[0] * (b[1] - c[1]) + b[0] * (c[1] - a[1]) + c[0] * (a[1] - b[1]))
+    if abs(d) < 1e-12:
+        p, q = max(((a, b), (a, c), (b, c)), key=lambda pq: float(np.hypot(*(pq[0] - pq[1]))))
+        return 0.5 * (p + q), 0.5 * float(np.hypot(*(p - q)))
+    sa, sb, sc = float(a @ a), float(b @ b), float(c @ c)
+    centre = np.array([sa * (b[1] - c[1]) + sb * (c[1] - a[1]) + sc * (a[1] - b[1]),
+                       sa * (c[0] - b[0]) + sb * (a[0] - c[0]) + sc * (b[0] - a[0])]) / d
+    return centre, float(np.hypot(*(a - centre)))

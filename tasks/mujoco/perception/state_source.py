@@ -94,7 +94,7 @@ class PerceivedState(SensedState):
         data = self.env.physics.data.ptr
         self._looked_at = self._perceived_at = self._now()
         obs = self._observation
-        views, lines = [], []
+        views, lines, own = [], [], []
         for i, perceiver in enumerate(self.perceivers):
             pose = self._pose(i)
             view = perceiver.observe(data, np.asarray(obs[i]["laser"], dtype=float))
@@ -103,8 +103,9 @@ class PerceivedState(SensedState):
             if view.seen:
                 self.shared[i] = to_world(view.pose, pose)
                 views.append((self.shared[i], float(view.weight)))
-            if self._estimate is not None:
-                lines += track_faces(list(view.segments), self._estimate, pose, self.tracking)
+            own.append(track_faces(list(view.segments), self._estimate, pose, self.tracking)
+                       if self._estimate is not None else [])
+            lines += own[-1]
         self.tracked = len(lines)
         if lines:
             # The lasers hold the box where the team had it: a camera view far from there is one robot's
@@ -113,6 +114,7 @@ class PerceivedState(SensedState):
         if not views and not lines:
             return False
         self._estimate = fit_box(self._estimate, views, lines, self.tracking)
+        self._align(own)
         return True
 
     def _agrees(self, pose: np.ndarray) -> bool:

@@ -142,9 +142,13 @@ def fit_box(prior: np.ndarray | None, views: list[tuple[np.ndarray, float]], lin
         yaw_w.append(config.prior_weight)
     if not rows or (prior is None and not views and len(rows) < 2):
         return None
-    a = np.array(rows) * np.sqrt(weights)[:, None]
-    b = np.array(vals) * np.sqrt(weights)
-    xy, *_ = np.linalg.lstsq(a, b, rcond=None)
+    a, b, w = np.array(rows), np.array(vals), np.array(weights)
+    normal = (a * w[:, None]).T @ a  # the 2 x 2 normal equations: far cheaper than lstsq on a few rows
+    rhs = (a * w[:, None]).T @ b
+    if abs(float(np.linalg.det(normal))) > 1e-9 * max(float(np.trace(normal)), 1e-12) ** 2:
+        xy = np.linalg.solve(normal, rhs)
+    else:  # one direction unfixed: the least-norm solution
+        xy, *_ = np.linalg.lstsq(a * np.sqrt(w)[:, None], b * np.sqrt(w), rcond=None)
     ref = yaws[int(np.argmax(yaw_w))]
     yaw = ref + float(np.average([wrap(v - ref) for v in yaws], weights=yaw_w))
     return np.array([xy[0], xy[1], wrap(yaw)])

@@ -1,0 +1,76 @@
+"""Laser obstacles (``perception.obstacle_map``): known shapes fitted to what the laser sees of them, returns
+explained by the box, peers and walls, and a drifted robot aligned onto the team's box (``laser_box``)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tasks.mujoco.perception.laser_box import align, alignment
+from tasks.mujoco.perception.obstacle_map import MapConfig, ObstacleMap, cluster_discs
+from tasks.mujoco.perception.tracking import LineMeasurement
+
+
+def _cells(points):
+    return np.unique(np.floor(np.asarray(points) / MapConfig().cell).astype(int), axis=0)
+
+
+def _fit(points, observer):
+    cells = _cells(points)
+    return cluster_discs(cells, MapConfig(), np.tile(observer, (len(cells), 1)))
+
+
+@pytest.mark.parametrize("half_span", [math.pi / 2, math.pi / 3])
+def test_a_bin_arc_gives_the_bins_footprint(half_span):
+    centre = np.array([1.0, -2.0])
+    a = np.linspace(-half_span, half_span, 40)
+    arc = centre + 0.25 * np.stack([-np.cos(a), np.sin(a)], axis=1)  # its near side, seen from -x
+    discs = _fit(arc, (0.0, -2.0))
+    assert discs.shape == (1, 3)
+    assert np.hypot(*(discs[0, :2] - centre)) < 0.06 and discs[0, 2] == pytest.approx(0.25)
+    old = cluster_discs(_cells(arc))  # no observers: the covering disc around the centroid, in front
+    assert np.hypot(*(old[0, :2] - centre)) > 0.1
+
+
+def test_a_crates_sides_give_its_circumscribed_footprint():
+    centre = np.array([2.25, -1.0])
+    long_side = [(2.0 + x, -1.2) for x in np.linspace(0.0, 0.5, 20)]
+    short_side = [(2.0, -1.0 + y) for y in np.linspace(-0.2, 0.2, 20)]
+    for points, observer in ((long_side + short_side, (1.0, -2.0)), (long_side, (2.25, -2.0))):
+        discs = _fit(points, observer)
+        assert discs.shape == (1, 3)
+        assert np.hypot(*(discs[0, :2] - centre)) < 0.06, discs
+        assert discs[0, 2] == pytest.approx(math.hypot(0.25, 0.2))
+
+
+def test_a_smear_keeps_its_covering_disc():
+    wall = [(x, 1.0) for x in np.linspace(0.0, 1.5, 40)]  # longer than any obstacle
+    discs = _fit(wall, (0.75, 0.0))
+    assert discs.shape == (1, 3) and discs[0, 2] > 0.7
+
+
+def test_returns_are_explained_by_the_box_peers_and_walls():
+    m = ObstacleMap(4.0, (0.6, 0.4))
+    box = np.array([0.0, 0.0, math.pi / 2])  # long axis along y
+    points = np.array([[0.0, 0.75], [0.65, 0.0], [2.0, 2.0], [3.8, 0.0], [-1.0, -2.0], [-1.0, -2.7]])
+    peers = np.array([[2.0, 2.1, 0.0]])
+    got = m.explained(points, box, peers, np.array([0.3]))
+    assert got.tolist() == [True, False, True, True, False, False]
+    m.add(points, box, peers, np.array([0.3]), observer=np.array([-1.0, -1.0]))
+    assert m.discs().shape == (0, 3)  # two lone returns are no obstacle (min_cells)
+
+
+def test_alignment_takes_a_robots_drift_out():
+    team = np.array([1.0, 2.0, 0.3])
+    drift = np.array([0.2, -0.15, math.radians(4.0)])  # what the robot's dead reckoning added
+    own = align(team, drift)  # the box where the drifted robot sees it
+    # Its laser lines of two faces of its box: the face normals (world frame) and their offsets.
+    lines = []
+    for angle in (0.0, math.pi / 2):
+        n = np.array([math.cos(own[2] + angle), math.sin(own[2] + angle)])
+        lines.append(LineMeasurement(n, float(n @ own[:2]), float(own[2]), 50.0))
+    shift = alignment(team, lines)
+    robot = align(np.array([0.4, 1.1, 1.0]), drift)
+    back = align(robot, shift)
+    assert np.allclose(back[:2], (0.4, 1.1), atol=0.02) and abs(back[2] - 1.0) < math.radians(0.5)
+    assert alignment(team, []) is None
