@@ -10,6 +10,10 @@ distance exceeds ``split_distance`` (4 cm by default: four times the ``realistic
 noise). The split point, a corner, is left out of both halves' fits; their extents reach it. Segments
 with fewer than ``min_points`` returns are dropped; each kept segment is fitted by total least squares.
 
+**Merge.** Range noise can put one return of a long straight run farther from its chord than
+``split_distance``; where the two halves of a split bend by less than 8° and every return lies within
+``split_distance`` of the line through both, they are merged back into one run.
+
 **Grazing faces.** Along a face seen at a grazing angle the range grows from beam to beam by more than
 the jump allows, so the cluster breaks although the face goes on. Where the returns on the next beams
 beyond a segment's end lie on its line (within ``split_distance``), the end is no edge: the object may go
@@ -32,6 +36,8 @@ __all__ = ["LaserModel", "LineConfig", "LineSegment", "extract_segments"]
 
 #: A run that ends with nothing beyond it within this of the laser's range may go on unseen [m].
 _OPEN_MARGIN = 0.35
+#: Two runs split apart whose lines bend by less than this are one (the split was range noise) [rad].
+_MERGE_ANGLE = math.radians(8.0)
 
 
 class LaserModel(NamedTuple):
@@ -221,6 +227,7 @@ def extract_segments(points: np.ndarray, beams: np.ndarray, origin: np.ndarray,
     runs: list[tuple[int, int]] = []
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         _split(points, int(lo), int(hi), config.split_distance, runs)
+    runs = _merge(points, runs, config)
     n = int(beams[-1]) + 1 if n_beams is None else n_beams
     out = []
     for j, (lo, hi) in enumerate(runs):
@@ -246,6 +253,38 @@ def extract_segments(points: np.ndarray, beams: np.ndarray, origin: np.ndarray,
             seg = _fit(points[lo:hi], beams[lo:hi], origin, first, last, np.vstack([corners, points[more]]))
         out.append(seg)
     return out
+
+
+def _line_angle_and_residual(points: np.ndarray) -> tuple[float, float]:
+    """The direction [rad, mod π] of the total-least-squares line through ``points`` and their largest
+    distance from it [m]."""
+    d = points - points.mean(axis=0)
+    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    theta = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    normal = np.array([-math.sin(theta), math.cos(theta)])
+    return theta, float(np.max(np.abs(d @ normal)))
+
+
+def _merge(points: np.ndarray, runs: list, config: LineConfig) -> list:
+    """Merge the neighbours of a split point back into one run where the split was noise: both sides have
+    ``min_points`` returns, their lines differ by less than ``_MERGE_ANGLE``, and every return of the
+    merged run lies within ``split_distance`` of its line."""
+    runs = list(runs)
+    j = 0
+    while j + 2 < len(runs):
+        (a0, a1), (c0, c1), (b0, b1) = runs[j], runs[j + 1], runs[j + 2]
+        if not (c0 == c1 == a1 and b0 == c0 + 1 and a1 - a0 >= config.min_points and b1 - b0 >= config.min_points):
+            j += 1
+            continue
+        ta, _ = _line_angle_and_residual(points[a0:a1])
+        tb, _ = _line_angle_and_residual(points[b0:b1])
+        _, worst = _line_angle_and_residual(points[a0:b1])
+        bend = abs((ta - tb + math.pi / 2) % math.pi - math.pi / 2)
+        if bend < _MERGE_ANGLE and worst <= config.split_distance:
+            runs[j:j + 3] = [(a0, b1)]
+        else:
+            j += 1
+    return runs
 
 
 def _along(seg: LineSegment, points: np.ndarray, beams: np.ndarray, end: int, step: int,
