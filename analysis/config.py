@@ -101,6 +101,10 @@ class TrainConfig:
     """Kalman filter key for sqkf: state (the paper's) or state_action (key = (s, a_i))."""
     noise_window: int = 250
     """Window n (> 200) of the online noise estimator (paper III.C)."""
+    kalman_keys: int = 0
+    """sqkf only, beyond the paper: keep the Kalman covariance of at most this many keys per filter, the least
+    recently observed key leaving with its estimate and variance (an approximation, for the state_action key's
+    speed); 0: every key, the exact filter."""
     chang_sigma2: float = 0.1
     """Fixed noise variance sigma_w^2 of the Chang et al. (2003) filter (independent_q_chang), > 0."""
     init_qtables: str = ""
@@ -149,6 +153,8 @@ class TrainConfig:
             raise ConfigError(f"unknown key_mode {self.key_mode!r}; accepted: {', '.join(KEY_MODES)}")
         if self.noise_window <= 200:
             raise ConfigError(f"noise_window must be > 200 (paper III.C), got {self.noise_window}")
+        if self.kalman_keys < 0:
+            raise ConfigError(f"kalman_keys must be >= 0 (0: every key, the exact filter), got {self.kalman_keys}")
         if self.chang_sigma2 <= 0:
             raise ConfigError(f"chang_sigma2 must be > 0, got {self.chang_sigma2}")
         if self.checkpoint_every < 0 or self.trace_steps < 0:
@@ -173,7 +179,9 @@ class TrainConfig:
     @property
     def variant(self) -> str:
         """Short label of the learner variant (sqkf runs carry their key mode)."""
-        return f"{self.learner}[{self.key_mode}]" if self.learner == "sqkf" else self.learner
+        if self.learner != "sqkf":
+            return self.learner
+        return f"sqkf[{self.key_mode},keys{self.kalman_keys}]" if self.kalman_keys else f"sqkf[{self.key_mode}]"
 
 
 

@@ -42,6 +42,8 @@ def learner_params(config: TrainConfig) -> dict[str, object]:
         params.update(bootstrap=config.bootstrap)
     if config.learner == "sqkf":
         params.update(key_mode=config.key_mode, window=config.noise_window)
+        if config.kalman_keys:
+            params.update(max_active_keys=config.kalman_keys)
     elif config.learner == "independent_q_chang":
         params.update(sigma_w2=config.chang_sigma2)
     return params

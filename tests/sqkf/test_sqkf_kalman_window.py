@@ -76,3 +76,17 @@ def test_bad_window_and_learner_parameter() -> None:
     assert "max_active_keys" not in exact.params  # Q-table files of the exact filter are unchanged
     assert windowed.params["max_active_keys"] == 4
     assert all(f.max_active_keys == 4 for f in windowed.reward_model.filters)
+
+
+def test_train_config_selects_the_window() -> None:
+    from analysis.config import TrainConfig
+    from analysis.factory import build_learner, build_world
+
+    config = TrainConfig(rounds=1, key_mode="state_action", kalman_keys=128)
+    learner = build_learner(config, build_world(config).spec, np.random.default_rng(0))
+    assert [f.max_active_keys for f in learner.reward_model.filters] == [128] * 3
+    assert config.variant == "sqkf[state_action,keys128]" and TrainConfig(rounds=1).variant == "sqkf[state]"
+    default = build_learner(TrainConfig(rounds=1), build_world(config).spec, np.random.default_rng(0))
+    assert default.reward_model.filters[0].max_active_keys == 0
+    with pytest.raises(ConfigError, match="kalman_keys must be >= 0"):
+        TrainConfig(kalman_keys=-1)
