@@ -5,7 +5,9 @@ under random conflict-free actions once, then replays them into each learner (``
 ``learn`` on the recorded transition), so every learner sees the same states and rewards and the world's
 cost is left out. Each learner is timed with its compiled per-step path and with the un-compiled reference
 (``compiled=False``; team Q has one path only), interleaved, best of `repeats`, and the world
-step is timed on the same machine in the same run.
+step is timed on the same machine in the same run. The ``state_action`` key is also timed with the Kalman key
+window (``--kalman-keys 256``, an approximation), with the distance of its r_i from the exact filter's on the
+same transitions.
 """
 
 from __future__ import annotations
@@ -20,9 +22,11 @@ from analysis.config import TrainConfig
 from analysis.factory import build_world, learner_params
 from sqkf import make_learner
 
-#: (learner, key mode) pairs timed; the key mode matters for sqkf only.
-VARIANTS = (("sqkf", "state"), ("sqkf", "state_action"), ("sequential_q", "state"), ("independent_q", "state"),
-            ("independent_q_chang", "state"), ("team_q", "state"))
+#: (learner, key mode, Kalman key window) timed; the key mode and the window (`kalman_keys`, 0: the exact
+#: filter) matter for sqkf only.
+VARIANTS = (("sqkf", "state", 0), ("sqkf", "state_action", 0), ("sqkf", "state_action", 256),
+            ("sequential_q", "state", 0), ("independent_q", "state", 0), ("independent_q_chang", "state", 0),
+            ("team_q", "state", 0))
 COMPILED = ("sqkf", "sequential_q", "independent_q", "independent_q_chang")
 
 
@@ -49,12 +53,17 @@ def record(rounds: int, seed: int = 0) -> tuple[Any, list[tuple[int, tuple[int, 
     return world, out, (time.perf_counter() - t0) / len(out)
 
 
-def time_learner(world: Any, transitions: list[Any], learner: str, key_mode: str, compiled: bool) -> float:
-    """Seconds per step of one fresh learner's act + learn over `transitions`."""
-    params = learner_params(TrainConfig(rounds=1, learner=learner, key_mode=key_mode))
+def _learner(world: Any, learner: str, key_mode: str, compiled: bool, kalman_keys: int = 0) -> Any:
+    params = learner_params(TrainConfig(rounds=1, learner=learner, key_mode=key_mode, kalman_keys=kalman_keys))
     if learner in COMPILED:
         params["compiled"] = compiled
-    agent = make_learner(learner, world.spec, np.random.default_rng(1), **params)
+    return make_learner(learner, world.spec, np.random.default_rng(1), **params)
+
+
+def time_learner(world: Any, transitions: list[Any], learner: str, key_mode: str, compiled: bool,
+                 kalman_keys: int = 0) -> float:
+    """Seconds per step of one fresh learner's act + learn over `transitions`."""
+    agent = _learner(world, learner, key_mode, compiled, kalman_keys)
     act, learn = agent.act, agent.learn
     t0 = time.perf_counter()
     for s, a, g, s2, term in transitions:
@@ -63,20 +72,36 @@ def time_learner(world: Any, transitions: list[Any], learner: str, key_mode: str
     return (time.perf_counter() - t0) / len(transitions)
 
 
+def window_error(world: Any, transitions: list[Any], key_mode: str, kalman_keys: int) -> dict[str, float]:
+    """How far the key window's r_i lie from the exact filter's on the same transitions: mean and largest
+    |r_window − r_exact| over steps and robots, next to the mean |r_exact| for scale."""
+    exact = _learner(world, "sqkf", key_mode, True)
+    window = _learner(world, "sqkf", key_mode, True, kalman_keys)
+    diff, scale = [], []
+    for s, a, g, s2, term in transitions:
+        r = exact.learn(s, a, g, s2, term).local_rewards
+        diff.append(np.abs(window.learn(s, a, g, s2, term).local_rewards - r))
+        scale.append(np.abs(r))
+    d = np.asarray(diff)
+    return {"mean": float(d.mean()), "max": float(d.max()), "scale": float(np.mean(scale))}
+
+
 def run(rounds: int = 300, repeats: int = 3) -> dict[str, Any]:
     """Per-step times [s]: ``world`` and, per ``learner[key]``, ``compiled`` and ``reference`` (None where the
     learner has one path only)."""
     world, transitions, world_s = record(rounds)
     out: dict[str, Any] = {"steps": len(transitions), "world": world_s, "learners": {}}
-    for learner, key_mode in VARIANTS:
+    for learner, key_mode, keys in VARIANTS:
         best: dict[bool, float] = {}
         paths = (True, False) if learner in COMPILED else (True,)
         for _ in range(repeats):
             for compiled in paths:
-                dt = time_learner(world, transitions, learner, key_mode, compiled)
+                dt = time_learner(world, transitions, learner, key_mode, compiled, keys)
                 best[compiled] = min(best.get(compiled, dt), dt)
-        label = f"{learner}[{key_mode}]" if learner == "sqkf" else learner
+        label = TrainConfig(rounds=1, learner=learner, key_mode=key_mode, kalman_keys=keys).variant
         out["learners"][label] = {"compiled": best[True], "reference": best.get(False)}
+        if keys:
+            out["learners"][label]["window_error"] = window_error(world, transitions, key_mode, keys)
     return out
 
 
@@ -94,7 +119,11 @@ def main(argv: list[str] | None = None) -> int:
         ref = t["reference"]
         extra = (f"   reference {ref * 1e6:7.1f} us/step (x{ref / t['compiled']:.1f})" if ref is not None
                  else "   (one path)")
-        print(f"  {label:22s} compiled {t['compiled'] * 1e6:7.1f} us/step{extra}")
+        print(f"  {label:27s} compiled {t['compiled'] * 1e6:7.1f} us/step{extra}")
+        if "window_error" in t:
+            e = t["window_error"]
+            print(f"  {'':27s} its r_i against the exact filter's: mean |diff| {e['mean']:.4f}, largest "
+                  f"{e['max']:.3f} (mean |r_i| {e['scale']:.3f})")
     return 0
 
 
