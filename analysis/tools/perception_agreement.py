@@ -13,7 +13,9 @@ search's bound counts as failed and adds no comparisons. The ``sensed`` source, 
 is compared beside it: its box comes from the lasers alone (the docked start, then face tracking), its
 obstacles from the same laser logic, so the difference between the two rows is what the cameras add.
 Neither source reads the simulator's box pose. ``--causes`` also prints what each differing obstacle
-sector came from (``_causes``, from ground truth: this tool is analysis).
+sector came from (``_causes``, from ground truth: this tool is analysis), and how often the obstacle
+sectors agree but for obstacles that no robot's laser has reached yet (which the privileged state knows
+from the start and a robot cannot).
 """
 
 from __future__ import annotations
@@ -130,12 +132,15 @@ def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realisti
     n = len(world.task.robot_kinds)
     pairs: list[tuple[int, int, int]] = []
     causes = {"perceived": Counter(), "sensed": Counter()}
+    unsensed_only = {"perceived": 0, "sensed": 0}  # states that differ by never-sensed obstacles alone
     failed = 0
 
     def compare() -> None:
         pairs.append(_states(world, tee, truth))
-        causes["perceived"].update(_causes(world, tee.perceived, truth))
-        causes["sensed"].update(_causes(world, tee.sensed, truth))
+        for name, source in (("perceived", tee.perceived), ("sensed", tee.sensed)):
+            found = _causes(world, source, truth)
+            causes[name].update(found)
+            unsensed_only[name] += bool(found) and set(found) == {"missed: never sensed"}
 
     for r in range(rounds):
         t0 = time.perf_counter()
@@ -164,7 +169,9 @@ def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realisti
                      "obstacle_sectors": float(np.mean(occ[:, col] == occ[:, 1])),
                      "state": float(np.mean(p[:, col] == p[:, 1])),
                      "missed_bits": int(missed.sum()), "extra_bits": int(extra.sum()),
-                     "causes": dict(causes[name].most_common())}
+                     "causes": dict(causes[name].most_common()),
+                     "obstacle_sectors_but_unsensed": float(np.mean(occ[:, col] == occ[:, 1]))
+                     + unsensed_only[name] / max(len(p), 1)}
     return out
 
 
@@ -195,6 +202,8 @@ def main(argv=None) -> None:
               f"whole state {r['state']:.1%} agree with privileged (goal: at least 95%); occupied sectors "
               f"missed {r['missed_bits']}, extra {r['extra_bits']}")
         if args.causes:
+            print(f"           obstacle sectors agree but for obstacles no robot has sensed: "
+                  f"{r['obstacle_sectors_but_unsensed']:.1%}")
             print("           " + "; ".join(f"{k} {v}" for k, v in r["causes"].items()))
 
 
