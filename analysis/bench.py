@@ -1,10 +1,10 @@
 """`sqkf bench`: the speed goals, each printed next to its baseline from the same run.
 
 - planar: SQKF decision steps per second in the planar world on one core, for the ``state`` and the
-  ``state_action`` key, next to the world stepped alone with random actions (the learner's share is the
-  ratio; world and training runs alternate and the best of each is kept, so a machine shared with other
-  work slows both alike); then each learner alone per step, compiled and reference
-  (`analysis.benchmarks.learners`);
+  ``state_action`` key (exact, and with the approximate Kalman key window ``--kalman-keys 256``), next to
+  the world stepped alone with random actions (the learner's share is the ratio; world and training runs
+  alternate and the best of each is kept, so a machine shared with other work slows both alike); then each
+  learner alone per step, compiled and reference (`analysis.benchmarks.learners`);
 - train: the wall time of a 10,000-round SQKF training (goal: at most 30 s);
 - kalman: the fast Kalman reward filter against filterpy at |S| + 1 = 2049 (goal: at least 200x);
 - physics / mujoco: the MuJoCo models' and task's benchmarks.
@@ -26,6 +26,8 @@ SHARE_GOAL = 0.5
 #: The state_action key's goal [decision steps/s].
 STATE_ACTION_GOAL = 10_000
 TRAIN_GOAL_S = 30.0
+#: The Kalman key window timed beside the exact state_action filter (`--kalman-keys`, an approximation).
+WINDOW_KEYS = 256
 
 
 def _one_core() -> str:
@@ -67,12 +69,14 @@ def _training(config: Any) -> tuple[float, int]:
     return result.decision_steps / result.wall_time, result.decision_steps
 
 
-def bench_planar(rounds: int = 2000, repeats: int = 3, key_mode: str = "state") -> dict[str, float]:
+def bench_planar(rounds: int = 2000, repeats: int = 3, key_mode: str = "state",
+                 kalman_keys: int = 0) -> dict[str, float]:
     """Decision steps per second of SQKF training vs the bare world with random actions, best of `repeats`
-    alternating runs of each."""
+    alternating runs of each (`kalman_keys`: the filter's key window, 0 for the exact filter)."""
     from analysis.config import TrainConfig
 
-    config = TrainConfig(rounds=rounds, checkpoint_every=0, key_mode=key_mode, eval_every=0)  # training alone
+    config = TrainConfig(rounds=rounds, checkpoint_every=0, key_mode=key_mode, eval_every=0,  # training alone
+                         kalman_keys=kalman_keys)
     world_rate, rate, steps = 0.0, 0.0, 0
     for _ in range(repeats):
         world_rate = max(world_rate, _world_alone(config, rounds)[0])
@@ -110,6 +114,8 @@ def main(which: str = "default", quick: bool = False) -> int:
         rounds, repeats = (200, 1) if quick else (2000, 3)
         _print_planar(bench_planar(rounds, repeats, "state"), "state", STEPS_GOAL)
         _print_planar(bench_planar(rounds, 1, "state_action"), "state_action", STATE_ACTION_GOAL)
+        _print_planar(bench_planar(rounds, 1, "state_action", WINDOW_KEYS), f"state_action, --kalman-keys "
+                      f"{WINDOW_KEYS} (approximate filter)", STATE_ACTION_GOAL)
         from analysis.benchmarks import learners
 
         print()
