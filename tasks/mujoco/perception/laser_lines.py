@@ -11,8 +11,8 @@ noise). The split point, a corner, is left out of both halves' fits; their exten
 with fewer than ``min_points`` returns are dropped; each kept segment is fitted by total least squares.
 
 **Merge.** Range noise can put one return of a long straight run farther from its chord than
-``split_distance``; where the two halves of a split bend by less than 8° and every return lies within
-``split_distance`` of the line through both, they are merged back into one run.
+``split_distance``; where the two halves of a split bend by less than 8° and all their returns (the split
+point aside) lie within ``split_distance`` of one line, they are merged back into one run.
 
 **Grazing faces.** Along a face seen at a grazing angle the range grows from beam to beam by more than
 the jump allows, so the cluster breaks although the face goes on. Where the returns on the next beams
@@ -267,8 +267,8 @@ def _line_angle_and_residual(points: np.ndarray) -> tuple[float, float]:
 
 def _merge(points: np.ndarray, runs: list, config: LineConfig) -> list:
     """Merge the neighbours of a split point back into one run where the split was noise: both sides have
-    ``min_points`` returns, their lines differ by less than ``_MERGE_ANGLE``, and every return of the
-    merged run lies within ``split_distance`` of its line."""
+    ``min_points`` returns, their lines differ by less than ``_MERGE_ANGLE``, and every return of both
+    (the split point aside: the noisy return itself) lies within ``split_distance`` of one line."""
     runs = list(runs)
     j = 0
     while j + 2 < len(runs):
@@ -278,7 +278,7 @@ def _merge(points: np.ndarray, runs: list, config: LineConfig) -> list:
             continue
         ta, _ = _line_angle_and_residual(points[a0:a1])
         tb, _ = _line_angle_and_residual(points[b0:b1])
-        _, worst = _line_angle_and_residual(points[a0:b1])
+        _, worst = _line_angle_and_residual(np.vstack([points[a0:a1], points[b0:b1]]))  # the split point aside
         bend = abs((ta - tb + math.pi / 2) % math.pi - math.pi / 2)
         if bend < _MERGE_ANGLE and worst <= config.split_distance:
             runs[j:j + 3] = [(a0, b1)]

@@ -167,3 +167,57 @@ def test_search_rotates_then_wanders_and_turns_away():
 def test_bad_settings_raise_one_config_error(make, message):
     with pytest.raises(ConfigError, match=message):
         make()
+
+
+def _scan_of_line(point, direction, beams, noise=None):
+    """Returns of beams (1 deg apart, beam 90 straight ahead) from the origin on the line through ``point``
+    along ``direction``, in beam order."""
+    origin = np.zeros(2)
+    out, kept = [], []
+    for k in beams:
+        a = math.radians(k - 90)
+        d = np.array([math.cos(a), math.sin(a)])
+        denom = d[0] * direction[1] - d[1] * direction[0]
+        if abs(denom) < 1e-9:
+            continue
+        lam = ((point[0] - origin[0]) * direction[1] - (point[1] - origin[1]) * direction[0]) / denom
+        if lam > 0:
+            r = lam + (0.0 if noise is None else noise[len(out)])
+            out.append(origin + r * d)
+            kept.append(k)
+    return np.array(out), np.array(kept)
+
+
+def test_a_grazing_face_that_goes_on_has_no_edge():
+    # A wall 12 deg off the beams' direction: near the laser's range the range grows from beam to beam by
+    # more than the jump allows, so the farthest return breaks off the cluster although the wall goes on.
+    direction = np.array([math.cos(math.radians(12.0)), math.sin(math.radians(12.0))])
+    pts, beams = _scan_of_line(np.array([0.5, 0.3]), direction, range(0, 181))
+    near = np.hypot(*pts.T) < 1.45
+    pts, beams = pts[near], beams[near]
+    assert np.hypot(*(pts[1] - pts[0])) > LineConfig().jump + LineConfig().jump_per_meter * 1.2
+    (seg,) = extract_segments(pts, beams, np.zeros(2), n_beams=181, max_range=1.5)
+    far_end = int(np.argmax(np.abs(seg.extent)))
+    assert not any(seg.edges) and seg.open_ends[far_end]  # no edge there: the face may go on
+    far = float((pts[0] - seg.point) @ seg.tangent)
+    assert min(abs(far - e) for e in seg.extent) < 1e-6  # the extent reaches the return that broke off
+
+
+def test_noise_splits_are_merged_back():
+    direction = np.array([0.0, 1.0])
+    noise = np.zeros(40)
+    noise[20] = 0.045  # one return 4.5 cm off: farther from the chord than split_distance
+    pts, beams = _scan_of_line(np.array([1.0, 0.0]), direction, range(70, 110), noise=noise)
+    segs = extract_segments(pts, beams, np.zeros(2), n_beams=181, max_range=1.6)
+    assert len(segs) == 1 and len(segs[0].points) == len(pts)
+    pts, beams = _l_shape()  # a real corner stays split
+    assert len(extract_segments(pts, beams, np.zeros(2), n_beams=181, max_range=1.6)) == 2
+
+
+def test_edges_place_a_face_whose_blobs_the_border_cuts():
+    # px's one blob cut by the image border (its bearing biased by 5 cm): the laser's two edges place px.
+    cut = [SegmentBlob("blue", 0.05, math.nan, True, 0)]
+    matches = identify_face(cut, (-0.4, 0.4), (True, True), _in_view(-1, 1))
+    assert [(m.face, m.delta) for m in matches] == [("px", pytest.approx(0.0))]
+    # Without an edge nothing anchors it: not seen, not guessed.
+    assert identify_face(cut, (-0.4, 0.4), (False, False), _in_view(-1, 1)) == []
