@@ -120,6 +120,7 @@ class GridPlanner:
         self._memo_key: tuple | None = None
         self._memo = np.full(n * n, np.nan)
         self._entries: dict = {}
+        self._components: dict = {}
 
     def _clearances(self, scene: Scene) -> np.ndarray:
         """The memo of cell clearances for ``scene`` (NaN where not computed yet), shared while it is the same."""
@@ -128,6 +129,7 @@ class GridPlanner:
             self._memo_key = key
             self._memo = np.full(self._n * self._n, np.nan)
             self._entries.clear()
+            self._components.clear()
         return self._memo
 
     def _search(self, scene: Scene, clearance: float, start: int, goal: int):
@@ -164,8 +166,14 @@ class GridPlanner:
         g = None if s is None else self._entry(scene, goal, clearance, clearance)
         if s is None or g is None:
             return None
-        _, pred = self._search(scene, clearance, s, g)
+        # A search that found no path settled every cell the start reaches: that set answers the next goals
+        # from the same start at the same clearance in this scene (the approach tries several).
+        component = self._components.get((float(clearance), s))
+        if component is not None and not component[g]:
+            return None
+        dist, pred = self._search(scene, clearance, s, g)
         if g != s and pred[g] < 0:
+            self._components[float(clearance), s] = np.isfinite(dist)
             return None
         cells = [g]
         while cells[-1] != s:

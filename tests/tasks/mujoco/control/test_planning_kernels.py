@@ -134,3 +134,23 @@ def test_batched_footprint_rectangles_are_those_of_rectangle():
     clear = scene.rectangles_clearance(geometry.rectangles(poses, P3DX))
     assert clear.min() == 0.0 < clear.max()  # some overlap a shape, some do not
     np.testing.assert_array_equal(clear, [scene.rectangle_clearance(rectangle(p, P3DX)) for p in poses])
+
+
+def test_an_enclosed_start_answers_later_goals_without_searching(monkeypatch):
+    """A start inside a ring of bins reaches no goal outside; the first failed search marks what it reaches,
+    and the next goals from there are answered from that, with the same answers as the reference."""
+    ring = [(1.2 * np.cos(a), 1.2 * np.sin(a), 0.3) for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)]
+    scene, reference = Scene(4.0, ring), ref.ReferenceScene(4.0, ring)
+    planner, old = GridPlanner(4.0), ref.ReferencePlanner(4.0)
+    calls = []
+    inner = GridPlanner._search
+    monkeypatch.setattr(GridPlanner, "_search", lambda self, *a: calls.append(a) or inner(self, *a))
+    goals = [(3.0, 0.0), (-3.0, 1.0), (0.0, -3.0), (0.4, 0.3)]
+    for goal in goals:
+        new = planner.plan(scene, (0.0, 0.0), goal, 0.45)
+        expected = old.plan(reference, (0.0, 0.0), goal, 0.45)
+        assert (new is None) == (expected is None)
+        if new is not None:
+            np.testing.assert_array_equal(new, expected)
+    assert planner.plan(scene, (0.0, 0.0), goals[0], 0.45) is None
+    assert len(calls) == 1  # the first goal's search; the inner goal is in line of sight
