@@ -20,8 +20,10 @@ the obstacle's centre. Each cluster is fitted with the obstacle kinds' footprint
 cells' smallest enclosing circle spans the chord of the footprint that the laser saw, so the footprint's
 centre lies behind that circle's centre (away from where the cells were seen from) by what the kind's
 radius leaves; a bin must also put the cells on its circle. The disc is then the kind's footprint circle,
-as the privileged state gives the obstacle. A cluster no kind fits (a smear of returns) keeps its covering
-disc around its centroid, at least the smallest kind's radius.
+as the privileged state gives the obstacle. A cluster at most ``SMEAR`` wider than the largest kind is
+one obstacle whose returns the robots' pose errors spread: it gets the largest kind's footprint at the
+centre of its enclosing circle. A larger cluster (a smear of returns) keeps its covering disc around its
+centroid, at least the smallest kind's radius.
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ __all__ = ["KIND_RADII", "LONGEST_OBSTACLE", "MapConfig", "ObstacleMap", "cluste
 MIN_RADIUS = float(OBSTACLES.bin_radius)
 #: The obstacle kinds' footprint radii, smallest first [m].
 KIND_RADII = tuple(sorted({footprint_radius(k) for k in OBSTACLE_KINDS}))
+#: A cluster up to this much wider than the largest kind is one obstacle spread by pose errors [m].
+SMEAR = 0.25
 #: A straight run of laser returns longer than this is no obstacle (a crate's longest side is 0.5 m, its
 #: diagonal 0.64 m) but a wall or a box face [m].
 LONGEST_OBSTACLE = 2.0 * max(KIND_RADII) + 0.1
@@ -238,6 +242,10 @@ def _fit_kind(points: np.ndarray, observer: np.ndarray, cell: float) -> tuple[fl
         if round_kind and float(np.mean(np.abs(np.hypot(*(points - centre).T) - radius))) > cell:
             continue
         return float(centre[0]), float(centre[1]), float(radius)
+    if r0 <= KIND_RADII[-1] + SMEAR:
+        # A little larger than every kind: one obstacle whose returns the robots' pose errors spread; the
+        # spread is no size of it, so it keeps the largest kind's footprint at the spread's centre.
+        return float(c0[0]), float(c0[1]), float(KIND_RADII[-1])
     return None
 
 

@@ -74,3 +74,14 @@ def test_alignment_takes_a_robots_drift_out():
     back = align(robot, shift)
     assert np.allclose(back[:2], (0.4, 1.1), atol=0.02) and abs(back[2] - 1.0) < math.radians(0.5)
     assert alignment(team, []) is None
+
+
+def test_a_bin_seen_from_two_drifted_poses_keeps_an_obstacles_size():
+    centre = np.array([1.0, -2.0])
+    a = np.linspace(-math.pi / 2, math.pi / 2, 30)
+    arc = centre + 0.25 * np.stack([-np.cos(a), np.sin(a)], axis=1)
+    spread = np.vstack([arc, arc + (0.0, 0.2)])  # the second robot's pose 20 cm off
+    discs = _fit(spread, (0.0, -2.0))
+    assert discs.shape == (1, 3)
+    assert discs[0, 2] == pytest.approx(math.hypot(0.25, 0.2))  # the largest kind's, not the spread's
+    assert np.hypot(*(discs[0, :2] - (centre + (0.0, 0.1)))) < 0.15
