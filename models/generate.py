@@ -85,7 +85,9 @@ def camera_xyaxes(tilt_deg: float) -> str:
     return f(0, -1, 0, math.sin(t), 0, math.cos(t))
 
 
-def robot_defaults(prefix: str, wheel_friction: tuple, wheel_solimp: tuple, extra: list[str]) -> list[str]:
+def robot_defaults(
+    prefix: str, wheel_friction: tuple, wheel_solimp: tuple, bumper_friction: tuple, extra: list[str]
+) -> list[str]:
     return [
         "  <default>",
         f'    <default class="{prefix}">',
@@ -97,9 +99,13 @@ def robot_defaults(prefix: str, wheel_friction: tuple, wheel_solimp: tuple, extr
         '        <geom group="3"/>',
         f'        <default class="{prefix}_wheel">',
         "          <!-- priority 1: this friction and solimp, not the floor's, are used at wheel-floor contacts. -->",
-        "          <!-- solimp: a soft 1 mm tyre layer, so that friction follows the slip (README, Skid steer). -->",
+        "          <!-- solimp: a soft 3 mm tyre layer, so that friction follows the slip (README, Skid steer). -->",
         f'          <geom type="ellipsoid" priority="1" condim="3" friction="{f(*wheel_friction)}" '
         f'solimp="{f(*wheel_solimp)}"/>',
+        "        </default>",
+        f'        <default class="{prefix}_bumper">',
+        "          <!-- priority 2: this friction is used at every bumper contact (pushing the box). -->",
+        f'          <geom priority="2" condim="3" friction="{f(*bumper_friction)}"/>',
         "        </default>",
         *extra,
         "      </default>",
@@ -215,7 +221,7 @@ def pioneer3dx_xml() -> str:
     ]
     lines = header("pioneer3dx")
     lines += robot_materials(pre, ["p3dx_body", "p3dx_deck", "p3dx_front_bumper", "p3dx_rear_bumper"])
-    lines += robot_defaults(pre, s.wheel_friction, s.wheel_solimp, caster_extra)
+    lines += robot_defaults(pre, s.wheel_friction, s.wheel_solimp, s.bumper_friction, caster_extra)
     lines += [
         "  <worldbody>",
         f'    <body name="base" childclass="{pre}">',
@@ -227,10 +233,10 @@ def pioneer3dx_xml() -> str:
         f'      <geom name="top_plate" class="{pre}_collision" type="box" '
         f'size="{f(ch_len / 2, s.width / 2, s.top_plate_thickness / 2)}" '
         f'pos="{f(s.body_offset_x, 0, deck_z)}"/>',
-        f'      <geom name="bumper" class="{pre}_collision" type="box" '
+        f'      <geom name="bumper" class="{pre}_bumper" type="box" '
         f'size="{f(s.bumper_thickness / 2, s.bumper_width / 2, s.bumper_height / 2)}" '
         f'pos="{f(front - s.bumper_thickness / 2, 0, s.bumper_z)}"/>',
-        f'      <geom name="rear_bumper" class="{pre}_collision" type="box" '
+        f'      <geom name="rear_bumper" class="{pre}_bumper" type="box" '
         f'size="{f(s.bumper_thickness / 2, s.bumper_width / 2, s.bumper_height / 2)}" '
         f'pos="{f(rear + s.bumper_thickness / 2, 0, s.bumper_z)}"/>',
         f'      <geom class="{pre}_visual" type="mesh" mesh="p3dx_body" material="{pre}_body"/>',
@@ -302,7 +308,7 @@ def pioneer3at_xml() -> str:
     }
     lines = header("pioneer3at")
     lines += robot_materials(pre, ["p3at_body"])
-    lines += robot_defaults(pre, s.wheel_friction, s.wheel_solimp, [])
+    lines += robot_defaults(pre, s.wheel_friction, s.wheel_solimp, s.bumper_friction, [])
     lines += [
         "  <worldbody>",
         f'    <body name="base" childclass="{pre}">',
@@ -311,9 +317,9 @@ def pioneer3at_xml() -> str:
         f'      <inertial {chassis_inertial("pioneer3at", s.chassis_mass)}/>',
         f'      <geom name="chassis" class="{pre}_collision" type="box" size="{f(*ch_size)}" pos="{f(0, 0, ch_z)}"/>',
         f'      <geom name="top_plate" class="{pre}_collision" type="box" size="{f(*plate)}" pos="{f(0, 0, deck_z)}"/>',
-        f'      <geom name="bumper" class="{pre}_collision" type="box" size="{f(*bumper)}" '
+        f'      <geom name="bumper" class="{pre}_bumper" type="box" size="{f(*bumper)}" '
         f'pos="{f(bx, 0, s.bumper_z)}"/>',
-        f'      <geom name="rear_bumper" class="{pre}_collision" type="box" size="{f(*bumper)}" '
+        f'      <geom name="rear_bumper" class="{pre}_bumper" type="box" size="{f(*bumper)}" '
         f'pos="{f(-bx, 0, s.bumper_z)}"/>',
         f'      <geom class="{pre}_visual" type="mesh" mesh="p3at_body" material="{pre}_body"/>',
         f'      <geom class="{pre}_visual" type="box" size="{f(*plate)}" pos="{f(0, 0, deck_z)}" '

@@ -30,12 +30,22 @@ MEASURED_CAL = "measured: tests/models/test_models_calibration.py"
 MEASURED_PUSH = "measured: tests/models/test_models_push.py"
 
 
-# The tyre contact both Pioneers share: a soft impedance layer 1 mm deep (solimp dmin 0.05 at zero
-# penetration, dmax 0.9 at 1 mm). Why: see models/pioneer3at/README.md, "Skid steer".
-TYRE_SOLIMP = (0.05, 0.9, 0.001, 0.5, 2.0)
+# The tyre contact both Pioneers share: a soft impedance layer 3 mm deep (solimp dmin 0.05 at zero
+# penetration, dmax 0.9 at 3 mm). Why: see models/pioneer3at/README.md, "Skid steer".
+TYRE_SOLIMP = (0.05, 0.9, 0.003, 0.5, 2.0)
 TYRE_SOLIMP_SOURCE = (
-    "chosen: a soft tyre layer; at the wheels' 0.5-0.8 mm sink the impedance is about 0.43, so the "
-    "friction regularizer exceeds the contact's mobility and the force follows the slip (README, Skid steer)"
+    "chosen: a soft tyre layer, so that the friction regularizer exceeds the contact's mobility and the force "
+    "follows the slip (README, Skid steer); 3 mm deep since the elliptic cone: at 1 mm the 3-AT's spin at "
+    "6 rad/s depended on the timestep (effective track 0.587 m at 1 ms, 0.654 m at 4 ms)"
+)
+
+# The bumpers' friction, which owns every bumper contact (priority 2): the pushing contact with the box.
+BUMPER_FRICTION = (0.2, 0.005, 0.0001)
+BUMPER_FRICTION_SOURCE = (
+    "chosen: hard plastic bumper on cardboard; before, the box's 0.4 applied through its priority. The planar "
+    "world's pushers exert no force along the face: at 0.15-0.25 every case of analysis.tools.world_agreement "
+    "agrees, at 0.1 and below two 3-DX slide the box at planar load 1.01, at 0.3 and above the face's friction "
+    "holds the box that the 3-AT turns against a 3-DX (locations 2, 5; planar load 1.38)"
 )
 
 
@@ -83,10 +93,12 @@ class Physics:
         "integrator",
     )
     cone: str = p(
-        "pyramidal",
+        "elliptic",
         "-",
-        "DESIGN.md section 6 (about 3x faster than elliptic there); on the testbed scene of "
-        "analysis/benchmarks/physics.py the two are within run-to-run noise (0.95-1.6x)",
+        "chosen: isotropic Coulomb friction, as the planar world's limit surface; the pyramidal cone holds only "
+        "mu N / sqrt(2) at 45 deg to the contact frame's axes, and two 3-DX pushing at 45 deg (locations 0 and "
+        "2, planar load 1.01) slid the box 4.4 cm in 1 s; on the task benchmark scene bare mj_step costs the same "
+        "with either cone (38.2-39.2 us per step, analysis/benchmarks/mujoco_task.py)",
         "friction cone",
     )
     solver: str = p(
@@ -187,6 +199,9 @@ class Pioneer3DX:
         "wheel friction (slide, torsion, roll)",
     )
     wheel_solimp: tuple = p(TYRE_SOLIMP, "-, -, m, -, -", TYRE_SOLIMP_SOURCE, "wheel contact impedance (solimp)")
+    bumper_friction: tuple = p(
+        BUMPER_FRICTION, "-", BUMPER_FRICTION_SOURCE, "bumper friction (slide, torsion, roll), priority 2"
+    )
     caster_friction: tuple = p(
         (1.0, 0.005, 0.0001),
         "-",
@@ -229,15 +244,15 @@ class Pioneer3DX:
     imu_pos: tuple = p((0.0, 0.0, 0.15), "m", "chosen: gyro board in the chassis above the axle", "imu site")
     encoder_ticks: int = p(500, "ticks/motor rev", WEBOTS, "encoder resolution (used by the task's noise model)")
     measured_straight_ratio: float = p(
-        0.992, "-", MEASURED_CAL + " (at 2 and 5 rad/s)", "straight-line speed / (omega r)"
+        0.986, "-", MEASURED_CAL + " (at 2 and 5 rad/s)", "straight-line speed / (omega r)"
     )
     measured_spin_ratio: float = p(
-        0.991,
+        0.985,
         "-",
         MEASURED_CAL + " (at 1 to 6 rad/s)",
         "spin-in-place yaw rate / kinematic (v_r - v_l) / (2 wheel_y)",
     )
-    measured_top_speed: float = p(1.190, "m/s", MEASURED_CAL, "speed at the wheel speed limit")
+    measured_top_speed: float = p(1.183, "m/s", MEASURED_CAL, "speed at the wheel speed limit")
     gear_ratio: float = p(38.3, "-", MANUAL, "gearbox ratio (encoder ticks per wheel rev = 500 x 38.3 x 4)")
     diff_conv_factor: float = p(
         0.0056, "1/mm", ARIA_DX + " (DiffConvFactor)", "yaw rate [rad/s] per wheel-speed difference [mm/s], x 2"
@@ -308,10 +323,11 @@ class Pioneer3AT:
         "torque margin over the skid-turn requirement",
     )
     wheel_kv: float = p(
-        20.0,
+        30.0,
         "N m s/rad",
         "chosen: stands in for the firmware's speed PID; a skid turn loads each wheel with about 1.5 N m of "
-        "scrub, which at 5 left 0.29 rad/s of speed error; stable with implicitfast",
+        "scrub, which at 5 left 0.29 rad/s of speed error and at 20 about 2% of the commanded speed (elliptic "
+        "cone); stable with implicitfast",
         "velocity actuator gain",
     )
     wheel_damping: float = p(0.01, "N m s/rad", "chosen: bearing and gearbox drag", "wheel joint damping")
@@ -322,6 +338,9 @@ class Pioneer3AT:
         "wheel friction (slide, torsion, roll)",
     )
     wheel_solimp: tuple = p(TYRE_SOLIMP, "-, -, m, -, -", TYRE_SOLIMP_SOURCE, "wheel contact impedance (solimp)")
+    bumper_friction: tuple = p(
+        BUMPER_FRICTION, "-", BUMPER_FRICTION_SOURCE, "bumper friction (slide, torsion, roll), priority 2"
+    )
     camera_pos: tuple = p(
         (0.15, 0.0, 0.36),
         "m",
@@ -362,15 +381,15 @@ class Pioneer3AT:
     imu_pos: tuple = p((0.0, 0.0, 0.2), "m", "chosen: centre of the chassis", "imu site")
     encoder_ticks: int = p(500, "ticks/motor rev", WEBOTS, "encoder resolution (used by the task's noise model)")
     measured_straight_ratio: float = p(
-        0.996, "-", MEASURED_CAL + " (at 2 and 5 rad/s)", "straight-line speed / (omega r)"
+        0.991, "-", MEASURED_CAL + " (at 2 and 5 rad/s)", "straight-line speed / (omega r)"
     )
     measured_spin_ratio: float = p(
         0.673,
         "-",
-        MEASURED_CAL + " (at 4 rad/s; 0.63-0.68 from 1 to 6 rad/s; Coulomb theory 0.687, ARIA 0.670)",
+        MEASURED_CAL + " (at 4 rad/s; 0.64-0.68 from 1 to 6 rad/s; Coulomb theory 0.687, ARIA 0.670)",
         "spin-in-place yaw rate / kinematic (v_r - v_l) / (2 wheel_y)",
     )
-    measured_top_speed: float = p(0.697, "m/s", MEASURED_CAL, "speed at the wheel speed limit")
+    measured_top_speed: float = p(0.694, "m/s", MEASURED_CAL, "speed at the wheel speed limit")
     diff_conv_factor: float = p(
         0.0034, "1/mm", ARIA_AT_SH + " (DiffConvFactor)", "yaw rate [rad/s] per wheel-speed difference [mm/s], x 2"
     )
@@ -538,14 +557,16 @@ class PushResults:
     push_force_3dx: float = p(
         32.2,
         "N",
-        MEASURED_PUSH + " (torque limited: 2 x 1.57 N m / 0.0975 m = 32.1 N)",
+        MEASURED_PUSH + " (torque limited: 2 x 1.57 N m / 0.0975 m = 32.1 N); 32.4 N with the elliptic cone and "
+        "the 3 mm tyre layer, within 1%, kept so that the planar world's defaults and results stand",
         "3-DX maximum push force against a fixed frictionless wall",
     )
     push_force_3at: float = p(
         78.3,
         "N",
         MEASURED_PUSH + " (traction limited: the push lifts load off the front "
-        "wheels; torque limit alone would give 95 N; 77.0 N before the soft tyre layer)",
+        "wheels; torque limit alone would give 95 N; 77.0 N before the soft tyre layer; 78.6 N with the elliptic "
+        "cone and the 3 mm tyre layer, within 1%, kept so that the planar world's defaults and results stand)",
         "3-AT maximum push force against a fixed frictionless wall",
     )
     box_speed_1: float = p(
@@ -554,16 +575,17 @@ class PushResults:
         MEASURED_PUSH + " (below the 47 N sliding force: only contact creep)",
         "box speed, one 3-DX",
     )
-    box_speed_2: float = p(0.452, "m/s", MEASURED_PUSH, "box speed, two 3-DX at x = -0.3, +0.3 m")
+    box_speed_2: float = p(0.454, "m/s", MEASURED_PUSH, "box speed, two 3-DX at x = -0.3, +0.3 m")
     box_speed_3: float = p(0.482, "m/s", MEASURED_PUSH, "box speed, 3-DX, 3-AT, 3-DX at x = -0.45, 0, +0.45 m")
     slip_ratios: tuple = p(
-        ((1.0, 1.050), (0.6, 1.154)),
+        ((1.0, 1.047), (0.6, 1.052)),
         "-, -",
-        MEASURED_PUSH + " (two 3-DX pushing the box; at 0.5 and below they stall with spinning wheels)",
+        MEASURED_PUSH + " (two 3-DX pushing the box; at 0.5 the box slows to 0.16 m/s, at 0.4 and below they stall "
+        "with spinning wheels)",
         "(wheel friction, slip ratio = rim speed / body speed)",
     )
     stall_friction: float = p(
-        0.5,
+        0.4,
         "-",
         MEASURED_PUSH + " (box below 0.05 m/s; the tyre's creep force needs more slip than the 0.5 m/s rim gives)",
         "wheel friction at which two 3-DX no longer push the box",

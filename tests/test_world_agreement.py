@@ -26,8 +26,10 @@ def test_the_worlds_agree_on_moved_and_direction(measured):
     task, cases = measured
     disagree = [(case.robots, case.locations) for case in cases if not case.borderline and not case.agrees(task)]
     assert disagree == []
-    # Few cases are borderline, and among them the ones that do not agree.
+    # Few cases are borderline; since the elliptic friction cone and the bumpers' own friction, they agree too
+    # (two 3-DX at 45 deg to the box's axes, load 1.01; the 3-AT against a 3-DX head-on, load 0.98).
     assert sum(case.borderline for case in cases) <= 3
+    assert [(case.robots, case.locations) for case in cases if not case.agrees(task)] == []
     # The measurement discriminates: one 3-DX alone moves the box in neither world, the 3-AT alone in both.
     alone = {(case.robots, case.locations): case for case in cases if len(case.robots) == 1}
     assert not alone[((1,), (0,))].mujoco.moved(task) and not alone[((1,), (0,))].planar.moved(task)

@@ -232,13 +232,13 @@ def top_speed(robot: str, timestep: float | None = None) -> float:
 def _add_fixed_wall(x: float) -> Callable[[mujoco.MjSpec], None]:
     def edit(spec: mujoco.MjSpec) -> None:
         body = spec.worldbody.add_body(name="fixed_wall", pos=[x + 0.05, 0, 0.5])
-        # Frictionless (priority 2 owns the contact): measures the push alone, without the wall's friction
-        # lifting the bumper and unloading the front wheels.
+        # Frictionless (priority 3, above the bumpers' 2, owns the contact): measures the push alone, without
+        # the wall's friction lifting the bumper and unloading the front wheels.
         body.add_geom(
             name="fixed_wall_geom",
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[0.05, 1.0, 0.5],
-            priority=2,
+            priority=3,
             condim=1,
         )
 

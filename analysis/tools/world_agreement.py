@@ -9,11 +9,12 @@ displacements (MuJoCo / planar).
   :class:`~tasks.planar.config.PlanarConfig`, the box at the arena centre, no obstacles.
 - **MuJoCo**: ``tasks.mujoco.make_env(preset="perfect", seed=0)`` with nominal physics (no randomization).
   The box is placed at the arena centre, each participating robot at
-  ``task.pushing_pose(box, robot, location)`` and every other robot parked in a corner, no obstacles. The
-  participants drive straight at the face with the same wheel speed on both wheels, ``speed`` [m/s] over
-  their wheel radius: first for ``settle`` seconds, which closes the gap to the face and lets the impact
-  pass, then for the planar step's duration, over which the box's motion is measured. The planar world is
-  quasi-static, so it is compared with the steady push, not with the impact of a robot arriving.
+  ``task.pushing_pose(box, robot, location)`` with its bumper ``STANDOFF`` (5 mm) from the face, and every
+  other robot parked in a corner, no obstacles. The participants drive straight at the face with the same
+  wheel speed on both wheels, ``speed`` [m/s] over their wheel radius: first for ``settle`` seconds, which
+  lets the start pass, then for the planar step's duration, over which the box's motion is measured. The
+  planar world is quasi-static, so it is compared with the steady push of robots that all touch the box,
+  not with the impact of a robot arriving.
 
 "Moved" uses the round rules' stall thresholds: the box centre moved at least ``task.stall_distance`` or the
 box turned at least ``task.stall_rotation``. The worlds agree on a case when both moved or both did not, and
@@ -23,9 +24,16 @@ turns have the same sign (a turn with little translation has no meaningful direc
 **Borderline cases.** The table also prints the planar load L, the pushes' wrench relative to the box's
 friction limit surface (L > 1 slides). Where L lies within ``BORDERLINE`` of 1, the pushes are within
 10 % of what friction holds, finer than the models' measurements (the push forces are measured to a few
-percent) and than MuJoCo's friction model: its pyramidal friction cone holds only μN/√2 against a push at
-45° to the contact frame's axes, against μN along them. Such a case is printed and counted, but its moved?
-verdict is not required to agree.
+percent) and than the planar world's ellipsoidal limit surface. Such a case is printed and counted, but its
+moved? verdict is not required to agree. Two cases sit there: two 3-DX at locations (0, 2) (L = 1.01) and
+the 3-AT against a 3-DX at (0, 3) (L = 0.98). Both agree since the models use MuJoCo's elliptic friction
+cone (``models.specs.PHYSICS.cone``): the pyramidal cone holds only μN/√2 against a push at 45° to the
+contact frame's axes, and under it the two 3-DX at (0, 2) slid the box.
+
+**The pushing contact.** The planar world's pushers push along the face normal only. The MuJoCo robots'
+bumpers have friction with the box face (``models.specs.BUMPER_FRICTION``), which resists the face sliding
+past a robot that does not turn with the box. It decides two cases: at bumper friction 0.1 the two 3-DX at
+(0, 2) slide the box, at 0.3 and above the 3-AT no longer turns the box against a 3-DX at (2, 5) (L = 1.38).
 """
 
 from __future__ import annotations
@@ -47,6 +55,12 @@ DIRECTION_TOLERANCE = 30.0
 
 #: A planar load L with |L − 1| below this is borderline (see the module docstring).
 BORDERLINE = 0.1
+
+#: Gap between each participant's bumper and the box face at the start [m]: every participant touches the
+#: box within a few control steps, before the others have pushed it away (at the task's 0.05 m standoff a
+#: 3-AT reached the box 0.8 s before a 3-DX on the opposite face and pushed it 0.2 m towards it; a 3-DX on
+#: a long face never caught up with a box that the others pushed along that face).
+STANDOFF = 0.005
 
 #: Location sets per subset size: pushing locations in robot order (see :mod:`tasks.box_task`).
 LOCATION_SETS: dict[int, tuple[tuple[int, ...], ...]] = {
@@ -162,7 +176,7 @@ class MujocoPusher:
         from tasks.mujoco import make_env
         from tasks.mujoco.config import Randomization
 
-        self.env = make_env(preset="perfect", seed=0, randomization=Randomization.nominal())
+        self.env = make_env(preset="perfect", seed=0, randomization=Randomization.nominal(), robot_standoff=STANDOFF)
         self.env.reset()
         self.task = self.env.task
         self.definition: BoxPushingTask = self.task.config.definition
@@ -185,10 +199,11 @@ class MujocoPusher:
         commands = [np.zeros(2) for _ in range(n)]
         for robot in robots:
             commands[robot] = np.full(2, speed / task.robots[robot].wheel_radius)
-        for _ in range(round(settle / env.control_timestep())):
+        dt = env.control_timestep()
+        for _ in range(round(settle / dt)):
             env.step(commands)
         start = self._box_pose()
-        for _ in range(max(1, round(duration / env.control_timestep()))):
+        for _ in range(max(1, round(duration / dt))):
             env.step(commands)
         end = self._box_pose()
         c, s = math.cos(start[2]), math.sin(start[2])

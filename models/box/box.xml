@@ -1,7 +1,7 @@
 <mujoco model="box">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.002" integrator="implicitfast" cone="pyramidal" solver="Newton" iterations="20" ls_iterations="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton" iterations="20" ls_iterations="10"/>
 
   <asset>
     <material name="box_cardboard" rgba="0.72 0.62 0.5 1"/>

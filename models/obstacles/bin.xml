@@ -1,7 +1,7 @@
 <mujoco model="bin">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.002" integrator="implicitfast" cone="pyramidal" solver="Newton" iterations="20" ls_iterations="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton" iterations="20" ls_iterations="10"/>
 
   <asset>
     <material name="bin_material" rgba="0.25 0.25 0.27 1"/>

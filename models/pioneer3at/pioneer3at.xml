@@ -1,7 +1,7 @@
 <mujoco model="pioneer3at">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.002" integrator="implicitfast" cone="pyramidal" solver="Newton" iterations="20" ls_iterations="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton" iterations="20" ls_iterations="10"/>
 
   <asset>
     <material name="p3at_body" rgba="0.45 0.26 0.24 1"/>
@@ -23,8 +23,12 @@
         <geom group="3"/>
         <default class="p3at_wheel">
           <!-- priority 1: this friction and solimp, not the floor's, are used at wheel-floor contacts. -->
-          <!-- solimp: a soft 1 mm tyre layer, so that friction follows the slip (README, Skid steer). -->
-          <geom type="ellipsoid" priority="1" condim="3" friction="1 0.005 0.0001" solimp="0.05 0.9 0.001 0.5 2"/>
+          <!-- solimp: a soft 3 mm tyre layer, so that friction follows the slip (README, Skid steer). -->
+          <geom type="ellipsoid" priority="1" condim="3" friction="1 0.005 0.0001" solimp="0.05 0.9 0.003 0.5 2"/>
+        </default>
+        <default class="p3at_bumper">
+          <!-- priority 2: this friction is used at every bumper contact (pushing the box). -->
+          <geom priority="2" condim="3" friction="0.2 0.005 0.0001"/>
         </default>
       </default>
       <default class="p3at_sonar">
@@ -40,8 +44,8 @@
       <inertial pos="0 0 0.173351" mass="8.8" diaginertia="0.0809273 0.163268 0.197328"/>
       <geom name="chassis" class="p3at_collision" type="box" size="0.224 0.14 0.091" pos="0 0 0.171"/>
       <geom name="top_plate" class="p3at_collision" type="box" size="0.224 0.15 0.0075" pos="0 0 0.2695"/>
-      <geom name="bumper" class="p3at_collision" type="box" size="0.015 0.14 0.035" pos="0.239 0 0.13"/>
-      <geom name="rear_bumper" class="p3at_collision" type="box" size="0.015 0.14 0.035" pos="-0.239 0 0.13"/>
+      <geom name="bumper" class="p3at_bumper" type="box" size="0.015 0.14 0.035" pos="0.239 0 0.13"/>
+      <geom name="rear_bumper" class="p3at_bumper" type="box" size="0.015 0.14 0.035" pos="-0.239 0 0.13"/>
       <geom class="p3at_visual" type="mesh" mesh="p3at_body" material="p3at_body"/>
       <geom class="p3at_visual" type="box" size="0.224 0.15 0.0075" pos="0 0 0.2695" material="p3at_black"/>
       <geom class="p3at_visual" type="box" size="0.015 0.14 0.035" pos="0.239 0 0.13" material="p3at_black"/>
@@ -101,10 +105,10 @@
 
   <actuator>
     <!-- ctrlrange: top speed / wheel radius. forcerange: out-torques the lateral scrub of a skid turn (README, models/specs.py). -->
-    <velocity name="front_left_wheel" joint="front_left_wheel" kv="20" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
-    <velocity name="rear_left_wheel" joint="rear_left_wheel" kv="20" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
-    <velocity name="front_right_wheel" joint="front_right_wheel" kv="20" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
-    <velocity name="rear_right_wheel" joint="rear_right_wheel" kv="20" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
+    <velocity name="front_left_wheel" joint="front_left_wheel" kv="30" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
+    <velocity name="rear_left_wheel" joint="rear_left_wheel" kv="30" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
+    <velocity name="front_right_wheel" joint="front_right_wheel" kv="30" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
+    <velocity name="rear_right_wheel" joint="rear_right_wheel" kv="30" ctrlrange="-6.30631 6.30631" forcerange="-2.64655 2.64655"/>
   </actuator>
 
   <sensor>

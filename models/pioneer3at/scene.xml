@@ -1,7 +1,7 @@
 <mujoco model="pioneer3at scene">
   <include file="pioneer3at.xml"/>
 
-  <option timestep="0.002" integrator="implicitfast" cone="pyramidal" solver="Newton" iterations="20" ls_iterations="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton" iterations="20" ls_iterations="10"/>
 
   <statistic center="0 0 0.2" extent="1.5"/>
 

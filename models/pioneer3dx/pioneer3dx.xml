@@ -1,7 +1,7 @@
 <mujoco model="pioneer3dx">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.002" integrator="implicitfast" cone="pyramidal" solver="Newton" iterations="20" ls_iterations="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton" iterations="20" ls_iterations="10"/>
 
   <asset>
     <material name="p3dx_body" rgba="0.45 0.26 0.24 1"/>
@@ -26,8 +26,12 @@
         <geom group="3"/>
         <default class="p3dx_wheel">
           <!-- priority 1: this friction and solimp, not the floor's, are used at wheel-floor contacts. -->
-          <!-- solimp: a soft 1 mm tyre layer, so that friction follows the slip (README, Skid steer). -->
-          <geom type="ellipsoid" priority="1" condim="3" friction="1 0.005 0.0001" solimp="0.05 0.9 0.001 0.5 2"/>
+          <!-- solimp: a soft 3 mm tyre layer, so that friction follows the slip (README, Skid steer). -->
+          <geom type="ellipsoid" priority="1" condim="3" friction="1 0.005 0.0001" solimp="0.05 0.9 0.003 0.5 2"/>
+        </default>
+        <default class="p3dx_bumper">
+          <!-- priority 2: this friction is used at every bumper contact (pushing the box). -->
+          <geom priority="2" condim="3" friction="0.2 0.005 0.0001"/>
         </default>
         <default class="p3dx_caster">
           <geom type="sphere" priority="1" condim="3" friction="1 0.005 0.0001"/>
@@ -46,8 +50,8 @@
       <inertial pos="-0.045 0 0.146" mass="7.8" diaginertia="0.0448973 0.119184 0.147774"/>
       <geom name="chassis" class="p3dx_collision" type="box" size="0.2175 0.1245 0.056" pos="-0.045 0 0.146"/>
       <geom name="top_plate" class="p3dx_collision" type="box" size="0.2175 0.1905 0.0075" pos="-0.045 0 0.2095"/>
-      <geom name="bumper" class="p3dx_collision" type="box" size="0.0125 0.17 0.03" pos="0.185 0 0.09"/>
-      <geom name="rear_bumper" class="p3dx_collision" type="box" size="0.0125 0.17 0.03" pos="-0.275 0 0.09"/>
+      <geom name="bumper" class="p3dx_bumper" type="box" size="0.0125 0.17 0.03" pos="0.185 0 0.09"/>
+      <geom name="rear_bumper" class="p3dx_bumper" type="box" size="0.0125 0.17 0.03" pos="-0.275 0 0.09"/>
       <geom class="p3dx_visual" type="mesh" mesh="p3dx_body" material="p3dx_body"/>
       <geom class="p3dx_visual" type="mesh" mesh="p3dx_deck" material="p3dx_black"/>
       <geom class="p3dx_visual" type="mesh" mesh="p3dx_front_bumper" material="p3dx_black"/>

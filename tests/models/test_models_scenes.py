@@ -12,6 +12,7 @@ import pytest
 
 import models
 from models import MODELS_DIR, UnknownModelError, model_path, scene_path
+from models import specs as S
 from models.compose import Placement, compose
 
 FOLDERS = ("pioneer3dx", "pioneer3at", "box", "obstacles", "arena")
@@ -187,7 +188,8 @@ def test_robot_frame_and_rest_pose(robot):
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     assert data.qpos[2] == 0.0
     mujoco.mj_step(model, data, nstep=500)
-    assert abs(data.qpos[2]) < 1e-3, data.qpos[2]  # only the soft-contact penetration
+    # Only the soft-contact penetration: the wheels sink into the tyre layer, less than its depth.
+    assert abs(data.qpos[2]) < S.TYRE_SOLIMP[2], data.qpos[2]
     assert np.linalg.norm(data.qpos[:2]) < 1e-3
     wheels = ROBOT_NAMES[robot]["drive"]
     ys = [model.body(w).pos[1] for w in wheels]

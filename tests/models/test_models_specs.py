@@ -97,7 +97,7 @@ def test_options_match_specs(name):
     ph = S.PHYSICS
     assert model.opt.timestep == ph.timestep
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    assert model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and ph.cone == "elliptic"
     assert model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
     assert model.opt.iterations == ph.iterations and model.opt.ls_iterations == ph.ls_iterations
 
