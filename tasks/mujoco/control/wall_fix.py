@@ -59,6 +59,10 @@ def wall_correction(ranges, mount: LaserMount, pose, arena_half: float, box_rect
     points = _world_hits(ranges, mount, pose)
     if len(points) < min_points:
         return shift
+    # Leaving returns out only removes candidates: a scan with too few returns near every wall fixes nothing.
+    if not any(np.count_nonzero(np.abs(points[:, axis] - side * arena_half) <= window) >= min_points
+               for axis in (0, 1) for side in (-1.0, 1.0)):
+        return shift
     keep = np.ones(len(points), dtype=bool)
     if box_rect is not None:
         keep &= Scene(arena_half, (), [box_rect]).clearance(points) > window
