@@ -135,6 +135,7 @@ class SensedState(WorldStateSource):
     def reset(self) -> None:
         self.map.clear()
         self._last: list[np.ndarray | None] = [None] * self._n
+        self._segment_cache: list[tuple[np.ndarray, list] | None] = [None] * self._n
         self._observation = None
         self._corrections = None
         self._estimate: np.ndarray | None = None
@@ -171,7 +172,17 @@ class SensedState(WorldStateSource):
         return pose
 
     def _segments(self, i: int) -> list:
-        return laser_segments(self.lasers[i], np.asarray(self._observation[i]["laser"], dtype=float), self.lines)
+        return self._scan_segments(i, np.asarray(self._observation[i]["laser"], dtype=float))
+
+    def _scan_segments(self, i: int, ranges: np.ndarray) -> list:
+        """The segments of robot ``i``'s scan ``ranges``, kept for its latest scan: the laser scans at half the
+        control rate and a look and the map read the same scan, so each scan is segmented once."""
+        cached = self._segment_cache[i]
+        if cached is not None and np.array_equal(cached[0], ranges):
+            return cached[1]
+        segments = laser_segments(self.lasers[i], ranges, self.lines)
+        self._segment_cache[i] = (ranges.copy(), segments)
+        return segments
 
     def _start(self) -> None:
         """The box from the robots' docked start, where their lasers confirm it (``laser_box.start_estimate``)."""
@@ -225,7 +236,7 @@ class SensedState(WorldStateSource):
     def _off_structure(self, ranges: np.ndarray, i: int) -> np.ndarray:
         """The scan without the returns of straight runs longer than any obstacle (a wall, a box face): those
         are no obstacle wherever the robot's pose estimate puts them (``obstacle_map.LONGEST_OBSTACLE``)."""
-        long = [seg for seg in laser_segments(self.lasers[i], ranges, self.lines) if seg.length > LONGEST_OBSTACLE]
+        long = [seg for seg in self._scan_segments(i, ranges) if seg.length > LONGEST_OBSTACLE]
         if not long:
             return ranges
         out = ranges.copy()
