@@ -53,7 +53,7 @@ import numpy as np
 from sqkf.errors import ConfigError
 from tasks.mujoco.control.collision_filter import CollisionFilter
 from tasks.mujoco.control.docking import LaserMount, dock_target, face_ends, fit_face
-from tasks.mujoco.control.geometry import Footprint, Scene, rectangle
+from tasks.mujoco.control.geometry import Footprint, Scene, rectangle, rectangles
 from tasks.mujoco.control.maneuvers import Leg, MotionLimits, Turn, wrap
 from tasks.mujoco.control.planner import GridPlanner, points_polyline_distance, polyline_distance, segment_clear
 
@@ -362,9 +362,8 @@ class TeamApproach:
             if d not in swept_ok:
                 a = approach_point(target, d)
                 steps = np.linspace(0.0, 1.0, max(2, int(d / 0.02) + 1))
-                swept_ok[d] = all(
-                    free_of_box.rectangle_clearance(rectangle((*(a + t * (target[:2] - a)), target[2]), fp))
-                    >= cfg.dock_margin for t in steps)
+                poses = np.column_stack([a + steps[:, None] * (target[:2] - a), np.full(len(steps), target[2])])
+                swept_ok[d] = bool(free_of_box.rectangles_clearance(rectangles(poses, fp)).min() >= cfg.dock_margin)
             return swept_ok[d]
 
         for margin in (cfg.margin, cfg.min_margin):  # the full margin where there is room, else the smaller
@@ -397,7 +396,7 @@ class TeamApproach:
                     poses = [(*(pre + t * (a - pre)), heading) for t in np.linspace(0.0, 1.0, int(reach / 0.02) + 1)]
                     poses += [(*a, heading - t * bearing) for t in np.linspace(0.0, 1.0, max(2, int(abs(bearing)
                                                                                          / 0.05) + 1))]
-                    if all(scene.rectangle_clearance(rectangle(q, fp)) >= cfg.dock_margin for q in poses):
+                    if scene.rectangles_clearance(rectangles(poses, fp)).min() >= cfg.dock_margin:
                         if best is None or abs(bearing) < best[0]:
                             best = (abs(bearing), pre)
                         break
