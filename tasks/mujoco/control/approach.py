@@ -240,6 +240,7 @@ class TeamApproach:
         self._order = [int(i) for i in order if int(i) in self.targets]
         self.box_rect = np.asarray(box_rect, dtype=float)
         self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+        self._refused: set[tuple] = set()
         if self.filter is not None and len(self.obstacles) > self.filter.config.max_obstacles:
             self.filter = CollisionFilter(self.footprints, self.arena_half, self.dt,
                                           replace(self.filter.config, max_obstacles=len(self.obstacles)))
@@ -350,7 +351,20 @@ class TeamApproach:
     def plan(self, i: int, view, skip=(), tight: bool = False) -> RobotPlan | None:
         """Robot ``i``'s approach to its target as it sees the scene in ``view`` (n, 3), ignoring the robots in
         ``skip``; None where it has none. ``tight``: where no approach pose has room to turn freely, try one
-        reached on a straight leg (``_tight_plan``; costlier, so only when nothing else moves)."""
+        reached on a straight leg (``_tight_plan``; costlier, so only when nothing else moves).
+
+        A refusal is remembered until something it depends on changes (the view, the target, the box, the
+        obstacles): a waiting robot asks again every few control steps while it and its peers stand still."""
+        key = (int(i), tuple(sorted(int(k) for k in skip)), bool(tight), np.asarray(view, dtype=float).tobytes(),
+               self.targets[i].tobytes(), self.box_rect.tobytes(), self.obstacles.tobytes())
+        if key in self._refused:
+            return None
+        plan = self._plan(i, view, skip, tight)
+        if plan is None:
+            self._refused.add(key)
+        return plan
+
+    def _plan(self, i: int, view, skip, tight: bool) -> RobotPlan | None:
         cfg, fp = self.config, self.footprints[i]
         target = self.targets[i]
         scene = self._scene(i, view, skip=skip)
