@@ -230,8 +230,12 @@ class SensedState(WorldStateSource):
             peers = np.array([self._aligned(p, j) for p, j in zip(peers, others)]).reshape(-1, 3)
             pose = self._aligned(obs["pose_estimate"], i)
             self.map.clear_free(self.lasers[i], ranges, pose)
-            self.map.add(world_hits(self.lasers[i], self._off_structure(ranges, i), pose), self._estimate, peers,
-                         self._radii[others], pose[:2])
+            hits = world_hits(self.lasers[i], ranges, pose)
+            # Leaving the straight runs out only removes returns: where the box, the peers and the walls explain
+            # every return, the map keeps none either way, and the scan need not be segmented.
+            if not self.map.explained(hits, self._estimate, peers, self._radii[others]).all():
+                hits = world_hits(self.lasers[i], self._off_structure(ranges, i), pose)
+            self.map.add(hits, self._estimate, peers, self._radii[others], pose[:2])
 
     def _off_structure(self, ranges: np.ndarray, i: int) -> np.ndarray:
         """The scan without the returns of straight runs longer than any obstacle (a wall, a box face): those
