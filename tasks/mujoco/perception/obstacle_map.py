@@ -104,11 +104,14 @@ class ObstacleMap:
         self.half_box = (float(half_box[0]), float(half_box[1]))
         self._cells: dict[tuple[int, int], tuple[float, float]] = {}
         self._discs: np.ndarray | None = None
+        self._key_cache: tuple[list, np.ndarray] | None = None  # _keys() until the set of cells changes
+        self._fans: dict[int, tuple] = {}  # per laser: (laser, beam bearings, step) (_beam_angles)
 
     def clear(self) -> None:
         """Forget every obstacle."""
         self._cells.clear()
         self._discs = None
+        self._key_cache = None
 
     def explained(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """Whether each point (k, 2) is the box at ``box`` (3,), a peer (m, 3) of footprint ``radii`` (m,) or a
@@ -139,16 +142,21 @@ class ObstacleMap:
                 self._cells[cell] = seen_from
             if len(self._cells) != before:
                 self._discs = None
+                self._key_cache = None
 
     def _keys(self) -> tuple[list, np.ndarray]:
-        keys = list(self._cells)
-        return keys, (np.array(keys, dtype=float).reshape(-1, 2) + 0.5) * self.config.cell
+        """The kept cells' keys, in the map's order, and their centres (k, 2) [m]."""
+        if self._key_cache is None:
+            keys = list(self._cells)
+            self._key_cache = keys, (np.array(keys, dtype=float).reshape(-1, 2) + 0.5) * self.config.cell
+        return self._key_cache
 
     def _drop(self, keys: list, gone: np.ndarray) -> None:
         if gone.any():
             for k in np.flatnonzero(gone):
                 del self._cells[keys[k]]
             self._discs = None
+            self._key_cache = None
 
     def _drop_under_box(self, box: np.ndarray) -> None:
         if not self._cells:
@@ -172,13 +180,20 @@ class ObstacleMap:
         local = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1) - laser.origin
         dist = np.hypot(local[:, 0], local[:, 1])
         bearing = np.arctan2(local[:, 1], local[:, 0])
-        beam_angles = np.arctan2(laser.directions[:, 1], laser.directions[:, 0])
-        step = (beam_angles[-1] - beam_angles[0]) / max(len(beam_angles) - 1, 1)
+        beam_angles, step = self._beam_angles(laser)
         beam = np.rint((bearing - beam_angles[0]) / step).astype(int)
         inside = (beam >= 0) & (beam < len(beam_angles))
         measured = np.asarray(ranges, dtype=float)[np.clip(beam, 0, len(beam_angles) - 1)]
         returned = measured < laser.max_range * (1.0 - 1e-6)
         self._drop(keys, inside & returned & (dist + self.config.free_margin < measured))
+
+    def _beam_angles(self, laser: LaserModel) -> tuple[np.ndarray, float]:
+        """The laser's beam bearings (n_beams,) [rad] and the step between them, kept per laser."""
+        kept = self._fans.get(id(laser))
+        if kept is None or kept[0] is not laser:
+            angles = np.arctan2(laser.directions[:, 1], laser.directions[:, 0])
+            kept = self._fans[id(laser)] = laser, angles, (angles[-1] - angles[0]) / max(len(angles) - 1, 1)
+        return kept[1], kept[2]
 
     def discs(self) -> np.ndarray:
         """The obstacles as discs (k, 3): x [m], y [m], radius [m]."""
