@@ -77,6 +77,8 @@ class ContactClassifier:
             self.is_obstacle[np.atleast_1d(physics.bind(o.mjcf_model.find_all("geom")).element_id)] = True
         self.is_wall = np.zeros(ngeom, dtype=bool)
         self.is_wall[np.atleast_1d(physics.bind(task.arena.walls).element_id)] = True
+        # Every recorded contact joins two of these (a wheel on the floor joins none): the rest are skipped.
+        self._relevant = (self.owner >= 0) | self.is_box | self.is_obstacle | self.is_wall
 
     def observe(self, physics, contacts: StepContacts, pushing) -> None:
         """Add the contacts present now to `contacts`; `pushing` (n,) bool says which robots push already."""
@@ -84,8 +86,10 @@ class ContactClassifier:
         n = d.ncon
         touching_box = np.zeros(self.n, dtype=bool)
         touching_pairs = np.zeros((self.n, self.n), dtype=bool)
-        if n:
-            g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        keep = self._relevant[g1] & self._relevant[g2]
+        g1, g2 = g1[keep], g2[keep]
+        if len(g1):
             box1, box2 = self.is_box[g1], self.is_box[g2]
             obs1, obs2 = self.is_obstacle[g1], self.is_obstacle[g2]
             wall1, wall2 = self.is_wall[g1], self.is_wall[g2]
