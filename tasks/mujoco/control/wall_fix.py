@@ -56,6 +56,9 @@ def wall_correction(ranges, mount: LaserMount, pose, arena_half: float, box_rect
         (dx, dy) [m]; zero along a wall that was not seen.
     """
     shift = np.zeros(2)
+    reach = math.hypot(mount.x, mount.y) + mount.max_range  # no return lies farther from the robot
+    if max(abs(float(pose[0])), abs(float(pose[1]))) + reach < arena_half - window - 1e-9:
+        return shift  # no wall within the laser's reach
     points = _world_hits(ranges, mount, pose)
     if len(points) < min_points:
         return shift

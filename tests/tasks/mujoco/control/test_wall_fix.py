@@ -69,3 +69,14 @@ def test_a_heading_far_off_the_wall_is_not_trusted():
     true = (3.0, 0.5, 0.0)
     shift = wall_correction(scan(true), MOUNT, (3.1, 0.5, math.radians(15.0)), H)
     assert not shift.any()
+
+
+def test_a_wall_at_the_edge_of_reach_is_seen_from_an_estimate_drifted_away_from_it():
+    # The wall at x = +4 lies 1.45 m from the laser, just within its 1.5 m range; the estimate puts the robot
+    # 0.4 m farther away, so the returns land 0.4 m short of the wall, still within the window: a fix.
+    true = (2.45, 0.0, 0.0)
+    estimate = (2.05, 0.0, 0.0)
+    shift = wall_correction(scan(true), MOUNT, estimate, H)
+    assert abs(estimate[0] + shift[0] - true[0]) < 0.02
+    # Beyond the window's reach, nothing is taken for the wall.
+    assert not wall_correction(scan(true), MOUNT, (1.8, 0.0, 0.0), H).any()
