@@ -83,3 +83,21 @@ def test_robots_backing_out_together_keep_clear_of_each_others_sweep():
     sweeps = {i: [r for leg in legs[i] for r in _sweep(leg, poses[i][2], FOOT[i])] for i in (1, 2)}
     assert not any(rectangles_overlap(a, b) for a in sweeps[1] for b in sweeps[2])
     assert legs[1], "the first in priority order backs out as before"
+
+
+def test_a_refused_plan_is_asked_again_only_once_something_changed():
+    poses = [(-2.0, -2.0, 0.0), (2.5, 2.5, 0.0), (2.5, -2.5, 0.0)]
+    team = TeamApproach(FOOT, 4.0)
+    team.start({0: np.array([-0.89, 0.0, 0.0])}, [0, 1, 2], BOX, np.array([[-1.1, 0.0, 0.3]]), _views(poses))
+    searched = []
+    inner = team._plan
+    team._plan = lambda *args: searched.append(args[0]) or inner(*args)
+    view = _views(poses)[0]
+    assert team.plan(0, view) is None and team.plan(0, view) is None
+    assert searched == [0], "the same question is answered from the refusal"
+    moved = view.copy()
+    moved[1, 0] += 0.1  # a peer moved: the scene changed
+    assert team.plan(0, moved) is None
+    assert searched == [0, 0]
+    team.obstacles = np.zeros((0, 3))  # the obstacle proved a ghost: the target is reachable now
+    assert team.plan(0, view) is not None
