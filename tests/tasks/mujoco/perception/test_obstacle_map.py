@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from tasks.mujoco.perception.laser_box import align, alignment
+from tasks.mujoco.perception.laser_lines import LaserModel
 from tasks.mujoco.perception.obstacle_map import MapConfig, ObstacleMap, cluster_discs
 from tasks.mujoco.perception.tracking import LineMeasurement
 
@@ -85,3 +86,24 @@ def test_a_bin_seen_from_two_drifted_poses_keeps_an_obstacles_size():
     assert discs.shape == (1, 3)
     assert discs[0, 2] == pytest.approx(math.hypot(0.25, 0.2))  # the largest kind's, not the spread's
     assert np.hypot(*(discs[0, :2] - (centre + (0.0, 0.1)))) < 0.15
+
+
+def test_a_beam_through_kept_cells_clears_them_scan_after_scan():
+    # A laser at the origin facing +x with 181 beams (1° apart), 1.5 m range; returns seen at (1.0, 0),
+    # (1.06, 0) and (0.5, 0.05): later scans reading farther along those bearings see through the cells
+    # (centres at bearings of about 1.4° and 8.1°) and drop them.
+    a = np.linspace(-math.pi / 2, math.pi / 2, 181)
+    laser = LaserModel(np.zeros(2), np.stack([np.cos(a), np.sin(a)], axis=1), 1.5)
+    far_box = np.array([10.0, 10.0, 0.0])  # the box far away: it explains nothing here
+    m = ObstacleMap(4.0, (0.5, 0.3))
+    m.add(np.array([[1.0, 0.0], [1.06, 0.0], [0.5, 0.05]]), far_box, np.zeros((0, 3)), np.zeros(0))
+    assert len(m._cells) == 3
+    ranges = np.full(181, 1.5)
+    ranges[88:95] = 1.4  # the beams about straight ahead return beyond (1.0, 0) and (1.06, 0)
+    m.clear_free(laser, ranges, np.zeros(3))
+    assert sorted(m._cells) == [(10, 1)], "the cell of (0.5, 0.05) is left"
+    ranges[95:101] = 1.2  # the next scan sees past the other one
+    m.clear_free(laser, ranges, np.zeros(3))
+    assert not m._cells and len(m.discs()) == 0
+    m.add(np.array([[1.0, 0.0]]), far_box, np.zeros((0, 3)), np.zeros(0))
+    assert len(m._cells) == 1, "cells found after a clearing are kept"
