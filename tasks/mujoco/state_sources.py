@@ -233,7 +233,9 @@ class SensedState(WorldStateSource):
             hits = world_hits(self.lasers[i], ranges, pose)
             # Leaving the straight runs out only removes returns: where the box, the peers and the walls explain
             # every return, the map keeps none either way, and the scan need not be segmented.
-            if not self.map.explained(hits, self._estimate, peers, self._radii[others]).all():
+            if self.map.explained(hits, self._estimate, peers, self._radii[others]).all():
+                hits = hits[:0]
+            else:
                 hits = world_hits(self.lasers[i], self._off_structure(ranges, i), pose)
             self.map.add(hits, self._estimate, peers, self._radii[others], pose[:2])
 
