@@ -320,3 +320,21 @@ def test_a_round_whose_box_is_never_found_records_without_asking_the_source_agai
     assert len(decisions) == 1 and "/estimate/box" not in messages
     assert [m["failure"] for _t, m in messages["/reward"]] == ["box_not_found"]
     assert len(messages["/state"]) == 2 and len(asked) == 1  # only the world asked, at its reset
+
+
+def test_video_draws_the_mujoco_recording(evaluated, tmp_path):
+    import re
+
+    import av
+
+    rec, _out, (_row, decisions, _seen, _world) = evaluated
+    mp4 = tmp_path / "round.mp4"
+    code, printed, err = _run(["video", str(rec), "--out", str(mp4), "--size", "320x240", "--no-progress"])
+    assert code == 0, err
+    frames = int(re.search(r"(\d+) frames, 320x240", printed).group(1))
+    assert f"{len(decisions)} decisions" in printed and frames > len(decisions)
+    with av.open(str(mp4)) as container:
+        stream = container.streams.video[0]
+        images = [f.to_ndarray(format="rgb24") for f in container.decode(stream)]
+    assert len(images) == frames and images[0].shape == (240, 320, 3)
+    assert np.abs(images[-1].astype(int) - images[0].astype(int)).sum() > 0  # the box moved on the picture
