@@ -98,12 +98,14 @@ MUJOCO_POLICIES = ("threshold", "greedy")
 TRIAL_FIELDS = ("trial", "success", "completion_time_s", "decisions", "action_switches", "robot_robot",
                 "robot_box", "robot_obstacle", "push_robot_robot", "box_collisions", "localization_error_m",
                 "heading_error_deg",
-                "start_goal_distance_m", "goal_distance_m", "wall_time_s")
-"""Columns of ``trials.csv``: per trial, the paper's measures (times in simulated seconds but wall_time_s)."""
+                "start_goal_distance_m", "goal_distance_m", "failure", "wall_time_s")
+"""Columns of ``trials.csv``: per trial, the paper's measures (times in simulated seconds but wall_time_s);
+``failure`` is empty or why the round was ended (``box_not_found``)."""
 
 DECISION_FIELDS = ("trial", "step", "actions", "reward", "duration_s", "time_s", "box_x", "box_y", "box_yaw",
-                   "goal_distance_m", "collision", "moved", "known_obstacles")
-"""Columns of ``decisions.csv`` (the data of the paper's Fig. 3): each decision and the box pose after it."""
+                   "goal_distance_m", "collision", "moved", "pushed_at", "fell_back", "known_obstacles", "failure")
+"""Columns of ``decisions.csv`` (the data of the paper's Fig. 3): each decision and the box pose after it;
+``pushed_at`` is where each robot pushed from (its chosen location unless ``fell_back``: no room or no way there)."""
 
 
 def experiment_task(task: Any) -> Any:
@@ -191,7 +193,9 @@ def mujoco_trial(world: Any, policy: Any, rng: np.random.Generator, layout: Any,
                           "reward": result.reward, "duration_s": info["duration"], "time_s": t, "box_x": x,
                           "box_y": y, "box_yaw": yaw, "goal_distance_m": info["goal_distance"],
                           "collision": int(info["collision"]), "moved": " ".join(str(int(m)) for m in info["moved"]),
-                          "known_obstacles": len(info["known_obstacles"])})
+                          "pushed_at": " ".join(map(str, info["pushed_at"])),
+                          "fell_back": " ".join(str(int(f)) for f in info["fell_back"]),
+                          "known_obstacles": len(info["known_obstacles"]), "failure": info["failure"] or ""})
         if result.terminated or result.truncated:
             break
     row = {"trial": trial, "success": int(info["success"]), "completion_time_s": t, "decisions": len(decisions),
@@ -199,7 +203,7 @@ def mujoco_trial(world: Any, policy: Any, rng: np.random.Generator, layout: Any,
            "localization_error_m": float(np.mean(info["localization_error"])),
            "heading_error_deg": float(np.degrees(np.mean(info["heading_error"]))),
            "start_goal_distance_m": d_start, "goal_distance_m": info["goal_distance"],
-           "wall_time_s": time.perf_counter() - start}
+           "failure": info["failure"] or "", "wall_time_s": time.perf_counter() - start}
     return row, decisions, path
 
 

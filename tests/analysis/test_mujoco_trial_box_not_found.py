@@ -27,3 +27,5 @@ def test_box_not_found_is_a_failed_trial(monkeypatch):
     row, decisions, path = mujoco_trial(world, _Fixed(), np.random.default_rng(0), layout, 0, False)
     assert row["success"] == 0 and row["decisions"] == 1 and row["completion_time_s"] == 0.0
     assert len(decisions) == 1 and len(path) >= 1
+    assert row["failure"] == "box_not_found" and decisions[0]["failure"] == "box_not_found"
+    assert decisions[0]["fell_back"] == "0 0 0" and decisions[0]["pushed_at"] == "0 1 3"
