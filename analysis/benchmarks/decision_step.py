@@ -239,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     reports: list = []
 
     def decision_step(world):
-        executor = world._executor
+        executor = world.executor
         execute = executor.execute
         executor.execute = lambda *a, **k: reports.append(execute(*a, **k)) or reports[-1]
         places = tuple(int(a) for a in world.env.task.episode_parameters["pushing_locations"])

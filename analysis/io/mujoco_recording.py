@@ -163,7 +163,7 @@ class MujocoRoundRecorder:
             self._previous_hook = getattr(self.world, "on_control_step", None)
             self.world.on_control_step = self._on_control_step
             self._attached = True
-        failed = getattr(self.world, "_failure", None) is not None  # reset met a box that cannot be found
+        failed = getattr(self.world, "failure", None) is not None  # reset met a box that cannot be found
         self._boundary(state, tuple(int(a) for a in task.episode_parameters["pushing_locations"]), failed)
         self.rec.flush()
 
@@ -253,7 +253,7 @@ class MujocoRoundRecorder:
         observation = timestep.observation
         self._poses([np.asarray(o["pose_estimate"], dtype=float) for o in observation])
         self._lasers(observation)
-        executor = getattr(self.world, "_executor", None)
+        executor = getattr(self.world, "executor", None)
         phases = tuple(robot_phase(executor, i) for i in range(len(self.names)))
         if phases != self.phases:
             self.phases = phases

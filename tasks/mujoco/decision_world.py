@@ -129,6 +129,7 @@ class MujocoDecisionWorld(DecisionWorld):
         self._stall = self._rules.stall_detector()
         self._contacts_of = ContactClassifier(self.env)
         self._executor: DecisionStepExecutor | None = None
+        self._failure: str | None = None
         #: Called with each control step's time step during ``step`` (recording, video), or None.
         self.on_control_step = None
         self._layout: Layout | None = None
@@ -299,6 +300,16 @@ class MujocoDecisionWorld(DecisionWorld):
     @property
     def goal(self) -> tuple[float, float]:
         return self.layout.goal
+
+    @property
+    def failure(self) -> str | None:
+        """Why the current round was ended as failed (``"box_not_found"``), or None."""
+        return self._failure
+
+    @property
+    def executor(self) -> DecisionStepExecutor | None:
+        """The round's drive-control executor (its phases, for recording and video), or None before reset."""
+        return self._executor
 
     # ------------------------------------------------------------------ internals
 

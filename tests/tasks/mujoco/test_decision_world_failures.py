@@ -28,7 +28,7 @@ def test_box_not_found_during_a_round_ends_it_as_failed(world, monkeypatch):
     _lose_the_box(world, monkeypatch)
     result = world.step((0, 1, 3))
     assert result.truncated and not result.terminated
-    assert result.info["failure"] == "box_not_found"
+    assert result.info["failure"] == "box_not_found" and world.failure == "box_not_found"
     assert not result.info["success"] and result.info["duration"] == 0.0
     assert float(world.env.physics.data.time) == time_before, "no physics ran"
     assert np.isfinite(result.reward)
@@ -49,3 +49,10 @@ def test_a_round_that_finds_the_box_reports_no_failure(world):
     world.reset(np.random.default_rng(3), LayoutStream(world.task, 9).next())
     result = world.step(tuple(int(a) for a in world.env.task.episode_parameters["pushing_locations"]))
     assert result.info["failure"] is None
+
+
+def test_failure_and_executor_are_public_read_only_views():
+    world = MujocoDecisionWorld(preset="perfect", state="privileged")
+    assert world.failure is None and world.executor is None
+    with pytest.raises(AttributeError):
+        world.failure = "box_not_found"
