@@ -46,7 +46,6 @@ from tasks.mujoco.control.geometry import footprint_of
 from tasks.mujoco.perception.laser_box import align, alignment, laser_segments, start_estimate, track_box
 from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig
 from tasks.mujoco.perception.obstacle_map import LONGEST_OBSTACLE, MapConfig, ObstacleMap, world_hits
-from tasks.mujoco.perception.obstacle_map import cluster_discs as _cluster_discs  # noqa: F401  (tests use it)
 from tasks.mujoco.perception.tracking import TrackingConfig
 from tasks.mujoco.validation import check_number
 

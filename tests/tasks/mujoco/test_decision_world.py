@@ -10,8 +10,9 @@ from sqkf.errors import ConfigError
 from tasks.layout import LayoutStream
 from tasks.mujoco import preset_names
 from tasks.mujoco.decision_world import MujocoDecisionWorld
+from tasks.mujoco.perception.obstacle_map import cluster_discs
 from tasks.mujoco.state_sources import STATE_SOURCES as WORLD_SOURCES
-from tasks.mujoco.state_sources import _cluster_discs, make_state_source
+from tasks.mujoco.state_sources import make_state_source
 from tasks.planar import PlanarWorld
 
 PLANAR_INFO = ("reward_terms", "difference_rewards", "success", "stalled", "box_pose", "collision", "actions",
@@ -144,7 +145,7 @@ def test_laser_arc_clusters_into_one_disc_over_the_obstacle():
     arc = centre + radius * np.stack([-np.cos(angles), np.sin(angles)], axis=1)
     cells = np.unique(np.floor(arc / 0.05).astype(int), axis=0)
     far = np.array([[100, 100]])  # one stray cell: dropped as noise
-    discs = _cluster_discs(np.vstack([cells, far]))
+    discs = cluster_discs(np.vstack([cells, far]))
     assert discs.shape == (1, 3)
     x, y, r = discs[0]
     assert math.hypot(x - centre[0], y - centre[1]) + 0.0 < r  # the disc holds the obstacle's centre
