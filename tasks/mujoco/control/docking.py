@@ -43,6 +43,10 @@ class LaserMount(NamedTuple):
     yaw: float
     max_range: float
 
+    def beam_angles(self, count: int) -> np.ndarray:
+        """The robot-frame bearing of each of a scan's `count` beams, spread over 180° [rad]."""
+        return self.yaw + np.linspace(-math.pi / 2, math.pi / 2, count)
+
 
 class FaceFix(NamedTuple):
     """A face seen by the laser, in the robot's frame.
@@ -89,7 +93,7 @@ def fit_face(ranges, mount: LaserMount, window: float = math.radians(30.0), outl
         The face, or None where too few beams hit it.
     """
     r = np.asarray(ranges, dtype=float)
-    angles = mount.yaw + np.linspace(-math.pi / 2, math.pi / 2, len(r))
+    angles = mount.beam_angles(len(r))
     keep = (np.abs(angles) <= window) & (r < mount.max_range - 1e-3) & np.isfinite(r)
     if keep.sum() < min_points:
         return None
@@ -123,7 +127,7 @@ def face_ends(ranges, mount: LaserMount, fix: FaceFix, outlier: float = 0.025) -
     """The face's right and left ends (robot frame points (2,) [m] on the face's line, or None where the end
     is not a corner or not seen), from the scan ``ranges`` and its face ``fix``."""
     r = np.asarray(ranges, dtype=float)
-    angles = mount.yaw + np.linspace(-math.pi / 2, math.pi / 2, len(r))
+    angles = mount.beam_angles(len(r))
     x, y = mount.x + r * np.cos(angles), mount.y + r * np.sin(angles)
     norm = math.sqrt(1 + fix.slope ** 2)
     hit = r < mount.max_range - 1e-3

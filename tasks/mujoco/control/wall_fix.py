@@ -26,7 +26,7 @@ __all__ = ["wall_correction"]
 
 def _world_hits(ranges, mount: LaserMount, pose) -> np.ndarray:
     r = np.asarray(ranges, dtype=float)
-    angles = mount.yaw + np.linspace(-math.pi / 2, math.pi / 2, len(r))
+    angles = mount.beam_angles(len(r))
     hit = np.isfinite(r) & (r < mount.max_range - 1e-3)
     lx, ly = mount.x + r[hit] * np.cos(angles[hit]), mount.y + r[hit] * np.sin(angles[hit])
     c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
