@@ -183,16 +183,13 @@ def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layo
             state = next_state
             if terminated or truncated:
                 return rewards, local, diff, conflicts, result
-    while True:
+    while True:  # recorded: each decision and its result go to the recording as they are played
         decision = learner.act(state)
-        if recording is not None:
-            recording.decision(len(rewards), state, decision, learner)
+        recording.decision(len(rewards), state, decision, learner)
         result = world.step(decision.actions)
-        # Learn from what was executed: action noise may replace a chosen location (a failed approach).
         executed = result.info.get("actions", decision.actions)
         learned = learner.learn(state, executed, result.reward, result.state, result.terminated)
-        if recording is not None:
-            recording.result(result, learner=learner, local_rewards=learned.local_rewards)
+        recording.result(result, learner=learner, local_rewards=learned.local_rewards)
         rewards.append(result.reward)
         local.append(learned.local_rewards)
         diff.append(result.info["difference_rewards"])
