@@ -20,6 +20,7 @@ dropped (aliased slivers).
 from __future__ import annotations
 
 import colorsys
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -70,6 +71,9 @@ class ImageBlob(NamedTuple):
         bbox: (u0, v0, u1, v1) pixel bounds, end exclusive [px].
         cut_sides: Whether the blob reaches the left or right border (its u centroid may be biased).
         cut_rows: Whether it reaches the top or bottom border (its u centroid stays unbiased for a disc).
+        spread: (σu, σv) standard deviations of its pixels' u and v [px]: twice each is the semi-axis of a
+            whole elliptical blob along u and v (a filled ellipse's coordinate variance is a quarter of its
+            semi-axis squared), to a fraction of a pixel where its height is a few pixels.
     """
 
     color: str
@@ -78,6 +82,7 @@ class ImageBlob(NamedTuple):
     bbox: tuple[int, int, int, int]
     cut_sides: bool
     cut_rows: bool
+    spread: tuple[float, float] = (math.nan, math.nan)
 
     @property
     def touches_border(self) -> bool:
@@ -151,10 +156,14 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
         area = np.bincount(lab, minlength=n + 1)
         su = np.bincount(lab, cu, minlength=n + 1)
         sv = np.bincount(lab, cv, minlength=n + 1)
+        suu = np.bincount(lab, cu * cu, minlength=n + 1)
+        svv = np.bincount(lab, cv * cv, minlength=n + 1)
         for k, sl in enumerate(ndimage.find_objects(labels), start=1):
             if sl is None or area[k] < thresholds.min_area:
                 continue
             b0, b1, a0, a1 = sl[0].start + v0, sl[0].stop + v0, sl[1].start + u0, sl[1].stop + u0
-            blobs.append(ImageBlob(color, int(area[k]), (su[k] / area[k] + 0.5, sv[k] / area[k] + 0.5),
-                                   (a0, b0, a1, b1), bool(a0 == 0 or a1 == w), bool(b0 == 0 or b1 == h)))
+            mu, mv = su[k] / area[k], sv[k] / area[k]
+            spread = (math.sqrt(max(suu[k] / area[k] - mu * mu, 0.0)), math.sqrt(max(svv[k] / area[k] - mv * mv, 0.0)))
+            blobs.append(ImageBlob(color, int(area[k]), (mu + 0.5, mv + 0.5), (a0, b0, a1, b1),
+                                   bool(a0 == 0 or a1 == w), bool(b0 == 0 or b1 == h), spread))
     return blobs

@@ -47,6 +47,7 @@ from tasks.mujoco.perception.faces import (
     SegmentBlob,
     identify_face,
 )
+from tasks.mujoco.perception.image_faces import ImageFaceConfig, identify_from_image
 from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig, LineSegment, extract_segments
 from tasks.mujoco.validation import check_number
 
@@ -75,6 +76,7 @@ class EstimateConfig:
         confirm_pixels: Largest image distance [px] between a neighbouring face's blob and where the pose
             puts it, for the face to be confirmed.
         confirm_fraction: The same as a fraction of the blob's image radius (the larger of the two counts).
+        image: The camera-only face, tried where no laser segment gives a face (``image_faces``); None: off.
     """
 
     lines: LineConfig = LineConfig()
@@ -85,6 +87,7 @@ class EstimateConfig:
     open_corner_reach: float = 0.5
     confirm_pixels: float = 3.0
     confirm_fraction: float = 0.35
+    image: ImageFaceConfig | None = ImageFaceConfig()
 
     def __post_init__(self) -> None:
         check_number("bearing_margin", self.bearing_margin, 0.0, unit=" [m]")
@@ -130,8 +133,11 @@ class BoxObservation(NamedTuple):
 
     @property
     def weight(self) -> int:
-        """Laser returns on the identified faces (a measure of the estimate's support)."""
-        return int(sum(len(f.segment.points) for f in self.faces))
+        """Laser returns on the identified faces (a measure of the estimate's support); 1 for a box placed
+        by the camera alone (no returns), 0 when not seen."""
+        if not self.seen:
+            return 0
+        return max(1, int(sum(len(f.segment.points) for f in self.faces)))
 
 
 def _in_view(camera: CameraModel, segment: LineSegment, floor_height: float):
@@ -336,6 +342,13 @@ def estimate_box(blobs: list[ImageBlob], ranges: np.ndarray, camera: CameraModel
         distinct = {(v.match.face, round(v.pose[0], 1), round(v.pose[1], 1)) for v in corner_views}
         if corner_views and len({k[0] for k in distinct}) == 1:
             views = corner_views[:1]
+    if not views and config.image is not None:
+        found = identify_from_image(blobs, ranges, camera, laser, floor_height, config.image)
+        if found is not None:
+            agree = [FaceView(FaceMatch(face, 0.0, matched, True), _face_line(found.pose, face), found.pose)
+                     for face, matched in found.faces]
+            agree += _confirm_neighbours(found.pose, agree, blobs, camera, floor_height, config)
+            return BoxObservation(True, found.pose, tuple(agree), tuple(blobs), tuple(segments), "")
     if not views:
         reason = ("no blob on a laser segment" if not any(placed) else "no face pattern fits the blobs")
         return BoxObservation(False, None, (), tuple(blobs), tuple(segments), reason)
