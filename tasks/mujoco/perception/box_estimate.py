@@ -76,7 +76,9 @@ class EstimateConfig:
         confirm_pixels: Largest image distance [px] between a neighbouring face's blob and where the pose
             puts it, for the face to be confirmed.
         confirm_fraction: The same as a fraction of the blob's image radius (the larger of the two counts).
-        image: The camera-only face, tried where no laser segment gives a face (``image_faces``); None: off.
+        sliver_width: A blob whose image the pose puts narrower than this [px] need not be seen.
+        image: The camera-only box (``image_faces``), tried where no laser segment gives a face, and where
+            whole blobs are left unexplained by the faces found; None: off.
     """
 
     lines: LineConfig = LineConfig()
@@ -87,6 +89,7 @@ class EstimateConfig:
     open_corner_reach: float = 0.5
     confirm_pixels: float = 3.0
     confirm_fraction: float = 0.35
+    sliver_width: float = 1.0
     image: ImageFaceConfig | None = ImageFaceConfig()
 
     def __post_init__(self) -> None:
@@ -96,6 +99,7 @@ class EstimateConfig:
         check_number("open_corner_reach", self.open_corner_reach, 0.0, unit=" [m]")
         check_number("confirm_pixels", self.confirm_pixels, 0.0, unit=" [px]")
         check_number("confirm_fraction", self.confirm_fraction, 0.0)
+        check_number("sliver_width", self.sliver_width, 0.0, unit=" [px]")
 
 
 class FaceView(NamedTuple):
@@ -354,7 +358,26 @@ def estimate_box(blobs: list[ImageBlob], ranges: np.ndarray, camera: CameraModel
         return BoxObservation(False, None, (), tuple(blobs), tuple(segments), reason)
     pose, agree = _combine(views, config)
     agree += _confirm_neighbours(pose, agree, blobs, camera, floor_height, config)
+    agree += _image_neighbours(pose, agree, blobs, ranges, camera, laser, floor_height, config)
     return BoxObservation(True, pose, tuple(agree), tuple(blobs), tuple(segments), "")
+
+
+def _image_neighbours(pose: np.ndarray, views: list[FaceView], blobs, ranges, camera: CameraModel, laser: LaserModel,
+                      floor_height: float, cfg: EstimateConfig) -> list[FaceView]:
+    """Where whole image blobs are left unexplained by the faces found, the faces of the box that the image
+    alone places (``image_faces``) if it puts the box where the laser lines do (within the agreement
+    gates): the laser's pose may be too far off for ``_confirm_neighbours`` (a face line of a few returns
+    near the range's limit). The pose stays the laser's."""
+    used = {i for v in views for i in v.match.matched}
+    if cfg.image is None or all(i in used or b.touches_border for i, b in enumerate(blobs)):
+        return []
+    found = identify_from_image(blobs, ranges, camera, laser, floor_height, cfg.image)
+    if found is None or np.hypot(*(found.pose[:2] - pose[:2])) > cfg.agreement_distance \
+            or abs(wrap(float(found.pose[2] - pose[2]))) > cfg.agreement_yaw:
+        return []
+    known = {v.match.face for v in views}
+    return [FaceView(FaceMatch(face, 0.0, matched, True), _face_line(pose, face), pose.copy())
+            for face, matched in found.faces if face not in known]
 
 
 def _face_line(pose: np.ndarray, face: str) -> LineSegment:
@@ -373,11 +396,15 @@ def _confirm_neighbours(pose: np.ndarray, views: list[FaceView], blobs, camera: 
     face's blobs whose centre projects into the image is matched by an image blob of its color (not one of
     the identified faces' blobs) within ``confirm_pixels`` (or ``confirm_fraction`` of its image radius, the
     larger; a blob cut by the border may lie up to its radius farther) and of its image size within the
-    face matching's ``size_ratio``. These faces are identified by their pattern; the pose stays the one the
-    laser lines gave (a face seen at a grazing angle has too few returns of its own)."""
+    face matching's ``size_ratio``. A blob that the pose puts at so grazing an angle that its image is
+    narrower than ``sliver_width`` is below what the camera resolves: it need not be seen, and where it is,
+    only a few rows of it may be (its height may fall short of the predicted one). These faces are
+    identified by their pattern; the pose stays the one the laser lines gave (a face seen at a grazing
+    angle has too few returns of its own)."""
     known = {v.match.face for v in views}
     used = {i for v in views for i in v.match.matched}
     out = []
+    ratio = cfg.faces.size_ratio
     for face in FACE_PATTERNS:
         if face in known:
             continue
@@ -394,16 +421,20 @@ def _confirm_neighbours(pose: np.ndarray, views: list[FaceView], blobs, camera: 
             xy = line.point + model.s * line.tangent
             point = np.array([xy[0], xy[1], floor_height + _BOX_CENTRE_HEIGHT + model.z])
             uv = camera.project(point[None])[0][0]
-            r_px = camera.focal * model.radius / float(np.linalg.norm(point - camera.position))
+            dist = float(np.linalg.norm(point - camera.position))
+            r_px = camera.focal * model.radius / dist
+            to_cam = camera.position[:2] - xy
+            thin = 2.0 * r_px * float(line.normal @ to_cam) / float(np.linalg.norm(to_cam)) < cfg.sliver_width
             tol = max(cfg.confirm_pixels, cfg.confirm_fraction * r_px)
             near = [(float(np.hypot(*(np.asarray(b.centroid) - uv))), i) for i, b in enumerate(blobs)
                     if b.color == model.color and i not in used and i not in matched
-                    and (b.cut_rows or 1.0 / cfg.faces.size_ratio <= 0.5 * b.height / r_px <= cfg.faces.size_ratio)]
+                    and (b.cut_rows or (0.0 if thin else 1.0 / ratio) <= 0.5 * b.height / r_px <= ratio)]
             near = [(d, i) for d, i in near if d <= tol + (r_px if blobs[i].touches_border else 0.0)]
-            if not near:
+            if near:
+                matched.append(min(near)[1])
+            elif not thin:
                 matched = []
                 break
-            matched.append(min(near)[1])
         if matched:
             out.append(FaceView(FaceMatch(face, 0.0, tuple(sorted(matched)), complete), line, pose.copy()))
     return out
