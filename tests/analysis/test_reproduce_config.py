@@ -3,6 +3,7 @@
 import csv
 import itertools
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -16,17 +17,31 @@ from tests.analysis.test_cli import sqkf
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "docs" / "results" / "v0_1_1.toml"
 
-#: What the file sets back: each field's 0.1.1 value (analysis/config.py, tasks/ at commit 83632c3).
+#: The 0.1.1 value of every setting that affects planar training (analysis/config.py and tasks/ at commit
+#: 83632c3; the file names each of them, so that a later change of a default leaves its runs unchanged).
 OLD_VALUES = {
-    "bootstrap": "all_tuples",
-    "eval_every": 0,  # no periodic evaluation existed; it leaves training unchanged
-    "task.state_encoding": "goal8_obstacle8",
-    "task.robot_clearance": 0.3,
-    "planar.push_force_p3at": 70.0,
-    "planar.push_force_p3dx": 50.0,
-    "planar.box_mass": 15.0,
-    "planar.box_friction": 0.5,
-    "planar.box_support": "uniform",
+    "learning_rate": 0.2, "discount": 0.9, "tau0": 0.99, "tau_decay": 0.999, "tau_min": 0.01,
+    "noise_window": 250, "kalman_keys": 0, "chang_sigma2": 0.1, "trace_steps": 2000,
+    "bootstrap": "all_tuples",  # reachable since 0.2.0
+    "eval_every": 0,  # periodic evaluation came in 0.2.0; it leaves training unchanged
+    "task.state_encoding": "goal8_obstacle8",  # goal8_obstacle8_near1 since 0.2.0
+    "task.arena_size": 8.0, "task.box_length": 1.2, "task.box_width": 0.8, "task.long_face_offset": 0.3,
+    "task.goal_radius": 0.3, "task.sensing_radius": 1.5, "task.min_start_goal_distance": 3.0,
+    "task.wall_clearance": 0.3,
+    "task.robot_clearance": 0.3,  # 0.7 since 0.2.0; 0.1.1 used wall_clearance in its place
+    "task.obstacle_count_range": (1, 4), "task.path_obstacle_probability": 0.5,
+    "task.robot_kinds": ("p3at", "p3dx", "p3dx"), "task.max_decision_steps": 100,
+    "task.stall_window": 10, "task.stall_distance": 0.01, "task.stall_rotation": 0.02,
+    "task.reward_weights.progress": 3.0, "task.reward_weights.rotation": 0.5,
+    "task.reward_weights.collision": 1.0, "task.reward_weights.goal": 10.0, "task.reward_weights.time": 0.1,
+    "task.reward_weights.stall": 2.0,
+    # Calibrated to the MuJoCo models in 0.2.0 (78.3 N, 32.2 N, 12 kg, 0.4, corners).
+    "planar.push_force_p3at": 70.0, "planar.push_force_p3dx": 50.0, "planar.box_mass": 15.0,
+    "planar.box_friction": 0.5, "planar.box_support": "uniform",
+    "planar.sliding_speed": 0.4, "planar.step_duration": 1.0, "planar.substeps": 8,
+    "planar.reward_noise_drift": 0.0, "planar.reward_noise_std": 0.0, "planar.reward_noise_reset": True,
+    "planar.action_noise_probability": 0.0, "planar.push_force_noise_std": 0.0,
+    "planar.difference_rewards": True,
 }
 
 
@@ -34,13 +49,18 @@ def _config() -> TrainConfig:
     return make_config(load_config_file(CONFIG))
 
 
-def test_the_file_sets_back_exactly_the_changed_defaults():
-    config, default = flatten(_config()), flatten(TrainConfig())
-    changed = {name: value for name, value in config.items() if value != default[name]}
-    assert changed == OLD_VALUES
-    # The paper's schedule and learning rate were never changed: the file keeps them.
-    assert (config["learning_rate"], config["discount"]) == (0.2, 0.9)
-    assert (config["tau0"], config["tau_decay"], config["tau_min"]) == (0.99, 0.999, 0.01)
+def _named(table: dict, prefix: str = "") -> set[str]:
+    """The dotted names of the fields a config file names."""
+    out = set()
+    for key, value in table.items():
+        out |= _named(value, f"{prefix}{key}.") if isinstance(value, dict) else {prefix + key}
+    return out
+
+
+def test_the_file_names_every_training_setting_at_its_old_value():
+    assert _named(tomllib.loads(CONFIG.read_text())) == set(OLD_VALUES)
+    config = flatten(_config())
+    assert {name: config[name] for name in OLD_VALUES} == OLD_VALUES
 
 
 def _still_joint_actions(config: TrainConfig) -> int:
@@ -56,9 +76,9 @@ def _still_joint_actions(config: TrainConfig) -> int:
 
 def test_the_planar_world_has_the_old_physics():
     # 0.1.1's PlanarConfig docstring: 48 of the 120 conflict-free joint actions leave the box still;
-    # the world calibrated to the MuJoCo models in 0.2.0 leaves 8 still.
+    # the world calibrated to the MuJoCo models in 0.2.0 leaves 8 still (the README's current defaults).
     assert _still_joint_actions(_config()) == 48
-    assert _still_joint_actions(TrainConfig()) == 8
+    assert _still_joint_actions(TrainConfig()) != 48
 
 
 def test_sqkf_train_with_the_file_runs_three_rounds_with_the_old_encoding_and_max(tmp_path):
