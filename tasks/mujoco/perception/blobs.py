@@ -20,6 +20,7 @@ dropped (aliased slivers).
 from __future__ import annotations
 
 import colorsys
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -119,51 +120,110 @@ def color_mask(hue: np.ndarray, sat: np.ndarray, value: np.ndarray, color: str,
     return (diff <= thresholds.hue_tolerance) & (sat >= thresholds.min_saturation) & (value >= thresholds.min_value)
 
 
+@functools.lru_cache(maxsize=8)
+def _class_table(tolerance: float) -> np.ndarray:
+    """The blob color (index into ``BLOB_HUES`` + 1; 0: none) of every hue, tabulated by what fixes it: the
+    channel that is the maximum (0 r, 1 g, 2 b; the first of equal ones), the difference of the other two
+    (g − b, b − r, r − g; −255..255) and the chroma (0..255), at index
+    ``(channel * 511 + difference + 255) * 256 + chroma``. The colors' hue windows do not overlap (their
+    hues are at least 53° apart, the tolerance at most 26°)."""
+    channel, diff, chroma = np.meshgrid(np.arange(3), np.arange(-255, 256), np.arange(256), indexing="ij")
+    ratio = diff / np.maximum(chroma, 1e-12)
+    hue = 60.0 * np.where(channel == 0, ratio % 6.0, ratio + 2.0 * channel)
+    table = np.zeros(hue.shape, dtype=np.int8)
+    for k, ref in enumerate(BLOB_HUES.values(), start=1):
+        table[np.abs((hue - ref + 180.0) % 360.0 - 180.0) <= tolerance] = k
+    return table.ravel()
+
+
+def _classify(pixels: np.ndarray, value: np.ndarray, chroma: np.ndarray, tolerance: float) -> np.ndarray:
+    """The blob color (``_class_table``) of RGB pixels (n, 3) uint8 with their maxima and chromas (n,)."""
+    r, g, b = (pixels[:, k].astype(np.int16) for k in range(3))
+    is_r = r == value
+    is_g = ~is_r & (g == value)
+    diff = np.where(is_r, g - b, np.where(is_g, b - r, r - g))
+    channel = np.where(is_r, 0, np.where(is_g, 1, 2))
+    return _class_table(float(tolerance))[(channel * 511 + diff + 255) * 256 + chroma]
+
+
 def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds()) -> list[ImageBlob]:
     """The blobs of every blob color in an RGB image.
 
-    Saturation and value are thresholded on the whole image in integer arithmetic; hue is computed for the
-    saturated pixels only, and each color's components are labelled in the bounding box of its pixels.
+    Saturation and value are thresholded on the whole image; hue is computed for the saturated pixels only,
+    which are classified by color, and the components of all colors are labelled at once in the bounding
+    box of those pixels (a component that holds two colors, where two blobs touch, is split by color).
+    Statistics come from ``numpy.bincount`` over the labelled pixels.
 
     Args:
         image: (h, w, 3) uint8 RGB, row 0 at the top.
         thresholds: Segmentation thresholds.
 
     Returns:
-        The blobs, by color (``BLOB_HUES`` order), then by label.
+        The blobs, by color (``BLOB_HUES`` order), then by label (raster order of their first pixel).
     """
     h, w = image.shape[:2]
     r, g, b = image[..., 0], image[..., 1], image[..., 2]
     mx = np.maximum(np.maximum(r, g), b)  # element-wise: ~30x faster than a reduction over the last axis
     chroma = mx - np.minimum(np.minimum(r, g), b)  # uint8: max >= min
     strong = (chroma >= np.float32(thresholds.min_saturation) * mx) & (mx >= thresholds.min_value * 255.0)
-    vv, uu = np.nonzero(strong)
-    blobs: list[ImageBlob] = []
-    if not len(vv):
-        return blobs
-    hue, _, _ = rgb_to_hsv(image[vv, uu][None])
-    hue = hue[0]
-    for color, ref in BLOB_HUES.items():
-        sel = np.abs((hue - ref + 180.0) % 360.0 - 180.0) <= thresholds.hue_tolerance
-        if np.count_nonzero(sel) < thresholds.min_area:
-            continue
-        cv, cu = vv[sel], uu[sel]
-        v0, u0 = int(cv.min()), int(cu.min())
-        mask = np.zeros((int(cv.max()) - v0 + 1, int(cu.max()) - u0 + 1), dtype=bool)
-        mask[cv - v0, cu - u0] = True
-        labels, n = ndimage.label(mask, structure=_EIGHT)
-        lab = labels[cv - v0, cu - u0]
-        area = np.bincount(lab, minlength=n + 1)
+    flat = np.flatnonzero(strong)
+    if len(flat) < thresholds.min_area:
+        return []
+    cls = _classify(image.reshape(-1, 3)[flat], mx.ravel()[flat], chroma.ravel()[flat], thresholds.hue_tolerance)
+    keep = cls > 0
+    flat, cls = flat[keep], cls[keep]
+    if len(flat) < thresholds.min_area:
+        return []
+    vv, uu = np.divmod(flat, w)
+    v0, u0 = int(vv.min()), int(uu.min())
+    mask = np.zeros((int(vv.max()) - v0 + 1, int(uu.max()) - u0 + 1), dtype=bool)
+    mask[vv - v0, uu - u0] = True
+    labels, n = ndimage.label(mask, structure=_EIGHT)
+    lab = labels[vv - v0, uu - u0]
+    ncls = len(BLOB_HUES) + 1
+    counts = np.bincount(lab * ncls + cls, minlength=(n + 1) * ncls).reshape(n + 1, ncls)  # pixels per color
+    mixed = np.flatnonzero(np.count_nonzero(counts, axis=1) > 1)
+    if len(mixed):  # two colors touch: label their pixels again, one color at a time
+        sel = np.isin(lab, mixed)
+        for k in np.unique(cls[sel]):
+            part = sel & (cls == k)
+            sub = np.zeros_like(mask)
+            sub[vv[part] - v0, uu[part] - u0] = True
+            sub_labels, m = ndimage.label(sub, structure=_EIGHT)
+            lab[part] = sub_labels[vv[part] - v0, uu[part] - u0] + n
+            labels[sub] = sub_labels[sub] + n
+            n += m
+        counts = np.bincount(lab * ncls + cls, minlength=(n + 1) * ncls).reshape(n + 1, ncls)
+    area = counts.sum(axis=1)
+    colors = np.argmax(counts, axis=1)
+    # ndimage.label numbers components in raster order of their first pixels; relabelled ones come last.
+    order = np.arange(n + 1)
+    if len(mixed):
+        order = np.full(n + 1, len(flat))
+        np.minimum.at(order, lab, np.arange(len(flat)))
+    # The sums of u and v (from the crop's corner) in one pass, packed in float64: exact while both stay
+    # below 2**26 (the packed sum below 2**52).
+    cu, cv = uu - u0, vv - v0
+    if len(flat) * max(mask.shape) < 2 ** 26:
+        packed = np.bincount(lab, cu + cv * float(2 ** 26), minlength=n + 1)
+        sv = np.floor(packed / 2 ** 26)
+        su = packed - sv * 2 ** 26
+    else:
         su = np.bincount(lab, cu, minlength=n + 1)
         sv = np.bincount(lab, cv, minlength=n + 1)
-        suu = np.bincount(lab, cu * cu, minlength=n + 1)
-        svv = np.bincount(lab, cv * cv, minlength=n + 1)
-        for k, sl in enumerate(ndimage.find_objects(labels), start=1):
-            if sl is None or area[k] < thresholds.min_area:
-                continue
-            b0, b1, a0, a1 = sl[0].start + v0, sl[0].stop + v0, sl[1].start + u0, sl[1].stop + u0
-            mu, mv = su[k] / area[k], sv[k] / area[k]
-            spread = (math.sqrt(max(suu[k] / area[k] - mu * mu, 0.0)), math.sqrt(max(svv[k] / area[k] - mv * mv, 0.0)))
-            blobs.append(ImageBlob(color, int(area[k]), (mu + 0.5, mv + 0.5), (a0, b0, a1, b1),
-                                   bool(a0 == 0 or a1 == w), bool(b0 == 0 or b1 == h), spread))
-    return blobs
+    suu = np.bincount(lab, cu * cu, minlength=n + 1)
+    svv = np.bincount(lab, cv * cv, minlength=n + 1)
+    names = list(BLOB_HUES)
+    found = []
+    for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None or area[k] < thresholds.min_area:
+            continue
+        b0, b1, a0, a1 = sl[0].start + v0, sl[0].stop + v0, sl[1].start + u0, sl[1].stop + u0
+        mu, mv = su[k] / area[k], sv[k] / area[k]
+        spread = (math.sqrt(max(suu[k] / area[k] - mu * mu, 0.0)), math.sqrt(max(svv[k] / area[k] - mv * mv, 0.0)))
+        color = int(colors[k])
+        found.append((color, int(order[k]), ImageBlob(names[color - 1], int(area[k]), (mu + u0 + 0.5, mv + v0 + 0.5),
+                                                      (a0, b0, a1, b1), bool(a0 == 0 or a1 == w),
+                                                      bool(b0 == 0 or b1 == h), spread)))
+    found.sort(key=lambda f: (f[0], f[1]))
+    return [f[2] for f in found]

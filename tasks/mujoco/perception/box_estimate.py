@@ -146,19 +146,26 @@ class BoxObservation(NamedTuple):
 
 def _in_view(camera: CameraModel, segment: LineSegment, floor_height: float):
     """``in_view(s, z, radius)`` for ``faces.identify_face``: 2 where a disc on the segment's line would be
-    fully in the image, 1 where only its centre would be, 0 otherwise."""
+    fully in the image, 1 where only its centre would be, 0 otherwise (the camera's projection in plain
+    floats: it is called for each blob of each hypothesis)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = camera.rotation.tolist()
+    cx, cy, cz = camera.position.tolist()
+    f, width, height = camera.focal, camera.width, camera.height
+    px, py = segment.point.tolist()
+    tx, ty = segment.tangent.tolist()
+    z0 = floor_height + _BOX_CENTRE_HEIGHT - cz
+
     def in_view(s: float, z: float, radius: float) -> int:
-        xy = segment.point + s * segment.tangent
-        pts = np.array([[xy[0], xy[1], floor_height + _BOX_CENTRE_HEIGHT + z]])
-        uv, ahead = camera.project(pts)
-        if not ahead[0]:
+        dx, dy, dz = px + s * tx - cx, py + s * ty - cy, z0 + z
+        depth = -(dx * r02 + dy * r12 + dz * r22)  # robot -> camera frame: d @ rotation
+        if depth <= 1e-6:
             return 0
-        depth = float(np.linalg.norm(pts[0] - camera.position))
-        r = camera.focal * radius / depth + 1.0
-        u, v = uv[0]
-        if r <= u <= camera.width - r and r <= v <= camera.height - r:
+        u = width / 2 + f * (dx * r00 + dy * r10 + dz * r20) / depth
+        v = height / 2 - f * (dx * r01 + dy * r11 + dz * r21) / depth
+        r = f * radius / math.sqrt(dx * dx + dy * dy + dz * dz) + 1.0
+        if r <= u <= width - r and r <= v <= height - r:
             return 2
-        return int(2.0 <= u <= camera.width - 2.0 and 2.0 <= v <= camera.height - 2.0)
+        return int(2.0 <= u <= width - 2.0 and 2.0 <= v <= height - 2.0)
     return in_view
 
 
@@ -181,21 +188,28 @@ def _place_blobs(blobs, camera: CameraModel, segments, margin: float, n_claiming
     per_segment: list[list[SegmentBlob]] = [[] for _ in segments]
     if not blobs or not segments:
         return per_segment
-    rays = camera.rays(np.array([b.centroid for b in blobs]))
-    origin = camera.position[:2]
+    rays = camera.rays(np.array([b.centroid for b in blobs])).tolist()
+    ox, oy = camera.position[:2].tolist()
+    # Each line as plain floats (point, normal, tangent): one intersection per blob and segment.
+    lines = [(*seg.point.tolist(), *seg.normal.tolist(), *seg.tangent.tolist()) for seg in segments]
     for i, (blob, ray) in enumerate(zip(blobs, rays)):
-        horizontal = max(float(np.linalg.norm(ray[:2])), 1e-12)
-        d = ray[:2] / horizontal
-        hits = [seg.intersect(origin, d) for seg in segments]
+        horizontal = max(math.hypot(ray[0], ray[1]), 1e-12)
+        dx, dy = ray[0] / horizontal, ray[1] / horizontal
+        hits = []
+        for px, py, nx, ny, tx, ty in lines:  # ``LineSegment.intersect``
+            denom = dx * nx + dy * ny
+            lam = ((px - ox) * nx + (py - oy) * ny) / denom if abs(denom) >= 1e-9 else 0.0
+            hits.append((lam, (ox + lam * dx - px) * tx + (oy + lam * dy - py) * ty, abs(denom)) if lam > 0.0
+                        else (math.inf, math.nan, abs(denom)))
         # A bearing that meets a segment's returns beats one that only meets it within the margin beyond them.
         claims = [(not seg.extent[0] <= s <= seg.extent[1], lam, k)
-                  for k, ((lam, s), seg) in enumerate(zip(hits[:n_claiming], segments[:n_claiming]))
+                  for k, ((lam, s, _), seg) in enumerate(zip(hits[:n_claiming], segments[:n_claiming]))
                   if seg.extent[0] - margin <= s <= seg.extent[1] + margin]
         owner = min(claims)[2] if claims else None
-        for k, ((lam, s), seg) in enumerate(zip(hits, segments)):
+        for k, (lam, s, cos_incidence) in enumerate(hits):
             if not math.isfinite(lam) or (owner is not None and k != owner):
                 continue
-            radius = _radius(blob, lam / horizontal, abs(float(d @ seg.normal)), camera.focal)
+            radius = _radius(blob, lam / horizontal, cos_incidence, camera.focal)
             per_segment[k].append(SegmentBlob(blob.color, s, radius, blob.cut_sides, i))
     return per_segment
 
@@ -217,10 +231,13 @@ def _combine(views: list[FaceView], cfg: EstimateConfig) -> tuple[np.ndarray, li
         if v.match.face not in by_face or len(v.segment.points) > len(by_face[v.match.face].segment.points):
             by_face[v.match.face] = v
     agree = list(by_face.values())
-    w = np.array([len(v.segment.points) for v in agree], dtype=float)
-    xy = (w[:, None] * np.array([v.pose[:2] for v in agree])).sum(0) / w.sum()
-    yaw = best.pose[2] + float(np.average([wrap(v.pose[2] - best.pose[2]) for v in agree], weights=w))
-    return np.array([xy[0], xy[1], wrap(yaw)]), agree
+    w = [float(len(v.segment.points)) for v in agree]
+    total = sum(w)
+    x = sum(wi * float(v.pose[0]) for wi, v in zip(w, agree)) / total
+    y = sum(wi * float(v.pose[1]) for wi, v in zip(w, agree)) / total
+    ref = float(best.pose[2])
+    yaw = ref + sum(wi * wrap(float(v.pose[2]) - ref) for wi, v in zip(w, agree)) / total
+    return np.array([x, y, wrap(yaw)]), agree
 
 
 def _resolve(open_: list, views: list[FaceView], blobs, camera: CameraModel, floor_height: float,

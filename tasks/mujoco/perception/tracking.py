@@ -119,36 +119,42 @@ def track_faces(segments: list[LineSegment], prior: np.ndarray, robot_pose: np.n
 def fit_box(prior: np.ndarray | None, views: list[tuple[np.ndarray, float]], lines: list[LineMeasurement],
             config: TrackingConfig = TrackingConfig()) -> np.ndarray | None:
     """The weighted least-squares box pose (3,) from full pose estimates ``views`` ((pose, weight) pairs,
-    world frame), line measurements and the prior; None with nothing to fit."""
-    rows, vals, weights, yaws, yaw_w = [], [], [], [], []
+    world frame), line measurements and the prior; None with nothing to fit.
+
+    The centre solves the 2 x 2 normal equations (in plain floats: a handful of rows, where array calls
+    would cost more than the arithmetic); where they leave a direction unfixed, the least-norm solution.
+    The yaw is the weighted circular mean about the best weighted yaw (the first of equal weights)."""
+    rows: list[tuple[float, float, float, float]] = []  # (a0, a1, value, weight)
+    yaws: list[tuple[float, float]] = []  # (yaw, weight)
     for pose, w in views:
-        rows += [(1.0, 0.0), (0.0, 1.0)]
-        vals += [float(pose[0]), float(pose[1])]
-        weights += [w, w]
-        yaws.append(float(pose[2]))
-        yaw_w.append(w)
+        px, py, pyaw = (float(v) for v in pose[:3])
+        rows += [(1.0, 0.0, px, float(w)), (0.0, 1.0, py, float(w))]
+        yaws.append((pyaw, float(w)))
     for m in lines:
-        rows.append(tuple(m.direction))
-        vals.append(m.value)
-        weights.append(m.weight)
+        rows.append((float(m.direction[0]), float(m.direction[1]), float(m.value), float(m.weight)))
         if not math.isnan(m.yaw):
-            yaws.append(m.yaw)
-            yaw_w.append(m.weight)
+            yaws.append((float(m.yaw), float(m.weight)))
     if prior is not None:
-        rows += [(1.0, 0.0), (0.0, 1.0)]
-        vals += [float(prior[0]), float(prior[1])]
-        weights += [config.prior_weight] * 2
-        yaws.append(float(prior[2]))
-        yaw_w.append(config.prior_weight)
+        px, py, pyaw = (float(v) for v in prior[:3])
+        rows += [(1.0, 0.0, px, config.prior_weight), (0.0, 1.0, py, config.prior_weight)]
+        yaws.append((pyaw, config.prior_weight))
     if not rows or (prior is None and not views and len(rows) < 2):
         return None
-    a, b, w = np.array(rows), np.array(vals), np.array(weights)
-    normal = (a * w[:, None]).T @ a  # the 2 x 2 normal equations: far cheaper than lstsq on a few rows
-    rhs = (a * w[:, None]).T @ b
-    if abs(float(np.linalg.det(normal))) > 1e-9 * max(float(np.trace(normal)), 1e-12) ** 2:
-        xy = np.linalg.solve(normal, rhs)
+    n00 = n01 = n11 = r0 = r1 = 0.0
+    for a0, a1, b, w in rows:
+        n00 += w * a0 * a0
+        n01 += w * a0 * a1
+        n11 += w * a1 * a1
+        r0 += w * a0 * b
+        r1 += w * a1 * b
+    det = n00 * n11 - n01 * n01
+    if abs(det) > 1e-9 * max(n00 + n11, 1e-12) ** 2:
+        x, y = (n11 * r0 - n01 * r1) / det, (n00 * r1 - n01 * r0) / det
     else:  # one direction unfixed: the least-norm solution
-        xy, *_ = np.linalg.lstsq(a * np.sqrt(w)[:, None], b * np.sqrt(w), rcond=None)
-    ref = yaws[int(np.argmax(yaw_w))]
-    yaw = ref + float(np.average([wrap(v - ref) for v in yaws], weights=yaw_w))
-    return np.array([xy[0], xy[1], wrap(yaw)])
+        a = np.array([(a0, a1) for a0, a1, _, _ in rows])
+        sw = np.sqrt(np.array([w for *_, w in rows]))
+        (x, y), *_ = np.linalg.lstsq(a * sw[:, None], np.array([b for _, _, b, _ in rows]) * sw, rcond=None)
+    ref = max(yaws, key=lambda t: t[1])[0]
+    total = sum(w for _, w in yaws)
+    yaw = ref + sum(wrap(v - ref) * w for v, w in yaws) / total
+    return np.array([float(x), float(y), wrap(yaw)])
