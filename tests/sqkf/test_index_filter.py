@@ -1,0 +1,251 @@
+"""The index key's filter (beyond the paper): keys (s, a^1..a^i), Σ₂ > 0, keys independent given b."""
+
+import numpy as np
+import pytest
+
+from analysis.compare import VARIANTS
+from analysis.config import TrainConfig
+from sqkf import SQKFLearner, load_q_tables, save_q_tables
+from sqkf.errors import ConfigError
+from sqkf.index_filter import IndexKalmanRewardEstimator, IndexLocalReward
+from sqkf.spec import TaskSpec
+
+SPEC = TaskSpec(n_states=5, action_sets=((0, 1, 2), (0, 1, 2), (0, 1, 2)))
+
+
+def _fixed(n_keys, sigma_w2=0.0, sigma_v2=1.0, **kw):
+    """A filter with every noise parameter held (no online estimation)."""
+    return IndexKalmanRewardEstimator(n_keys, sigma_w2=sigma_w2, sigma_v2=sigma_v2, estimate_noise=False,
+                                      estimate_sigma_v2=False, **kw)
+
+
+def _dense_step(x, P, key, g, sigma_w2, sigma_v2, mu_b=0.0, star=False):
+    """One step of a dense filter over (r(0..K−1), b), b last; `star` projects after the predict."""
+    x, P = x.copy(), P.copy()
+    x[-1] += mu_b
+    P[-1, -1] += sigma_w2
+    if star:  # keep P_j, c_j and p_b; key-key covariances c_i c_j / p_b
+        c = P[:-1, -1]
+        d = np.diag(P)[:-1].copy()
+        P[:-1, :-1] = np.outer(c, c) / P[-1, -1]
+        P[np.arange(d.size), np.arange(d.size)] = d
+    C = np.zeros(len(x))
+    C[key] = 1.0
+    C[-1] = 1.0
+    v = P @ C
+    S = C @ v + sigma_v2
+    return x + v * (g - C @ x) / S, P - np.outer(v, v) / S
+
+
+def test_two_steps_by_hand():
+    # Σ₂ = 1, σ_w² = 0, P = I. Step 1, key 0, g = 2: S = 3, ν = 2, v = (1, 0, 1): x0 = m_b = 2/3,
+    # P0 = p_b = 2/3, c0 = −1/3. Step 2, key 1, g = −1: S = 1 + 2/3 + 1 = 8/3, ν = −5/3, v_b = 2/3:
+    # x1 = −5/8, m_b = 2/3 − 5/12 = 1/4, P1 = 5/8, c1 = −1/4, p_b = 1/2; key 0 through b:
+    # γ = v_b ν/(p_b S) = −5/8, x0 = 2/3 + (−1/3)(−5/8) = 7/8, η = v_b²/(p_b² S) = 3/8,
+    # P0 = 2/3 − (1/9)(3/8) = 5/8, φ = 1 − v_b²/(p_b S) = 3/4, c0 = −1/4.
+    f = _fixed(3)
+    assert f.update(0, 2.0) == pytest.approx(2 / 3, abs=1e-15)
+    assert f.b == pytest.approx(2 / 3, abs=1e-15)
+    assert f.update(1, -1.0) == pytest.approx(-5 / 8, abs=1e-15)
+    assert f.b == pytest.approx(1 / 4, abs=1e-15)
+    assert np.allclose(f.x, [7 / 8, -5 / 8, 0.0, 1 / 4], rtol=0, atol=1e-15)
+    cov = f.covariance([0, 1])
+    assert np.allclose(cov, [[5 / 8, 1 / 8, -1 / 4], [1 / 8, 5 / 8, -1 / 4], [-1 / 4, -1 / 4, 1 / 2]],
+                       rtol=0, atol=1e-15)
+    assert f.reward(2) == 0.0 and f.covariance([2])[0, 0] == 1.0  # an unseen key is untouched
+
+
+def test_equals_filterpy_full_filter_when_b_is_constant():
+    """With σ_w² = 0 the star structure is exact: the (K+1)-dimensional filterpy filter gives the same."""
+    from filterpy.kalman import KalmanFilter
+
+    rng = np.random.default_rng(3)
+    K, sigma_v2 = 8, 0.3
+    kf = KalmanFilter(dim_x=K + 1, dim_z=1)
+    kf.x, kf.P, kf.F = np.zeros((K + 1, 1)), np.eye(K + 1), np.eye(K + 1)
+    kf.Q, kf.R = np.zeros((K + 1, K + 1)), np.array([[sigma_v2]])
+    f = _fixed(K, sigma_v2=sigma_v2)
+    r = rng.normal(0.0, 1.0, K)
+    for _ in range(400):
+        key = int(rng.integers(0, K))
+        g = r[key] + 0.5 + rng.normal(0.0, 0.5)
+        H = np.zeros((1, K + 1))
+        H[0, key] = H[0, -1] = 1.0
+        kf.predict()
+        kf.update(np.array([[g]]), H=H)
+        assert f.update(key, g) == pytest.approx(kf.x[key, 0], rel=0, abs=1e-10)
+    assert np.allclose(f.x, kf.x[:, 0], rtol=0, atol=1e-10)
+    assert np.allclose(f.covariance(range(K)), kf.P, rtol=0, atol=1e-10)
+
+
+def test_lazy_updates_and_rebases_equal_the_dense_star_filter():
+    """σ_w² > 0: the O(1) lazy bookkeeping (with its rebases) is the documented projection, computed densely."""
+    rng = np.random.default_rng(5)
+    K, T = 30, 3000
+    f = _fixed(K, sigma_w2=0.1, sigma_v2=0.05, mu_b=0.02)
+    x, P = np.zeros(K + 1), np.eye(K + 1)
+    b, r = 0.0, rng.normal(0.0, 1.0, K)
+    for _ in range(T):
+        key = int(rng.integers(0, K))
+        b += rng.normal(0.02, 0.3)
+        g = r[key] + b + rng.normal(0.0, 0.2)
+        x, P = _dense_step(x, P, key, g, 0.1, 0.05, mu_b=0.02, star=True)
+        assert f.update(key, g) == pytest.approx(x[key], rel=0, abs=1e-8)
+    assert np.allclose(f.x, x, rtol=0, atol=1e-8)
+    assert np.allclose(f.covariance(range(K)), P, rtol=0, atol=1e-8)
+    assert f.n_rebases > 10  # the run crossed many restarts of the lazy accumulators
+
+
+def test_close_to_the_exact_filter_with_a_random_walk():
+    """σ_w² > 0: the first two steps are exact, and the estimates stay near the full filter's afterwards."""
+    rng = np.random.default_rng(7)
+    K, T = 20, 2000
+    f = _fixed(K, sigma_w2=0.1, sigma_v2=0.25)
+    x, P = np.zeros(K + 1), np.eye(K + 1)
+    b, r = 0.0, rng.normal(0.0, 1.0, K)
+    errors = []
+    for t in range(T):
+        key = int(rng.integers(0, K))
+        b += rng.normal(0.0, np.sqrt(0.1))
+        g = r[key] + b + rng.normal(0.0, 0.5)
+        x, P = _dense_step(x, P, key, g, 0.1, 0.25)
+        out = f.update(key, g)
+        if t < 2:
+            assert out == pytest.approx(x[key], rel=0, abs=1e-14)
+        errors.append(abs(out - x[key]))
+    # Measured here: mean |Δ| 0.04 against a spread of the rewards of 1; each key is identified only up to
+    # the drift, so compare the centred estimates with the truth too.
+    assert np.mean(errors) < 0.1
+    exact, ours = x[:K] - x[:K].mean(), f.x[:K] - f.x[:K].mean()
+    truth = r - r.mean()
+    assert np.abs(exact - truth).max() < 0.5 and np.abs(ours - truth).max() < 0.5
+
+
+def test_tracks_and_removes_the_drift_where_a_running_mean_cannot():
+    """The paper's premise (g = r + random-walk b): x(key) + m_b follows r + b, and x(key) is b-free."""
+    rng = np.random.default_rng(11)
+    K, T = 10, 6000
+    f = IndexKalmanRewardEstimator(K, window=250)  # the defaults: σ_w², μ_b, Σ₂ estimated online
+    r = rng.normal(0.0, 1.0, K)
+    b = 0.0
+    sums, counts = np.zeros(K), np.zeros(K)
+    track = []
+    for t in range(T):
+        key = int(rng.integers(0, K))
+        b += rng.normal(0.0, np.sqrt(0.1))
+        g = r[key] + b + rng.normal(0.0, 0.3)
+        out = f.update(key, g)
+        sums[key] += g
+        counts[key] += 1
+        if t >= T // 2:
+            track.append(abs(out + f.b - (r[key] + b)))
+    ours = f.x[:K] - f.x[:K].mean()
+    running = sums / counts - (sums / counts).mean()
+    truth = r - r.mean()
+    assert np.abs(ours - truth).max() < 0.2
+    assert np.abs(running - truth).max() > 3 * np.abs(ours - truth).max()
+    assert np.mean(track) < 0.3
+    # The world's σ_w² = 0.1 and Σ₂ = 0.09; measured here 0.077 and 0.116.
+    assert 0.05 < f.sigma_w2 < 0.15  # covariance of two keys' revisit differences
+    assert 0.05 < f.sigma_v2 < 0.15  # revisit differences: E[d²] = 2Σ₂ + σ_w² h
+
+
+@pytest.mark.parametrize("drift_estimate", ["revisits", "paper"])
+def test_a_drift_of_each_key_is_not_taken_for_a_common_b(drift_estimate):
+    """Each key's own autocorrelated deviation, no common drift: the revisit estimate keeps σ_w² at its floor
+    and b near 0; the paper's estimate on the increments of m_b reads the keys' deviations as b's walk."""
+    rng = np.random.default_rng(13)
+    K, T = 10, 6000
+    f = IndexKalmanRewardEstimator(K, drift_estimate=drift_estimate)
+    r, e = rng.normal(0.0, 1.0, K), np.zeros(K)
+    for _ in range(T):
+        key = int(rng.integers(0, K))
+        e[key] = 0.9 * e[key] + rng.normal(0.0, 0.3)
+        f.update(key, r[key] + e[key] + rng.normal(0.0, 0.3))
+    if drift_estimate == "revisits":  # measured: σ_w² 1e-8 (the floor), Σ₂ 0.14, b −0.06
+        assert f.sigma_w2 < 1e-3 and f.sigma_v2 > 0.05 and abs(f.b) < 0.3
+    else:  # measured: σ_w² 0.84, Σ₂ at its floor 1e-4, b +0.99
+        assert f.sigma_w2 > 0.3 and f.sigma_v2 < 0.01
+
+
+def _learner(key_mode="index", seed=0, **kw):
+    return SQKFLearner(SPEC, np.random.default_rng(seed), key_mode=key_mode, **kw)
+
+
+def _play(learner, steps, world):
+    """`steps` decision steps of a toy world drawn from the generator `world`; the local rewards per step."""
+    out = []
+    for _ in range(steps):
+        s = int(world.integers(0, SPEC.n_states))
+        d = learner.act(s)
+        g = float(d.actions[0] == 1) - 0.5 * float(d.actions[2] == 0) + world.normal(0.0, 0.1)
+        out.append(learner.learn(s, d.actions, g, int(world.integers(0, SPEC.n_states)), False).local_rewards)
+    return np.array(out)
+
+
+def test_learner_keys_are_the_q_table_indices():
+    learner = _learner()
+    model = learner.reward_model
+    assert isinstance(model, IndexLocalReward) and model.key_mode == "index"
+    seq = learner.sequence
+    sizes = [f.n_keys for f in model.position_filters]
+    assert sizes == [learner.q_tables()[robot].size for robot in seq] == [15, 45, 135]
+    s, actions = 3, (2, 0, 1)
+    r = learner.learn(s, actions, 1.5, 0, False).local_rewards
+    for pos, robot in enumerate(seq):
+        index = (s, *(actions[q] for q in seq[:pos + 1]))  # the entry of Q at this position
+        flat = np.ravel_multi_index(index, learner.q_tables()[robot].shape)
+        assert r[robot] == model.position_filters[pos].reward(int(flat))
+        assert learner.q_tables()[robot][index] == pytest.approx(0.2 * r[robot])
+
+
+def test_learner_state_resumes_bit_for_bit_and_refuses_another_key():
+    a = _learner(seed=4)
+    ra = _play(a, 600, np.random.default_rng(9))
+    b, world = _learner(seed=4), np.random.default_rng(9)
+    _play(b, 300, world)
+    state = b.state_dict()
+    c = _learner(seed=4)
+    c.load_state_dict(state)
+    c.rng = b.rng  # the exploration stream where b left it
+    assert np.array_equal(ra[300:], _play(c, 300, world))
+    assert all(np.array_equal(x, y) for x, y in zip(a.q_tables(), c.q_tables()))
+    with pytest.raises(ConfigError, match="key_mode 'index'"):
+        _learner("state", seed=4).load_state_dict(state)
+    with pytest.raises(ConfigError, match="key_mode 'state'"):
+        _learner("index", seed=4).load_state_dict(_learner("state", seed=4).state_dict())
+
+
+def test_q_table_file_records_the_key(tmp_path):
+    learner = _learner(index_params={"sigma_r2": 0.01})
+    _play(learner, 50, np.random.default_rng(1))
+    header = load_q_tables(save_q_tables(tmp_path / "q.npz", learner), expected=SPEC).header
+    assert header["parameters"]["key_mode"] == "index"
+    assert header["parameters"]["sigma_r2"] == 0.01 and header["parameters"]["observation_noise"] == "estimated"
+
+
+def test_same_seed_same_results():
+    assert np.array_equal(_play(_learner(seed=2), 400, np.random.default_rng(3)),
+                          _play(_learner(seed=2), 400, np.random.default_rng(3)))
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: IndexKalmanRewardEstimator(4).update(4, 1.0), r"key must lie in \[0, 4\)"),
+    (lambda: IndexKalmanRewardEstimator(4).update(0, float("nan")), "must be finite"),
+    (lambda: IndexKalmanRewardEstimator(4, sigma_v2=0.0), "sigma_v2 must be > 0"),
+    (lambda: IndexKalmanRewardEstimator(4, window=100), "window must be an integer > 200"),
+    (lambda: IndexKalmanRewardEstimator(4, sigma_r2=-1.0), "sigma_r2 must be >= 0"),
+    (lambda: _learner(index_params={"sigma_q": 1.0}), "unknown index_params"),
+    (lambda: _learner("state", index_params={"sigma_r2": 0.1}), "index_params apply to key_mode 'index'"),
+    (lambda: _learner(max_active_keys=8), "max_active_keys"),
+    (lambda: TrainConfig(key_mode="index", kalman_keys=8), "kalman_keys applies"),
+    (lambda: TrainConfig(key_mode="indexx"), "accepted: state, state_action, index"),
+])
+def test_bad_input_raises_one_config_error(call, message):
+    with pytest.raises(ConfigError, match=message):
+        call()
+
+
+def test_config_and_compare_name_the_variant():
+    assert TrainConfig(key_mode="index").variant == "sqkf[index]"
+    assert VARIANTS["sqkf[index]"] == {"learner": "sqkf", "key_mode": "index"}
