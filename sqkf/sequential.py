@@ -10,7 +10,9 @@ from typing import Any
 import numpy as np
 
 from sqkf.errors import ConfigError, NoAvailableActionError
+from sqkf.index_filter import INDEX_KEY, index_reward_model
 from sqkf.learner import Decision, LearnInfo
+from sqkf.local_reward import LocalRewardModel
 from sqkf.order import RobotOrder
 from sqkf.sequential_kernels import choose_sequential, layout, update_sequential
 from sqkf.spec import TaskSpec
@@ -315,7 +317,8 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
     `KalmanLocalReward`).
 
     Args:
-        key_mode: ``state`` (paper, key = s) or ``state_action`` (key = (s, a_i)).
+        key_mode: ``state`` (paper, key = s), ``state_action`` (key = (s, a_i)) or ``index`` (beyond the
+            paper, see `index_params`).
         sigma_w2: σ0², the warm-up (or fixed) noise variance, default 0.1.
         estimate_noise: Online μ_b/σ_w² estimation (paper III.C), default True.
         window: n of the noise estimator, > 200, default 250.
@@ -323,6 +326,9 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
         max_active_keys: 0 (default): the exact filter. N > 0: each filter keeps the covariance of at most N
             keys (`KalmanRewardEstimator`'s key window, an approximation beyond the paper, for the
             ``state_action`` key's speed); recorded in the parameters only when set.
+        index_params: Only with ``key_mode="index"`` (beyond the paper: key = robot i's Q-table index
+            (s, a^1..a^i), observation noise estimated online; `sqkf.index_filter`): its filter's own
+            parameters (`sqkf.index_filter.INDEX_DEFAULTS`), recorded in the parameters.
         **kwargs: See `SequentialQLearner`.
     """
 
@@ -330,11 +336,34 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
 
     def __init__(self, spec: TaskSpec, rng: np.random.Generator, *, key_mode: str = "state",
                  sigma_w2: float = 0.1, estimate_noise: bool = True, window: int = 250,
-                 sigma_w2_min: float = 1e-8, max_active_keys: int = 0, **kwargs: Any) -> None:
+                 sigma_w2_min: float = 1e-8, max_active_keys: int = 0, index_params: dict[str, Any] | None = None,
+                 **kwargs: Any) -> None:
         self._kalman = {"key_mode": key_mode, "sigma_w2": float(sigma_w2), "mu_b": 0.0,
                         "estimate_noise": bool(estimate_noise), "window": int(window),
                         "sigma_w2_min": float(sigma_w2_min)}
         if max_active_keys:
             self._kalman["max_active_keys"] = max_active_keys
+        self._index_params = dict(index_params or {})
         super().__init__(spec, rng, **kwargs)
         self.params.update(self._kalman)
+
+    def _build_reward_model(self) -> LocalRewardModel:
+        if self._kalman["key_mode"] == INDEX_KEY:
+            return index_reward_model(self, self._index_params)
+        if self._index_params:
+            raise ConfigError(f"index_params apply to key_mode {INDEX_KEY!r} only, got key_mode "
+                              f"{self._kalman['key_mode']!r}")
+        return super()._build_reward_model()
+
+    def state_dict(self) -> dict[str, Any]:
+        out = super().state_dict()
+        out["key_mode"] = self._kalman["key_mode"]
+        return out
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        saved = state.get("key_mode")  # states written before it was recorded lack it
+        if saved is not None and str(saved) != self._kalman["key_mode"]:
+            raise ConfigError(f"the learner state was written with key_mode {str(saved)!r}; build the learner "
+                              f"with key_mode={str(saved)!r} to continue it (this one has "
+                              f"{self._kalman['key_mode']!r})")
+        super().load_state_dict(state)
