@@ -48,14 +48,15 @@ from sqkf.errors import ConfigError
 VARIANTS: dict[str, dict[str, Any]] = {
     "sqkf[state]": {"learner": "sqkf", "key_mode": "state"},
     "sqkf[state_action]": {"learner": "sqkf", "key_mode": "state_action"},
+    "sqkf[index]": {"learner": "sqkf", "key_mode": "index"},
     "sqkf_credit": {"learner": "sqkf_credit"},
     "sequential_q": {"learner": "sequential_q"},
     "independent_q": {"learner": "independent_q"},
     "independent_q_chang": {"learner": "independent_q_chang"},
     "team_q": {"learner": "team_q"},
 }
-"""The compared variants: SQKF with both filter keys, the credit filter (beyond the paper), and the paper's
-baselines and ablations."""
+"""The compared variants: SQKF with the paper's two filter keys and the Q-table index key (``index``, beyond the
+paper), the credit filter (beyond the paper), and the paper's baselines and ablations."""
 
 CONDITIONS: dict[str, dict[str, Any]] = {
     "none": {},

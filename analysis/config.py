@@ -72,7 +72,8 @@ class MujocoSettings:
         if not 0.0 < self.push_duration <= 60.0:
             raise ConfigError(f"push_duration must lie in (0, 60] s, got {self.push_duration}")
 
-KEY_MODES = ("state", "state_action")
+KEY_MODES = ("state", "state_action", "index")
+"""Kalman filter keys of sqkf (``index``: beyond the paper, `sqkf.index_filter`)."""
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,8 @@ class TrainConfig:
     tau_min: float = 0.01
     """Floor on tau that keeps Q/tau bounded, > 0."""
     key_mode: str = "state"
-    """Kalman filter key for sqkf: state (the paper's) or state_action (key = (s, a_i))."""
+    """Kalman filter key for sqkf: state (the paper's), state_action (key = (s, a_i)) or index (beyond the paper:
+    key = robot i's Q-table index (s, a^1..a^i), observation noise estimated online; sqkf/index_filter.py)."""
     noise_window: int = 250
     """Window n (> 200) of the online noise estimator (paper III.C)."""
     kalman_keys: int = 0
@@ -155,6 +157,9 @@ class TrainConfig:
             raise ConfigError(f"noise_window must be > 200 (paper III.C), got {self.noise_window}")
         if self.kalman_keys < 0:
             raise ConfigError(f"kalman_keys must be >= 0 (0: every key, the exact filter), got {self.kalman_keys}")
+        if self.kalman_keys and self.key_mode == "index":
+            raise ConfigError("kalman_keys applies to the state and state_action keys' exact filter; with key_mode "
+                              f"index leave it at 0, got {self.kalman_keys}")
         if self.chang_sigma2 <= 0:
             raise ConfigError(f"chang_sigma2 must be > 0, got {self.chang_sigma2}")
         if self.checkpoint_every < 0 or self.trace_steps < 0:
