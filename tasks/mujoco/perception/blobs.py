@@ -146,6 +146,19 @@ def _classify(pixels: np.ndarray, value: np.ndarray, chroma: np.ndarray, toleran
     return _class_table(float(tolerance))[(channel * 511 + diff + 255) * 256 + chroma]
 
 
+def _label_sums(lab: np.ndarray, n: int, x: np.ndarray, y: np.ndarray, x_bound: int, y_bound: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The sums of the integers ``x`` and ``y`` (each ≥ 0, their totals below ``x_bound`` and ``y_bound``)
+    over each label 0..n, in one ``bincount`` where they pack exactly into float64 (x + K y with K a power
+    of two above ``x_bound``, the packed total below 2**53), else in two."""
+    k = 1 << int(x_bound).bit_length()
+    if (y_bound + 1) * k < 2 ** 53:
+        packed = np.bincount(lab, x + y * float(k), minlength=n + 1)
+        sy = np.floor(packed / k)
+        return packed - sy * k, sy
+    return np.bincount(lab, x, minlength=n + 1), np.bincount(lab, y, minlength=n + 1)
+
+
 def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds()) -> list[ImageBlob]:
     """The blobs of every blob color in an RGB image.
 
@@ -169,17 +182,22 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
     flat = np.flatnonzero(strong)
     if len(flat) < thresholds.min_area:
         return []
-    cls = _classify(image.reshape(-1, 3)[flat], mx.ravel()[flat], chroma.ravel()[flat], thresholds.hue_tolerance)
-    keep = cls > 0
+    cls = _classify(np.take(image.reshape(-1, 3), flat, axis=0), np.take(mx.ravel(), flat),
+                    np.take(chroma.ravel(), flat), thresholds.hue_tolerance)
+    keep = np.flatnonzero(cls)
     flat, cls = flat[keep], cls[keep]
     if len(flat) < thresholds.min_area:
         return []
     vv, uu = np.divmod(flat, w)
-    v0, u0 = int(vv.min()), int(uu.min())
-    mask = np.zeros((int(vv.max()) - v0 + 1, int(uu.max()) - u0 + 1), dtype=bool)
-    mask[vv - v0, uu - u0] = True
+    v0, v1 = int(vv[0]), int(vv[-1])  # flat is in raster order
+    u0, u1 = int(uu.min()), int(uu.max())
+    full = np.zeros(h * w, dtype=bool)
+    full[flat] = True
+    mask = full.reshape(h, w)[v0:v1 + 1, u0:u1 + 1]  # the colored pixels' bounding box
+    cu, cv = uu - u0, vv - v0
+    at = cv * mask.shape[1] + cu  # each pixel's index in the box
     labels, n = ndimage.label(mask, structure=_EIGHT)
-    lab = labels[vv - v0, uu - u0]
+    lab = np.take(labels.ravel(), at)
     ncls = len(BLOB_HUES) + 1
     counts = np.bincount(lab * ncls + cls, minlength=(n + 1) * ncls).reshape(n + 1, ncls)  # pixels per color
     mixed = np.flatnonzero(np.count_nonzero(counts, axis=1) > 1)
@@ -187,10 +205,10 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
         sel = np.isin(lab, mixed)
         for k in np.unique(cls[sel]):
             part = sel & (cls == k)
-            sub = np.zeros_like(mask)
-            sub[vv[part] - v0, uu[part] - u0] = True
+            sub = np.zeros(mask.shape, dtype=bool)
+            sub.ravel()[at[part]] = True
             sub_labels, m = ndimage.label(sub, structure=_EIGHT)
-            lab[part] = sub_labels[vv[part] - v0, uu[part] - u0] + n
+            lab[part] = np.take(sub_labels.ravel(), at[part]) + n
             labels[sub] = sub_labels[sub] + n
             n += m
         counts = np.bincount(lab * ncls + cls, minlength=(n + 1) * ncls).reshape(n + 1, ncls)
@@ -201,18 +219,8 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
     if len(mixed):
         order = np.full(n + 1, len(flat))
         np.minimum.at(order, lab, np.arange(len(flat)))
-    # The sums of u and v (from the crop's corner) in one pass, packed in float64: exact while both stay
-    # below 2**26 (the packed sum below 2**52).
-    cu, cv = uu - u0, vv - v0
-    if len(flat) * max(mask.shape) < 2 ** 26:
-        packed = np.bincount(lab, cu + cv * float(2 ** 26), minlength=n + 1)
-        sv = np.floor(packed / 2 ** 26)
-        su = packed - sv * 2 ** 26
-    else:
-        su = np.bincount(lab, cu, minlength=n + 1)
-        sv = np.bincount(lab, cv, minlength=n + 1)
-    suu = np.bincount(lab, cu * cu, minlength=n + 1)
-    svv = np.bincount(lab, cv * cv, minlength=n + 1)
+    su, sv = _label_sums(lab, n, cu, cv, len(flat) * mask.shape[1], len(flat) * mask.shape[0])
+    suu, svv = _label_sums(lab, n, cu * cu, cv * cv, len(flat) * mask.shape[1] ** 2, len(flat) * mask.shape[0] ** 2)
     names = list(BLOB_HUES)
     found = []
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):

@@ -55,6 +55,8 @@ __all__ = ["BoxObservation", "EstimateConfig", "FaceView", "estimate_box", "to_w
 
 #: Height of the box centre above the floor [m].
 _BOX_CENTRE_HEIGHT = BOX.size[2] / 2
+_NO_POINTS = np.zeros((0, 2))
+_NO_BEAMS = np.zeros(0, dtype=int)
 
 
 def wrap(angle: float) -> float:
@@ -146,23 +148,18 @@ class BoxObservation(NamedTuple):
 
 def _in_view(camera: CameraModel, segment: LineSegment, floor_height: float):
     """``in_view(s, z, radius)`` for ``faces.identify_face``: 2 where a disc on the segment's line would be
-    fully in the image, 1 where only its centre would be, 0 otherwise (the camera's projection in plain
-    floats: it is called for each blob of each hypothesis)."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = camera.rotation.tolist()
-    cx, cy, cz = camera.position.tolist()
-    f, width, height = camera.focal, camera.width, camera.height
+    fully in the image, 1 where only its centre would be, 0 otherwise (in plain floats: it is called for
+    each blob of each hypothesis)."""
     px, py = segment.point.tolist()
     tx, ty = segment.tangent.tolist()
-    z0 = floor_height + _BOX_CENTRE_HEIGHT - cz
+    z0 = floor_height + _BOX_CENTRE_HEIGHT
+    f, width, height = camera.focal, camera.width, camera.height
 
     def in_view(s: float, z: float, radius: float) -> int:
-        dx, dy, dz = px + s * tx - cx, py + s * ty - cy, z0 + z
-        depth = -(dx * r02 + dy * r12 + dz * r22)  # robot -> camera frame: d @ rotation
+        u, v, depth, dist = camera.project_point(px + s * tx, py + s * ty, z0 + z)
         if depth <= 1e-6:
             return 0
-        u = width / 2 + f * (dx * r00 + dy * r10 + dz * r20) / depth
-        v = height / 2 - f * (dx * r01 + dy * r11 + dz * r21) / depth
-        r = f * radius / math.sqrt(dx * dx + dy * dy + dz * dz) + 1.0
+        r = f * radius / dist + 1.0
         if r <= u <= width - r and r <= v <= height - r:
             return 2
         return int(2.0 <= u <= width - 2.0 and 2.0 <= v <= height - 2.0)
@@ -188,7 +185,7 @@ def _place_blobs(blobs, camera: CameraModel, segments, margin: float, n_claiming
     per_segment: list[list[SegmentBlob]] = [[] for _ in segments]
     if not blobs or not segments:
         return per_segment
-    rays = camera.rays(np.array([b.centroid for b in blobs])).tolist()
+    rays = [camera.ray(*b.centroid) for b in blobs]
     ox, oy = camera.position[:2].tolist()
     # Each line as plain floats (point, normal, tangent): one intersection per blob and segment.
     lines = [(*seg.point.tolist(), *seg.normal.tolist(), *seg.tangent.tolist()) for seg in segments]
@@ -400,11 +397,10 @@ def _image_neighbours(pose: np.ndarray, views: list[FaceView], blobs, ranges, ca
 def _face_line(pose: np.ndarray, face: str) -> LineSegment:
     """The line of ``face`` of a box at ``pose`` (robot frame), centred on the face, with no returns."""
     a = float(pose[2]) + FACE_NORMAL_ANGLE[face]
-    normal = np.array([math.cos(a), math.sin(a)])
-    centre = np.asarray(pose[:2], dtype=float) + FACE_HALF_DEPTH[face] * normal
-    half = FACE_HALF_WIDTH[face]
-    return LineSegment(centre, normal, np.array([-normal[1], normal[0]]), (-half, half), np.zeros((0, 2)),
-                       np.zeros(0, dtype=int), 0.0)
+    c, s = math.cos(a), math.sin(a)
+    depth, half = FACE_HALF_DEPTH[face], FACE_HALF_WIDTH[face]
+    return LineSegment(np.array([float(pose[0]) + depth * c, float(pose[1]) + depth * s]), np.array([c, s]),
+                       np.array([-s, c]), (-half, half), _NO_POINTS, _NO_BEAMS, 0.0)
 
 
 def _confirm_neighbours(pose: np.ndarray, views: list[FaceView], blobs, camera: CameraModel, floor_height: float,
@@ -435,15 +431,13 @@ def _confirm_neighbours(pose: np.ndarray, views: list[FaceView], blobs, camera: 
             complete = complete and visible == 2
             if not visible:
                 continue
-            xy = line.point + model.s * line.tangent
-            point = np.array([xy[0], xy[1], floor_height + _BOX_CENTRE_HEIGHT + model.z])
-            uv = camera.project(point[None])[0][0]
-            dist = float(np.linalg.norm(point - camera.position))
+            x, y = (line.point + model.s * line.tangent).tolist()
+            u, v, _, dist = camera.project_point(x, y, floor_height + _BOX_CENTRE_HEIGHT + model.z)
             r_px = camera.focal * model.radius / dist
-            to_cam = camera.position[:2] - xy
-            thin = 2.0 * r_px * float(line.normal @ to_cam) / float(np.linalg.norm(to_cam)) < cfg.sliver_width
+            to_cam = camera.position[:2] - (x, y)
+            thin = 2.0 * r_px * float(line.normal @ to_cam) / math.hypot(*to_cam) < cfg.sliver_width
             tol = max(cfg.confirm_pixels, cfg.confirm_fraction * r_px)
-            near = [(float(np.hypot(*(np.asarray(b.centroid) - uv))), i) for i, b in enumerate(blobs)
+            near = [(math.hypot(b.centroid[0] - u, b.centroid[1] - v), i) for i, b in enumerate(blobs)
                     if b.color == model.color and i not in used and i not in matched
                     and (b.cut_rows or (0.0 if thin else 1.0 / ratio) <= 0.5 * b.height / r_px <= ratio)]
             near = [(d, i) for d, i in near if d <= tol + (r_px if blobs[i].touches_border else 0.0)]

@@ -83,6 +83,27 @@ class CameraModel(NamedTuple):
         rays = cam @ self.rotation.T
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
+    def ray(self, u: float, v: float) -> tuple[float, float, float]:
+        """``rays`` for one pixel position, in plain floats (a few blobs cost less so than as arrays)."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self.rotation.tolist()
+        x, y, z = u - self.width / 2, self.height / 2 - v, -self.focal
+        rx, ry, rz = r00 * x + r01 * y + r02 * z, r10 * x + r11 * y + r12 * z, r20 * x + r21 * y + r22 * z
+        norm = math.sqrt(rx * rx + ry * ry + rz * rz)
+        return rx / norm, ry / norm, rz / norm
+
+    def project_point(self, x: float, y: float, z: float) -> tuple[float, float, float, float]:
+        """``project`` for one robot-frame point [m], in plain floats: (u [px], v [px], depth along the
+        optical axis [m], distance from the camera centre [m]); u and v are nan behind the camera."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self.rotation.tolist()
+        cx, cy, cz = self.position.tolist()
+        dx, dy, dz = x - cx, y - cy, z - cz
+        depth = -(dx * r02 + dy * r12 + dz * r22)
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if depth <= 1e-6:
+            return math.nan, math.nan, depth, dist
+        return (self.width / 2 + self.focal * (dx * r00 + dy * r10 + dz * r20) / depth,
+                self.height / 2 - self.focal * (dx * r01 + dy * r11 + dz * r21) / depth, depth, dist)
+
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixel positions (n, 2) [px] of robot-frame points (n, 3) [m], and whether each lies in front of
         the camera (n,)."""

@@ -39,8 +39,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numpy as np
-
 from models.specs import BOX, BOX_BLOBS
 from tasks.mujoco.validation import check_number
 
@@ -181,7 +179,7 @@ def _check(face: str, delta: float, blobs: Sequence[SegmentBlob], extent: tuple[
             offsets.append(best.s - model.s)
     if len(used) != len(blobs) or not used or (not offsets and not anchored):
         return None
-    return FaceMatch(face, float(np.mean(offsets)) if offsets else delta, tuple(sorted(used)), complete)
+    return FaceMatch(face, sum(offsets) / len(offsets) if offsets else delta, tuple(sorted(used)), complete)
 
 
 def identify_face(blobs: Sequence[SegmentBlob], extent: tuple[float, float], edges: tuple[bool, bool],
