@@ -10,6 +10,11 @@ plan and drive on their own pose estimates. A robot *reached* its target if its 
 5 cm and 5° of the pushing pose for the box's true pose; one that pushed elsewhere (its target had no
 room, ``control.substitution``, or no way led there and it went back) did not, and is counted apart.
 Contacts are read from ``physics.data.contact`` after every physics step, for this analysis only.
+
+It prints the counts, then one line per miss: a robot that pushed elsewhere, one that did not dock (timed out
+or gave up, and its last phase), one that docked off its pose (by how much), and each robot's first touch of
+the box, a peer, an obstacle or a wall (when, and in which phase of its approach). ``--only 17,88`` runs
+single trials of a series (the others are drawn, not run: the same layouts and targets).
 """
 
 from __future__ import annotations
@@ -46,6 +51,7 @@ class TrialSummary:
     path_lengths: list = field(default_factory=list)
     position_errors: list = field(default_factory=list)
     heading_errors: list = field(default_factory=list)
+    misses: list = field(default_factory=list)
     wall_time: float = 0.0
 
     def lines(self) -> list[str]:
@@ -65,7 +71,7 @@ class TrialSummary:
             f"final position error [m]: mean {e.mean():.3f}, max {e.max():.3f}",
             f"final heading error [deg]: mean {h.mean():.2f}, max {h.max():.2f}",
             f"wall time [s]: {self.wall_time:.1f}",
-        ]
+        ] + [f"miss: {m}" for m in self.misses]
 
 
 class ContactMonitor:
@@ -122,8 +128,61 @@ class ContactMonitor:
                 self.wall[robot] = True
 
 
+def _parse_only(text: str | None) -> list[int] | None:
+    if text is None:
+        return None
+    try:
+        out = sorted({int(x) for x in text.split(",") if x.strip()})
+    except ValueError:
+        out = []
+    if not out or out[0] < 0:
+        raise ConfigError(f"--only must be a comma-separated list of trial indices >= 0, got {text!r}")
+    return out
+
+
+class _Touches:
+    """The first touch of each kind per robot during one approach: when, and in which phase of its approach."""
+
+    def __init__(self, monitor: ContactMonitor, executor, physics):
+        self.monitor, self.executor, self.physics = monitor, executor, physics
+        self.t0 = float(physics.data.time)
+        self.first: dict = {}
+        #: Each robot's last phase before it docked or failed.
+        self.last_phase: dict = {}
+
+    def __call__(self, timestep) -> None:
+        del timestep
+        for i in range(self.monitor.n):
+            phase = self.executor.approach.phase(i)
+            if phase not in ("docked", "failed"):
+                self.last_phase[i] = phase
+        m = self.monitor
+        for kind, flags in (("box", m.box), ("peer", m.peer), ("obstacle", m.obstacle), ("wall", m.wall)):
+            for i in np.flatnonzero(flags):
+                if (int(i), kind) not in self.first:
+                    self.first[int(i), kind] = (float(self.physics.data.time) - self.t0,
+                                                self.executor.approach.phase(int(i)))
+
+
+def _miss(k: int, i: int, target: int, report, err: float, yaw: float, fell_back: bool, phase: str,
+          timeout: float, offset=(0.0, 0.0)) -> str | None:
+    """One line on why robot i's manoeuvre in trial k missed, or None where it reached its pose; ``offset``:
+    the robot's (forward, left) offset from its pushing pose, in the pose's frame [m]."""
+    docked = bool(report.docked[i])
+    if docked and not fell_back and err <= _POSITION_TOLERANCE and yaw <= _HEADING_TOLERANCE:
+        return None
+    where = f"trial {k} robot {i} to location {target}"
+    if fell_back:
+        return f"{where}: pushed from location {report.locations[i]} instead"
+    if not docked:
+        why = "timeout" if report.approach_time[i] >= timeout - 1e-6 else "gave up"
+        return f"{where}: not docked ({why} at {report.approach_time[i]:.1f} s, last phase {phase})"
+    return (f"{where}: docked {err * 100:.1f} cm and {math.degrees(yaw):.1f} deg off ({offset[0] * 100:+.1f} cm "
+            f"toward the face, {offset[1] * 100:+.1f} cm to its left)")
+
+
 def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool = False,
-               first: int = 0) -> TrialSummary:
+               first: int = 0, only=None) -> TrialSummary:
     """Run ``trials`` randomized approach manoeuvres and count what happened.
 
     Args:
@@ -133,11 +192,15 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
         progress: Print one line per trial to stderr.
         first: Index of the first trial run; the earlier ones are drawn (layout and targets) but not run, so
             that one trial of a long series can be looked at alone.
+        only: Indices of the trials to run (each < ``trials``), the others drawn but not run; None: all from
+            ``first`` on.
     """
     if not (isinstance(trials, int) and trials >= 1):
         raise ConfigError(f"--trials must be an integer >= 1, got {trials!r}")
     if not (isinstance(first, int) and 0 <= first < trials):
         raise ConfigError(f"--first must be an integer in [0, trials), got {first!r}")
+    if only is not None and not all(isinstance(k, int) and 0 <= k < trials for k in only):
+        raise ConfigError(f"--only must list trial indices in [0, trials = {trials}), got {list(only)!r}")
     from tasks.mujoco import make_env
     from tasks.mujoco.control.executor import DecisionStepExecutor
 
@@ -147,19 +210,21 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
     monitor = ContactMonitor(env)
     summary = TrialSummary()
     n_locations = len(env.task.config.definition.pushing_locations)
-    for k in range(trials):
+    run = set(range(first, trials)) if only is None else set(only)
+    for k in range(max(run) + 1):
         timestep = env.reset()
         task, physics = env.task, env.physics
         executor = DecisionStepExecutor(env, timestep=timestep)
         current = list(executor.locations)
         targets = [int(x) for x in rng.choice(n_locations, size=len(current), replace=False)]
         order = [int(x) for x in rng.permutation(len(current))]
-        if k < first:
+        if k not in run:
             continue
         box = task.box_pose(physics)
         obstacles = np.array([(x, y, r) for _, x, y, r in task.episode_parameters.get("obstacles", [])])
         monitor.reset()
-        report = executor.approach_step(targets, box, obstacles.reshape(-1, 3), order)
+        touches = _Touches(monitor, executor, physics)
+        report = executor.approach_step(targets, box, obstacles.reshape(-1, 3), order, on_step=touches)
         true_box = task.box_pose(physics)
         poses = task.true_poses(physics)
         summary.trials += 1
@@ -168,18 +233,26 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
             if not moved:
                 continue
             target = np.array(task.pushing_pose(true_box, i, targets[i]))
-            err = float(np.hypot(*(poses[i, :2] - target[:2])))
+            delta = poses[i, :2] - target[:2]
+            err = float(np.hypot(*delta))
+            c, s = math.cos(target[2]), math.sin(target[2])
+            offset = (float(c * delta[0] + s * delta[1]), float(-s * delta[0] + c * delta[1]))
             yaw = abs(math.remainder(poses[i, 2] - target[2], 2 * math.pi))
             errors.append((i, round(err, 3), round(math.degrees(yaw), 1)))
             summary.manoeuvres += 1
             fell_back = bool(report.fell_back[i]) if report.fell_back else False
             summary.fell_back += int(fell_back)
-            summary.reached += int(report.docked[i] and not fell_back and err <= _POSITION_TOLERANCE
-                                   and yaw <= _HEADING_TOLERANCE)
+            miss = _miss(k, i, targets[i], report, err, yaw, fell_back, touches.last_phase.get(i, "undock"),
+                         executor.config.approach.timeout, offset)
+            summary.reached += int(miss is None)
+            if miss is not None:
+                summary.misses.append(miss)
             summary.position_errors.append(err)
             summary.heading_errors.append(yaw)
             summary.approach_times.append(report.approach_time[i])
             summary.path_lengths.append(report.path_length[i])
+        for (i, kind), (t, phase) in sorted(touches.first.items()):
+            summary.misses.append(f"trial {k} robot {i} touched the {kind} at {t:.1f} s while in phase {phase}")
         summary.touched_box += int(monitor.box.sum())
         summary.touched_peer += int(monitor.peer.sum())
         summary.touched_obstacle += int(monitor.obstacle.sum())
@@ -190,7 +263,7 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
                   f"times {[round(x, 1) for x in report.approach_time]} launches {report.launches} "
                   f"box {monitor.box.tolist()} peer {monitor.peer.tolist()} obstacle {monitor.obstacle.tolist()} "
                   f"errors (robot, m, deg) {errors}",
-                  file=sys.stderr)
+                  file=sys.stderr, flush=True)
     summary.wall_time = time.perf_counter() - start
     return summary
 
@@ -203,9 +276,12 @@ def main(argv=None) -> int:
     parser.add_argument("--progress", action="store_true", help="one line per trial on stderr")
     parser.add_argument("--first", type=int, default=0,
                         help="index of the first trial run (earlier ones are drawn, not run)")
+    parser.add_argument("--only", default=None,
+                        help="comma-separated trial indices to run, e.g. 17,88 (the others are drawn, not run)")
     args = parser.parse_args(argv)
     try:
-        summary = run_trials(args.trials, args.seed, args.preset, args.progress, args.first)
+        summary = run_trials(args.trials, args.seed, args.preset, args.progress, args.first,
+                             _parse_only(args.only))
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

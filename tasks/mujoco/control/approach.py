@@ -62,6 +62,9 @@ __all__ = ["ApproachConfig", "RobotPlan", "TeamApproach", "approach_point"]
 #: A corner-based docking target farther than this from the planned one is taken for a misreading (a peer's
 #: edge seen as the face's corner) and only the face's distance and direction are used [m].
 _SIDEWAYS_TRUST = 0.08
+#: Farthest a robot steps sideways onto its docking line at the approach pose [m]; beyond ``margin`` only
+#: where the step keeps clear of everything it knows of.
+_MAX_SIDESTEP = 0.3
 
 
 @dataclass(frozen=True)
@@ -213,6 +216,7 @@ class TeamApproach:
         self._steps = 0
         self.launches = 0
         self.dt = dt
+        self._views = None
         self.filter = (CollisionFilter(self.footprints, self.arena_half, dt)
                        if self.config.collision_filter and dt is not None else None)
 
@@ -296,6 +300,31 @@ class TeamApproach:
 
     def docked(self, i: int) -> bool:
         return i in self._movers and self._movers[i].state == "docked"
+
+    def phase(self, i: int) -> str:
+        """What robot ``i`` is doing now, in words: ``kept`` (not moving this step), ``undock``, ``travel``,
+        ``turn`` (to the face at the approach pose), ``observe``, ``sidestep`` (onto the laser's docking line),
+        ``dock``, ``square`` (the last turn onto the face), ``park`` (out of another's way), or its state where
+        it has nothing left to drive (``waiting``, ``parked``, ``docked``, ``failed``)."""
+        mover = self._movers.get(int(i))
+        if mover is None:
+            return "kept"
+        if not mover.queue:
+            return mover.state
+        head = mover.queue[0]
+        if head is mover.dock:
+            return "dock"
+        if head is mover.align:
+            return "square"
+        if head is mover.observe:
+            return "observe"
+        if any(head is leg for leg in mover.transit):
+            return "travel" if mover.dock is not None else "park"
+        if mover.state in ("undock", "waiting"):
+            return "undock"
+        if isinstance(head, Turn) and mover.observe is not None and not mover.observe.done:
+            return "turn"
+        return "sidestep"
 
     def give_up(self) -> None:
         """Stop every robot that has not docked (the approach timed out): they count as failed."""
@@ -563,6 +592,7 @@ class TeamApproach:
             fresh: Per robot, whether its scan is new this control step.
         """
         self._steps += 1
+        self._views = views
         if self._undocking:
             if all(not self._movers[i].queue for i in self._order):
                 self._undocking = False
@@ -612,10 +642,24 @@ class TeamApproach:
         here = np.asarray(pose[:2], dtype=float)
         on_line = dock.end - float((dock.end - here) @ n) * n  # the docking line's point abreast of the robot
         offset = float(np.linalg.norm(on_line - here))
-        if self.config.realign_threshold < offset <= self.config.margin and not mover.tight:
+        if self.config.realign_threshold < offset <= _MAX_SIDESTEP and not mover.tight and (
+                offset <= self.config.margin or self._sidestep_clear(i, here, on_line)):
             lim = self.config.motion
             k = mover.queue.index(dock)
             mover.queue[k:k] = [Leg(here, on_line, lim, speed=self.config.dock_speed), Turn(direction, lim)]
+
+    def _sidestep_clear(self, i: int, here, on_line) -> bool:
+        """Whether a sidestep longer than the margin, from ``here`` onto the docking line at ``on_line``, keeps
+        the robot's disc ``dock_margin`` from everything it knows of (less where it stands closer now, so that
+        it does not come closer), and its end the full ``dock_margin``."""
+        if self._views is None:
+            return False
+        scene = self._scene(i, self._views[i])
+        need = self.footprints[i].radius + self.config.dock_margin
+        if scene.clearance(np.asarray(on_line, dtype=float)[None])[0] < need:
+            return False
+        own = float(scene.clearance(np.asarray(here, dtype=float)[None])[0])
+        return segment_clear(scene, here, on_line, min(need, own - 0.005))
 
     def _fix_dock(self, i: int, mover: _Mover, pose, ranges) -> None:
         """Re-aim the docking leg and the last turn on the face the laser sees, where the fix agrees with the

@@ -165,7 +165,8 @@ def face_ends(ranges, mount: LaserMount, fix: FaceFix, outlier: float = 0.025) -
     return ends[0], ends[1]
 
 
-def dock_target(fix: FaceFix, ends, face_span, stand_off: float, both: float | None = None):
+def dock_target(fix: FaceFix, ends, face_span, stand_off: float, both: float | None = None,
+                nearest: bool = False):
     """Where the robot should stop, in its own frame, from what its laser sees.
 
     Args:
@@ -175,6 +176,9 @@ def dock_target(fix: FaceFix, ends, face_span, stand_off: float, both: float | N
             along the face toward the robot's left (right < 0 < left).
         stand_off: Distance from the robot's origin to the face at the pushing pose [m] (front + gap).
         both: If given, a sideways place needs both corners, and their contact points within this [m].
+        nearest: With ``both``, take the contact point of the corner seen nearer straight ahead instead of
+            the mean of the two (a corner far out to the side is read at a grazing angle, between beams that
+            stand several centimetres apart on the face).
 
     Returns:
         (target (2,) robot frame [m] or None where no corner was seen, the push direction in the robot's
@@ -188,7 +192,11 @@ def dock_target(fix: FaceFix, ends, face_span, stand_off: float, both: float | N
         contacts = []
     if not contacts:
         return None, fix.normal, left
-    contact = np.mean(contacts, axis=0)
+    if nearest and both is not None:
+        bearings = [abs(math.atan2(end[1], end[0])) for end in ends]
+        contact = contacts[int(np.argmin(bearings))]
+    else:
+        contact = np.mean(contacts, axis=0)
     # The contact point projected on the face's line, then back off along the normal.
     contact = contact + (fix.distance - float(contact @ n)) * n
     return contact - stand_off * n, fix.normal, left

@@ -29,6 +29,13 @@ __all__ = ["ExecutorConfig", "StepReport", "DecisionStepExecutor"]
 _MAX_RELOCALIZATION = 1.5  # a laser fix that moves an estimate farther than this is not trusted [m]
 _OBSTACLE_EVERY = 5  # control steps between looks at the obstacles known now during the approach
 _MAX_SLIDE = 0.5  # a corner that puts a pushing robot farther than this along its face is a misreading [m]
+#: At the approach pose, a face fix that moves an estimate farther than this is not trusted: placed along the
+#: face by the corners, and by the face's distance only [m].
+_APPROACH_FIX = 0.4
+_APPROACH_DISTANCE_FIX = 0.3
+#: At the approach pose the corners place a robot along its face where both are seen and the contact points
+#: they give agree within this; the corner nearer straight ahead then places it [m].
+_APPROACH_BOTH = 0.06
 
 
 @dataclass(frozen=True)
@@ -128,7 +135,7 @@ class DecisionStepExecutor:
         d = task.config.definition
         self.arena_half = d.arena_size / 2
         self.box_half = (d.box_length / 2, d.box_width / 2)
-        standoff = float(getattr(task.config, "robot_standoff", 0.05))
+        standoff = self._standoff = float(getattr(task.config, "robot_standoff", 0.05))
         self.approach = TeamApproach(self.footprints, self.arena_half, self.config.approach, self.lasers, standoff,
                                      dt=self.dt)
         self.sync = PushSynchronizer(self.n, self.config.sync_timeout)
@@ -183,37 +190,49 @@ class DecisionStepExecutor:
         changed = np.zeros(self.n)
         if self.locations is None or self._exact:
             return changed  # exact poses need no fix
-        task = self.env.task
+        fp_reach = [fp.front + 0.6 for fp in self.footprints]
         for i, obs in enumerate(observation):
             if not self.at_face[i]:
                 continue
-            fp = self.footprints[i]
-            ranges = np.asarray(obs["laser"], dtype=float)
-            fix = fit_face(ranges, self.lasers[i])
-            if fix is None or abs(fix.normal) > math.radians(30.0) or fix.distance > fp.front + 0.6:
-                continue
-            p = task.config.definition.pushing_locations[self.locations[i]]
-            c, s = math.cos(box[2]), math.sin(box[2])
-            contact = box[:2] + np.array([c * p.contact[0] - s * p.contact[1], s * p.contact[0] + c * p.contact[1]])
-            psi = box[2] + math.atan2(p.normal[1], p.normal[0])  # the push direction in the world
-            n = np.array([math.cos(psi), math.sin(psi)])
-            heading = wrap(psi - fix.normal)
-            target, _, _ = dock_target(fix, face_ends(ranges, self.lasers[i], fix), self.face_span(self.locations[i]),
-                                       0.0, both=0.02)
-            raw = np.asarray(obs["pose_estimate"], dtype=float)[:2]
-            if target is not None:
-                ch, sh = math.cos(heading), math.sin(heading)
-                position = contact - np.array([ch * target[0] - sh * target[1], sh * target[0] + ch * target[1]])
-            else:  # no corner: the distance to the face only, the place along it as estimated
-                tangent = np.array([-n[1], n[0]])
-                along = float((raw + self.corrections[i] - contact) @ tangent)
-                position = contact - fix.distance * n + along * tangent
-            new = position - raw
-            if np.linalg.norm(new - self.corrections[i]) > _MAX_RELOCALIZATION:
+            new, _ = self._face_correction(i, np.asarray(obs["laser"], dtype=float),
+                                           np.asarray(obs["pose_estimate"], dtype=float), box, self.locations[i],
+                                           fp_reach[i], both=0.02)
+            if new is None or np.linalg.norm(new - self.corrections[i]) > _MAX_RELOCALIZATION:
                 continue
             changed[i] = float(np.linalg.norm(new - self.corrections[i]))
             self.corrections[i] = new
         return changed
+
+    def _face_correction(self, i: int, ranges, estimate, box, location: int, reach: float, both: float,
+                         nearest: bool = False):
+        """The position correction (2,) [m] of robot i (whose raw estimate is ``estimate``) from the face of
+        ``location`` its laser sees ahead, and whether the corners placed it along the face; (None, False) where
+        it sees no face (farther than ``reach`` [m], or turned more than 30° from it).
+
+        The face's line gives the robot's distance to it and its heading relative to it; where both corners are
+        seen and the contact points they give agree within ``both`` [m], they give its place along the face,
+        and with the box pose estimate, its position. Without both corners only the distance is taken, the
+        place along the face as estimated."""
+        fix = fit_face(ranges, self.lasers[i])
+        if fix is None or abs(fix.normal) > math.radians(30.0) or fix.distance > reach:
+            return None, False
+        p = self.env.task.config.definition.pushing_locations[int(location)]
+        c, s = math.cos(box[2]), math.sin(box[2])
+        contact = box[:2] + np.array([c * p.contact[0] - s * p.contact[1], s * p.contact[0] + c * p.contact[1]])
+        psi = box[2] + math.atan2(p.normal[1], p.normal[0])  # the push direction in the world
+        n = np.array([math.cos(psi), math.sin(psi)])
+        heading = wrap(psi - fix.normal)
+        target, _, _ = dock_target(fix, face_ends(ranges, self.lasers[i], fix), self.face_span(location), 0.0,
+                                   both=both, nearest=nearest)
+        raw = np.asarray(estimate, dtype=float)[:2]
+        if target is not None:
+            ch, sh = math.cos(heading), math.sin(heading)
+            position = contact - np.array([ch * target[0] - sh * target[1], sh * target[0] + ch * target[1]])
+        else:  # no corner: the distance to the face only, the place along it as estimated
+            tangent = np.array([-n[1], n[0]])
+            along = float((raw + self.corrections[i] - contact) @ tangent)
+            position = contact - fix.distance * n + along * tangent
+        return position - raw, target is not None
 
     def _check(self, locations, box_pose, obstacles, order):
         if len(locations) != self.n:
@@ -315,6 +334,10 @@ class DecisionStepExecutor:
                 self.approach.update_obstacles(live_obstacles())
             if t >= cfg.approach.timeout and not self.approach.finished:
                 self.approach.give_up()
+            if self._fix_at_approach(lasers, fresh, views, box, locations):
+                views = self.views(obs)
+                own = views[np.arange(self.n), np.arange(self.n)]
+                last_pose = own.copy()
             twists = self.approach.step(views, lasers, fresh)
             ready = np.array([i not in targets or self.approach.docked(i) for i in range(self.n)])
             gave_up = np.array([i in targets and not self.approach.docked(i) and self.approach.finished
@@ -362,6 +385,30 @@ class DecisionStepExecutor:
             approach_duration=t if approach_end is None else approach_end, launches=self.approach.launches,
             timestep=self._timestep, locations=list(locations),
             fell_back=[bool(substituted[i] or i in self.approach.fell_back) for i in range(self.n)])
+
+    def _fix_at_approach(self, lasers, fresh, views, box, locations) -> bool:
+        """Relocalize each robot that stands at its approach pose looking at its face (the approach's
+        ``observe`` phase) from a fresh scan of the face (``_face_correction``): after a long route its
+        dead-reckoned pose can be off by more than the docking leg's laser fix trusts (15 cm along the normal,
+        8 cm along the face), and it would dock on dead reckoning. Returns whether any estimate moved."""
+        if self._exact or not self.config.approach.laser_docking:
+            return False
+        moved = False
+        for i in range(self.n):
+            if not fresh[i] or self.approach.phase(i) != "observe":
+                continue
+            fp = self.footprints[i]
+            reach = fp.front + self._standoff + max(self.config.approach.approach_distances) + 0.3
+            raw = views[i][i][:2] - self.corrections[i]
+            new, placed = self._face_correction(i, lasers[i], raw, box, locations[i], reach, both=_APPROACH_BOTH,
+                                                nearest=True)
+            if new is None:
+                continue
+            limit = _APPROACH_FIX if placed else _APPROACH_DISTANCE_FIX
+            if np.linalg.norm(new - self.corrections[i]) <= limit:
+                self.corrections[i] = new
+                moved = True
+        return moved
 
     def _fix_from_walls(self, lasers, fresh, views) -> None:
         """Shift the position estimate of each robot with a fresh scan across the arena walls it sees
