@@ -188,6 +188,9 @@ class KalmanRewardEstimator:
         self._x = x  # (cap,), slot 0 is b
         # Scratch of the compiled path (`filter_step`): v = P̂Cᵀ, W c, c and the BLAS α, β, in one array.
         self._work = np.zeros(2 * cap + self._fold_every + 2)
+        #: The array arguments of `filter_step` (P_flat, W_flat, x, work, fs, noise_buf, ns), rebuilt when the
+        #: block grows, for a caller that runs the kernel itself (see `observe_slot`).
+        self.kernel_arrays = (self._P_flat, self._W_flat, x, self._work, self._fs, self._nbuf, self._nst)
         self._v = np.zeros(cap)  # scratch for P̂Cᵀ (reference path)
         self._cap = cap
         # Fixed dgemv arguments for v −= W[:n, :t] c (m = n and n = t are set per call).
@@ -263,17 +266,14 @@ class KalmanRewardEstimator:
     def update(self, key: int, g: float) -> float:
         """Run one predict and update with the observation g of key `key`; return x(key)."""
         j = self._slot[key] if 0 <= key < self.n_keys else 0
-        if j == 0:
-            j = self._add_key(key)
+        if j == 0 or self.max_active_keys:
+            j = self.prepare_step(key)[0]
         n = len(self._keys) + 1
-        if self.max_active_keys:
-            self._clock += 1
-            self._last_seen[j] = self._clock
         if self.compiled:
             flags = filter_step(self._P_flat, self._W_flat, self._x, self._work, self._fs, self._nbuf, self._nst, j, n,
                                 float(g))
             if flags:
-                self._finish_step(flags)
+                self.finish_step(flags)
             return self._x.item(j)
         self._step_reference(j, n, g)
         self.n_steps += 1
@@ -281,6 +281,23 @@ class KalmanRewardEstimator:
         if self.noise is not None:
             self.mu_b, self.sigma_w2 = self.noise.push(x.item(0))
         return x.item(j)
+
+    def prepare_step(self, key: int) -> tuple[int, int]:
+        """(slot of `key` in the dense block, active block size) for a step that observes `key` now: a key not
+        seen yet is added (the key window's least recently observed key leaving a full block), and the key
+        window's clock counts the observation. A caller that runs `filter_step` itself (on `kernel_arrays`)
+        calls it before each step and `finish_step` on the flags the kernel returns; `update` does the same.
+
+        Raises:
+            ConfigError: `key` outside [0, n_keys).
+        """
+        j = self._slot[key] if 0 <= key < self.n_keys else 0
+        if j == 0:
+            j = self._add_key(key)
+        if self.max_active_keys:
+            self._clock += 1
+            self._last_seen[j] = self._clock
+        return j, len(self._keys) + 1
 
     def _step_reference(self, j: int, n: int, g: float) -> None:
         """Predict and update in numpy (the reference of `kalman_step`)."""
@@ -327,9 +344,9 @@ class KalmanRewardEstimator:
             if t == self._fold_every:
                 self._fold()
 
-    def _finish_step(self, flags: int) -> None:
-        """What `filter_step` leaves to Python: the fold of the pending updates and the noise window's periodic
-        re-summation (with the estimate that follows it)."""
+    def finish_step(self, flags: int) -> None:
+        """What `filter_step` leaves to Python, by the flags it returned: the fold of the pending updates and the
+        noise window's periodic re-summation (with the estimate that follows it)."""
         if flags & FOLD_DUE:
             self._fold()
         if flags & RESYNC_DUE:

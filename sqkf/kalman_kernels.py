@@ -14,8 +14,9 @@ operations one for one, so both give bit-identical results (`tests/sqkf/test_sqk
   sums). It enters only the zero-innovation test S ≤ rtol·(S − 2 P̂(key, b)), so a last-bit difference could
   only change whether an S within rounding of that threshold counts as zero.
 
-The fold of the pending updates (one BLAS-3 ``dsyrk`` every `FOLD_EVERY` updates) and the noise window's
-periodic re-summation stay in Python: they run once per 32 and once per `window` steps.
+The fold of the pending updates (one BLAS-3 ``dsyrk`` every `FOLD_EVERY` updates) runs inside `filter_step`
+(`fold_pending`, the same dsyrk of scipy's table with the same arguments as the numpy path's fold); the noise
+window's periodic re-summation stays in Python: it runs once per `window` steps.
 """
 
 from __future__ import annotations
@@ -52,6 +53,12 @@ _set_threads_local = types.ExternalFunction("sqkf_blas_set_threads_local", types
 
 _KIND_D = np.int8(ord("d"))
 _TRANS_N = np.int8(ord("n"))
+
+#: The BLAS dsyrk of scipy's ``cython_blas`` table (the one `sqkf.kalman` folds with from Python), registered
+#: under a fixed symbol name so that the cached kernels find it in every process; Fortran calling convention,
+#: every argument a pointer (passed as an integer address).
+llvm.add_symbol("sqkf_blas_dsyrk", ctypes.cast(blas_function("dsyrk", 10), ctypes.c_void_p).value)
+_dsyrk = types.ExternalFunction("sqkf_blas_dsyrk", types.void(*([types.intp] * 10)))
 
 #: Kernel status codes.
 UPDATED = 0
@@ -155,6 +162,37 @@ def kalman_step(P: np.ndarray, W: np.ndarray, x: np.ndarray, v: np.ndarray, c: n
 
 
 @njit(cache=True)
+def fold_pending(P: np.ndarray, W: np.ndarray, n: int, t: int) -> None:
+    """P_base −= W Wᵀ on the lower triangle of the active n×n block (the `t` pending columns of W), then those
+    columns are zeroed: the fold of `KalmanRewardEstimator`, the same dsyrk call (α = −1, β = 1, leading
+    dimensions those of P and W) on one thread, so both fold the same bits.
+
+    Args:
+        P: (cap, cap) P_base, Fortran order (a transposed view of the C-ordered flat buffer).
+        W: (cap, fold_every) pending update vectors, Fortran order.
+        n: Active block size. t: Pending columns (> 0).
+    """
+    ints = np.empty(4, dtype=np.int32)  # n, k, lda, ldc
+    ints[0] = n
+    ints[1] = t
+    ints[2] = W.shape[0]
+    ints[3] = P.shape[0]
+    scal = np.empty(2)  # α, β
+    scal[0] = -1.0
+    scal[1] = 1.0
+    chars = np.empty(2, dtype=np.uint8)
+    chars[0] = 76  # 'L'
+    chars[1] = 78  # 'N'
+    threads = _set_threads_local(1)
+    _dsyrk(chars.ctypes.data, chars[1:].ctypes.data, ints.ctypes.data, ints[1:].ctypes.data, scal.ctypes.data,
+           W.ctypes.data, ints[2:].ctypes.data, scal[1:].ctypes.data, P.ctypes.data, ints[3:].ctypes.data)
+    _set_threads_local(threads)
+    for k in range(t):
+        for i in range(n):
+            W[i, k] = 0.0
+
+
+@njit(cache=True)
 def noise_push(buf: np.ndarray, sums: np.ndarray, count: int, b: float) -> None:
     """Record b in the ring buffer and update Σd, Σd² (`sums`, shape (2,)) as `NoiseParameterEstimator.push`.
 
@@ -198,9 +236,12 @@ def filter_step(P_flat: np.ndarray, W_flat: np.ndarray, x: np.ndarray, work: np.
         ns: (`NOISE_FIELDS`,) the noise window's state array (unused without one).
         j: Slot of the observed key (≥ 1). n: Active block size. g: Global reward.
 
+    When the pending updates reach ``fold_every`` the step folds them (`fold_pending`), as the numpy path's
+    `KalmanRewardEstimator._fold` does after its step; `FOLD_DUE` is then no longer returned.
+
     Returns:
-        0, or `FOLD_DUE` | `RESYNC_DUE` for what the caller must still do. With `RESYNC_DUE` the estimate (and
-        the filter's μ_b, σ_w²) are left for the caller, which re-sums the window first.
+        0, or `RESYNC_DUE` for what the caller must still do: the estimate (and the filter's μ_b, σ_w²) are
+        left for the caller, which re-sums the window first.
     """
     cap = x.shape[0]
     fold_every = int(fs[FILTER_FOLD_EVERY])
@@ -222,8 +263,9 @@ def filter_step(P_flat: np.ndarray, W_flat: np.ndarray, x: np.ndarray, work: np.
     else:
         t += 1
         fs[FILTER_T] = t
-        if t == fold_every:
-            flags |= FOLD_DUE
+        if t == fold_every:  # fold here, as `KalmanRewardEstimator._fold` would after the step
+            fold_pending(P, W, n, t)
+            fs[FILTER_T] = 0
     if has_noise:
         count += 1
         ns[NOISE_COUNT] = count

@@ -18,10 +18,15 @@ start and action-ids start. Δ for the code c = ((k1·m2 + k2)·m3 + …) of the
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+from sqkf.kalman_kernels import filter_step
 
 FIELDS = 7
 ROBOT, M, OFFSET, ROW, AVAIL, REACH, IDS = range(FIELDS)
@@ -56,6 +61,83 @@ def layout(seq_robot: list[int], m: list[int], offsets: list[int], avail: list[l
     return np.asarray(lay, dtype=np.int64)
 
 
+def generator_draw(rng: np.random.Generator) -> tuple[int, int]:
+    """(next_double, state address) of `rng`'s bit generator, numpy's ctypes interface (``BitGenerator.ctypes``)
+    for compiled code: `draw_uniform` with them returns what ``rng.random()`` would, and advances `rng` alike.
+
+    The addresses stay valid while `rng` lives; the kernel does not take the generator's lock, so the learner
+    must not share `rng` with another thread while it acts (it never did: a learner is not thread-safe).
+    """
+    handle = rng.bit_generator.ctypes
+    return ctypes.cast(handle.next_double, ctypes.c_void_p).value, int(handle.state_address)
+
+
+@intrinsic
+def draw_uniform(typingctx, fn, state):  # type: ignore[no-untyped-def]
+    """One uniform in [0, 1) from the bit generator behind `generator_draw`'s (fn, state): a call of its C
+    ``next_double(state)``, the function that ``Generator.random`` calls for each float64 it returns."""
+    sig = types.float64(types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        void_p = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.DoubleType(), [void_p])
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [builder.inttoptr(args[1], void_p)])
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def choose_sequential_drawn(state: int, tau: float, draw_fn: int, draw_state: int, q: np.ndarray,
+                            lay: np.ndarray, weights: np.ndarray, out: np.ndarray) -> int:
+    """Boltzmann choice over Δ_i for every sequence position in turn (paper eq. (1) with τ).
+
+    Args:
+        state: s.
+        tau: τ (> 0).
+        draw_fn, draw_state: The run generator's (`generator_draw`): each position with a non-empty Δ draws one
+            uniform in [0, 1) from it, in sequence order, as ``rng.random()`` would.
+        q, lay: The tables and the layout (module docstring).
+        weights: (max m,) scratch.
+        out: (n_robots,) the chosen actions (ids), world robot order, written here.
+
+    Returns:
+        The code of the joint action chosen, Σ_pos idx_pos·Π_{later positions} m (≥ 0; one code per joint
+        action, so a caller can keep one answer per code), or −1 − pos for the first position pos whose Δ is
+        empty (`out` then holds the earlier positions' choices).
+    """
+    e = state
+    c = 0
+    for pos in range(lay[0]):
+        f = 1 + FIELDS * pos
+        m = lay[f + M]
+        base = lay[f + OFFSET] + e * m
+        lo = lay[lay[f + AVAIL] + c]
+        hi = lay[lay[f + AVAIL] + c + 1]
+        k_n = hi - lo
+        if k_n == 0:
+            return -1 - pos
+        top = q[base + lay[lo]]
+        for k in range(1, k_n):
+            val = q[base + lay[lo + k]]
+            if val > top:
+                top = val
+        acc = 0.0
+        for k in range(k_n):
+            acc += math.exp((q[base + lay[lo + k]] - top) / tau)
+            weights[k] = acc
+        target = draw_uniform(draw_fn, draw_state) * acc
+        k = 0
+        while k < k_n and not target < weights[k]:  # bisect_right: the first cumulative weight > target
+            k += 1
+        if k == k_n:
+            k -= 1
+        idx = lay[lo + k]
+        e = e * m + idx
+        c = c * m + idx
+        out[lay[f + ROBOT]] = lay[lay[f + IDS] + idx]
+    return c
+
+
 @njit(cache=True)
 def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, lay: np.ndarray,
                       weights: np.ndarray, out: np.ndarray) -> int:
@@ -64,7 +146,8 @@ def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, lay:
     Args:
         state: s.
         tau: τ (> 0).
-        u: (n_positions,) uniform draws in [0, 1), one per position.
+        draw_fn, draw_state: The run generator's (`generator_draw`): each position with a non-empty Δ draws one
+            uniform in [0, 1) from it, in sequence order, as ``rng.random()`` would.
         q, lay: The tables and the layout (module docstring).
         weights: (max m,) scratch.
         out: (n_robots,) the chosen actions (ids), world robot order, written here.
@@ -142,6 +225,33 @@ def update_sequential(state: int, next_state: int, terminal: int, ai: np.ndarray
                 mx[pos, state] = new
             elif old == cur:  # the max entry fell: rescan the state's row
                 mx[pos, state] = row_max(q, lay[f + OFFSET] + state * row, row, lay, reach)
+
+
+@njit(cache=True)
+def learn_state_key(state: int, next_state: int, terminal: int, ai: np.ndarray, g: float, eps: float, mu: float,
+                    q: np.ndarray, mx_flat: np.ndarray, lay: np.ndarray, r: np.ndarray, P_flat: np.ndarray,
+                    W_flat: np.ndarray, x: np.ndarray, work: np.ndarray, fs: np.ndarray, noise_buf: np.ndarray,
+                    ns: np.ndarray, j: int, n: int) -> int:
+    """SQKF's whole learning step with the paper's ``state`` key in one call: the shared filter's step on g
+    (`sqkf.kalman_kernels.filter_step`), r_i = x(s) for every robot, then eq. (2) at every position
+    (`update_sequential`), the same operations in the same order as the two calls they replace.
+
+    Args:
+        state, next_state, terminal, ai, eps, mu, q, mx_flat, lay: See `update_sequential`.
+        g: The global reward.
+        r: (n_robots,) written here: the local rewards r_i = x(s).
+        P_flat, W_flat, x, work, fs, noise_buf, ns, j, n: See `filter_step` (the filter's
+            ``kernel_arrays``, the slot j of s and the active block size n).
+
+    Returns:
+        The flags of `filter_step` (what the filter's ``finish_step`` still has to do).
+    """
+    flags = filter_step(P_flat, W_flat, x, work, fs, noise_buf, ns, j, n, g)
+    rj = x[j]
+    for i in range(r.shape[0]):
+        r[i] = rj
+    update_sequential(state, next_state, terminal, ai, r, eps, mu, q, mx_flat, lay)
+    return flags
 
 
 @njit(cache=True)
