@@ -4,7 +4,7 @@ beyond the laser's range).
 **Pose from the blobs.** The box stands on the floor, so its pose in the robot frame has three unknowns
 (x, y, yaw). Each whole blob of a face's pattern gives four image measurements: its centroid (u, v) and
 the semi-axes of its ellipse along v and u (twice its pixels' standard deviations, ``ImageBlob.spread``).
-The pose is the Gauss–Newton least-squares fit of the pinhole projections of the pattern's blob centres
+The pose is the (damped) Gauss–Newton least-squares fit of the pinhole projections of the pattern's blob centres
 and rims to those measurements: a disc of radius R at distance d is 2 f R / d pixels high (the range), its
 centroid gives its bearing, and its width (cos of the incidence as wide as high), the blobs' spacing and
 their relative sizes give the yaw. A single blob (the px face) fixes the yaw's size but not its sign: both
@@ -195,21 +195,27 @@ def _residual(camera, pose, pairs, meas, floor_height) -> np.ndarray:
 
 
 def _fit(camera, start: np.ndarray, pairs, meas, floor_height, iterations: int) -> tuple[np.ndarray, float]:
-    """Gauss–Newton from ``start``: the pose and the RMS residual [px]."""
+    """Damped Gauss–Newton (Levenberg–Marquardt, steps of at most 0.2 m and 0.2 rad) from ``start``: the
+    pose and the RMS residual [px]. The damping keeps a direction the blobs hardly fix (the yaw of a lone
+    blob seen head-on, whose width changes with the cosine of the yaw) where it started."""
     pose = start.astype(float).copy()
-    steps = np.array([1e-4, 1e-4, 1e-4])
+    r = _residual(camera, pose, pairs, meas, floor_height)
     for _ in range(iterations):
-        r = _residual(camera, pose, pairs, meas, floor_height)
         jac = np.empty((r.size, 3))
         for j in range(3):
             d = np.zeros(3)
-            d[j] = steps[j]
-            jac[:, j] = (_residual(camera, pose + d, pairs, meas, floor_height) - r) / steps[j]
-        step, *_ = np.linalg.lstsq(jac, -r, rcond=None)
-        pose += step
+            d[j] = 1e-4
+            jac[:, j] = (_residual(camera, pose + d, pairs, meas, floor_height) - r) / 1e-4
+        normal = jac.T @ jac
+        step = -np.linalg.solve(normal + (1e-3 * np.trace(normal) / 3.0 + 1e-9) * np.eye(3), jac.T @ r)
+        step *= min(1.0, 0.2 / max(float(np.hypot(step[0], step[1])), 1e-12), 0.2 / max(abs(float(step[2])), 1e-12))
+        trial = pose + step
+        r_trial = _residual(camera, trial, pairs, meas, floor_height)
+        if float(r_trial @ r_trial) > float(r @ r):
+            break
+        pose, r = trial, r_trial
         if abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5:
             break
-    r = _residual(camera, pose, pairs, meas, floor_height)
     return pose, float(np.sqrt(np.mean(r * r)))
 
 
