@@ -216,6 +216,22 @@ def test_learner_state_resumes_bit_for_bit_and_refuses_another_key():
         _learner("index", seed=4).load_state_dict(_learner("state", seed=4).state_dict())
 
 
+def test_learner_state_survives_a_checkpoint_file(tmp_path):
+    from analysis.checkpoint import flat, load_checkpoint, save_checkpoint
+
+    a = _learner(seed=6)
+    world = np.random.default_rng(2)
+    _play(a, 400, world)
+    save_checkpoint(tmp_path / "c.npz", {"learner": a.state_dict()})
+    b = _learner(seed=6)
+    b.load_state_dict(flat(load_checkpoint(tmp_path / "c.npz")["learner"]))
+    b.rng.bit_generator.state = a.rng.bit_generator.state  # the exploration stream where a is
+    rest = np.random.default_rng(5)
+    ra = _play(a, 200, rest)
+    rest = np.random.default_rng(5)
+    assert np.array_equal(ra, _play(b, 200, rest))
+
+
 def test_q_table_file_records_the_key(tmp_path):
     learner = _learner(index_params={"sigma_r2": 0.01})
     _play(learner, 50, np.random.default_rng(1))
