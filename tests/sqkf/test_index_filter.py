@@ -113,12 +113,13 @@ def test_close_to_the_exact_filter_with_a_random_walk():
         if t < 2:
             assert out == pytest.approx(x[key], rel=0, abs=1e-14)
         errors.append(abs(out - x[key]))
-    # Measured here: mean |Δ| 0.04 against a spread of the rewards of 1; each key is identified only up to
-    # the drift, so compare the centred estimates with the truth too.
-    assert np.mean(errors) < 0.1
+    # Measured here: mean |Δ| 0.024 (largest 0.13) against rewards of spread 1; centred (each key is identified
+    # only up to the drift), the exact and our estimates lie 0.12 from the truth and 0.021 from each other.
+    assert np.mean(errors) < 0.05
     exact, ours = x[:K] - x[:K].mean(), f.x[:K] - f.x[:K].mean()
     truth = r - r.mean()
-    assert np.abs(exact - truth).max() < 0.5 and np.abs(ours - truth).max() < 0.5
+    assert np.abs(exact - truth).max() < 0.3 and np.abs(ours - truth).max() < 0.3
+    assert np.abs(ours - exact).max() < 0.05
 
 
 def test_tracks_and_removes_the_drift_where_a_running_mean_cannot():
