@@ -12,6 +12,7 @@ from tasks.mujoco.perception.blobs import BLOB_HUES, BlobThresholds, detect_blob
 from tasks.mujoco.perception.box_estimate import EstimateConfig, to_world
 from tasks.mujoco.perception.camera import CameraConfig
 from tasks.mujoco.perception.faces import FACE_PATTERNS, FaceConfig, SegmentBlob, identify_face
+from tasks.mujoco.perception.image_faces import ImageFaceConfig
 from tasks.mujoco.perception.laser_lines import LineConfig, extract_segments
 from tasks.mujoco.perception.search import SearchConfig, search_command
 from tasks.mujoco.perception.tracking import LineMeasurement, fit_box, track_faces
@@ -52,6 +53,53 @@ def test_blobs_components_and_cuts():
     big = blobs[0]
     assert big.centroid == pytest.approx((20.0, 30.0), abs=0.05) and big.area == pytest.approx(math.pi * 64, rel=0.06)
     assert big.height == 16 and big.width == 16
+
+
+def test_blob_spread_gives_the_semi_axes():
+    image = np.full((60, 80, 3), (150, 130, 104), dtype=np.uint8)
+    vv, uu = np.mgrid[0:60, 0:80]
+    image[((uu + 0.5 - 40.0) / 6.0) ** 2 + ((vv + 0.5 - 30.0) / 12.0) ** 2 <= 1.0] = (12, 51, 242)  # an ellipse
+    (blob,) = detect_blobs(image)
+    assert 2 * blob.spread[0] == pytest.approx(6.0, rel=0.05) and 2 * blob.spread[1] == pytest.approx(12.0, rel=0.05)
+
+
+def test_touching_blobs_of_two_colors_stay_apart():
+    image = np.full((60, 80, 3), (150, 130, 104), dtype=np.uint8)
+    _disc(image, 30.0, 30.0, 8.0, (242, 12, 12))  # red
+    _disc(image, 44.0, 30.0, 8.0, (242, 216, 12))  # yellow, overlapping the red one
+    _disc(image, 60.0, 20.0, 4.0, (242, 12, 12))  # red, apart
+    image[23, 30:61] = (242, 216, 12)  # a yellow line through the yellow disc, touching both red ones
+    blobs = detect_blobs(image)
+    assert [b.color for b in blobs] == ["red", "red", "yellow"]
+    small, red = blobs[0], blobs[1]  # in raster order of their first pixels: the small disc's top is higher
+    assert small.bbox[1] < red.bbox[1] and small.area < red.area
+    assert red.centroid[0] < 31.0 and red.bbox[2] <= 39  # the disc on the left, without the yellow pixels
+    assert sum(b.area for b in blobs) == int(np.count_nonzero(image.reshape(-1, 3)[:, 1] != 130))
+
+
+def test_blob_colors_follow_the_hue_windows():
+    rng = np.random.default_rng(3)
+    image = rng.integers(0, 256, size=(1, 4000, 3), dtype=np.uint8)
+    thresholds = BlobThresholds()
+    labels = np.zeros(4000, dtype=int)
+    for blob in detect_blobs(image, BlobThresholds(min_area=1)):
+        labels[blob.bbox[0]:blob.bbox[2]] = -1  # pixels grouped with neighbours: checked one by one below
+    names = list(BLOB_HUES)
+    checked = 0
+    for u in range(4000):
+        h, s, v = colorsys.rgb_to_hsv(*(image[0, u] / 255.0))
+        diffs = [abs((360 * h - ref + 180) % 360 - 180) for ref in BLOB_HUES.values()]
+        if min(abs(d - thresholds.hue_tolerance) for d in diffs) < 1e-6 or abs(s - 0.6) < 1e-6:
+            continue  # on a window's edge
+        expected = next((names[k] for k, d in enumerate(diffs) if d <= thresholds.hue_tolerance), None)
+        if s < thresholds.min_saturation or v < thresholds.min_value:
+            expected = None
+        single = np.zeros((1, 1, 3), dtype=np.uint8)
+        single[0, 0] = image[0, u]
+        found = detect_blobs(single, BlobThresholds(min_area=1))
+        assert [b.color for b in found] == ([expected] if expected else []), image[0, u]
+        checked += 1
+    assert checked > 3900
 
 
 def test_a_grey_or_brown_image_has_no_blobs():
@@ -162,6 +210,9 @@ def test_search_rotates_then_wanders_and_turns_away():
     (lambda: LineConfig(split_distance=0.0), "split_distance must be"),
     (lambda: FaceConfig(size_ratio=0.9), "size_ratio must be"),
     (lambda: EstimateConfig(agreement_yaw=4.0), "agreement_yaw must be"),
+    (lambda: EstimateConfig(sliver_width=-1.0), "sliver_width must be"),
+    (lambda: ImageFaceConfig(max_incidence=2.0), "max_incidence must be"),
+    (lambda: ImageFaceConfig(iterations=0), "iterations must be"),
     (lambda: SearchConfig(max_time=0.0), "max_time must be"),
 ])
 def test_bad_settings_raise_one_config_error(make, message):
