@@ -11,7 +11,7 @@ from tasks.mujoco.perception.camera import CameraConfig
 from tasks.mujoco.perception.perceiver import RobotPerceiver
 
 from ..helpers import scripted_env
-from .views import LOOKER, facing_faces, fully_visible_faces, place_view, relative_pose, robot_at_distance
+from .views import LOOKER, facing_faces, fully_visible_faces, miss_cause, place_view, relative_pose, robot_at_distance
 
 _FAR_BOX = (3.0, 3.0, 0.0)  # the box parked in a corner, out of every view below
 
@@ -47,9 +47,10 @@ def test_face_and_pose_on_50_random_views(env, perceiver):
     distribution and the identification rate where a face's blobs are fully visible.
 
     Asserted: an identified face always faces the robot, median errors <= 5 cm and <= 3 deg, no error above
-    10 cm, and the fully visible face identified in at least 90% of the views that have one. The issue's
-    goal is 98%: over 300 views (``test_identification_over_300_views``, an experiment) the detector reaches
-    159/172 = 92% under ``perfect``; 6 of the 13 misses are faces wholly beyond the laser's 1.5 m range.
+    10 cm, and the fully visible face identified in at least 98% of the views that have one (the issue's
+    goal; all 23 here). Over 300 views (``test_identification_over_300_views``, an experiment) the detector
+    reaches 169/172 = 98.3% under ``perfect``, with faces beyond the laser's 1.5 m range placed from the
+    image alone (``image_faces``).
     """
     full_views = identified = 0
     errors = []
@@ -69,7 +70,7 @@ def test_face_and_pose_on_50_random_views(env, perceiver):
     print("position error [cm] p50/p90/max:", np.round(np.percentile(pos, q) * 100, 2))
     print("yaw error [deg] p50/p90/max:", np.round(np.degrees(np.percentile(yaw, q)), 2))
     assert full_views >= 15
-    assert identified >= 0.9 * full_views
+    assert identified >= 0.98 * full_views
     assert np.median(pos) <= 0.05 and np.degrees(np.median(yaw)) <= 3.0
     assert pos.max() <= 0.1
 
@@ -134,33 +135,39 @@ def test_full_resolution_is_as_accurate(env):
 
 
 @pytest.mark.experiment
-@pytest.mark.parametrize("preset", ["perfect", "realistic"])
-def test_identification_over_300_views(preset):
+@pytest.mark.parametrize("preset, goal", [("perfect", 0.98), ("realistic", 0.95)])
+def test_identification_over_300_views(preset, goal):
     """300 random views (seed 99): how often the fully visible face is identified (strict), and how often the
-    box is seen with the right pose (within 10 cm and 10 deg) from another visible face instead (lenient).
-    The issue's goal for the strict rate is 98%; what is reached is printed and bounded from below."""
+    box is seen with the right pose (within 10 cm and 10 deg) from another visible face instead (lenient);
+    each miss is printed with its cause (``views.miss_cause``). No identified face is ever one the robot
+    cannot see. The issue's goal for the strict rate is 98% under ``perfect``; ``realistic`` (1 cm laser
+    noise) is held to 95%."""
     env = scripted_env(preset)
     p = RobotPerceiver(env.task.robots[LOOKER], env.physics)
-    full_views = strict = lenient = 0
-    errors = []
+    full_views = strict = lenient = camera_only = 0
+    errors, misses = [], []
     try:
-        for box, robot in _random_views(300, seed=99):
+        for k, (box, robot) in enumerate(_random_views(300, seed=99)):
             obs = p.observe(env.physics.data.ptr, place_view(env, box, robot))
             full = fully_visible_faces(p, box, robot)
             faces = {f.match.face for f in obs.faces}
             if obs.seen:
                 assert faces <= facing_faces(box, robot)
                 errors.append(_errors(obs, box, robot))
+                camera_only += all(len(f.segment.points) == 0 for f in obs.faces)
             if full:
                 full_views += 1
                 strict += bool(obs.seen and full & faces)
                 lenient += bool(obs.seen and errors[-1][0] < 0.1 and errors[-1][1] < math.radians(10.0))
+                if not (obs.seen and full & faces):
+                    misses.append(f"view {k}: {miss_cause(p, box, robot, obs)}")
     finally:
         p.close()
     pos, yaw = np.array(errors).T
-    print(f"\n{preset}: fully visible {full_views}/300, strict {strict} ({strict / full_views:.0%}), "
-          f"lenient {lenient} ({lenient / full_views:.0%}); seen {len(errors)}/300; position p50/p90/max "
-          f"{np.round(np.percentile(pos, (50, 90, 100)) * 100, 2)} cm, yaw "
+    print(f"\n{preset}: fully visible {full_views}/300, strict {strict} ({strict / full_views:.1%}), "
+          f"lenient {lenient} ({lenient / full_views:.1%}); seen {len(errors)}/300 ({camera_only} from the image "
+          f"alone); position p50/p90/max {np.round(np.percentile(pos, (50, 90, 100)) * 100, 2)} cm, yaw "
           f"{np.round(np.degrees(np.percentile(yaw, (50, 90, 100))), 2)} deg")
-    assert strict >= 0.85 * full_views and lenient >= 0.85 * full_views
+    print("\n".join(misses))
+    assert strict >= goal * full_views and lenient >= goal * full_views
     assert np.median(pos) <= 0.05 and np.degrees(np.median(yaw)) <= 3.0

@@ -87,6 +87,35 @@ def fully_visible_faces(perceiver: RobotPerceiver, box, robot_pose) -> set[str]:
     return faces
 
 
+def miss_cause(perceiver: RobotPerceiver, box, robot_pose, obs) -> str:
+    """One line on why the fully visible faces of a view were not identified (ground truth, for the record):
+    per face, its edges' distances from the laser, its incidence and the width of its narrowest blob's image;
+    and what the detector said."""
+    cam = perceiver.camera.model
+    rel = relative_pose(box, robot_pose)
+    origin = perceiver.laser.origin
+    parts = []
+    for face in sorted(fully_visible_faces(perceiver, box, robot_pose)):
+        a = rel[2] + FACE_NORMAL_ANGLE[face]
+        n = np.array([math.cos(a), math.sin(a)])
+        t = np.array([-n[1], n[0]])
+        long = face in ("py", "ny")
+        centre = rel[:2] + n * _HALF[1 if long else 0]
+        ends = [float(np.linalg.norm(centre + e * _HALF[0 if long else 1] * t - origin)) for e in (-1, 1)]
+        to_cam = cam.position[:2] - centre
+        cos_inc = float(n @ to_cam) / float(np.linalg.norm(to_cam))
+        widths = []
+        c, s = math.cos(rel[2]), math.sin(rel[2])
+        for blob in (b for b in BOX_BLOBS if b.face == face):
+            x, y = blob.center[0], blob.center[1]
+            p = np.array([rel[0] + c * x - s * y, rel[1] + s * x + c * y])
+            widths.append(2 * cam.focal * blob.radius * cos_inc / float(np.linalg.norm(p - cam.position[:2])))
+        parts.append(f"{face}: laser {min(ends):.2f}-{max(ends):.2f} m, incidence "
+                     f"{math.degrees(math.acos(cos_inc)):.0f} deg, narrowest blob {min(widths):.1f} px")
+    said = f"seen {sorted(f.match.face for f in obs.faces)}" if obs.seen else f"not seen ({obs.reason})"
+    return "; ".join(parts) + f"; {said}"
+
+
 def facing_faces(box, robot_pose) -> set[str]:
     """The faces whose outward normals point to the robot's side (ground truth)."""
     out = set()
