@@ -12,7 +12,8 @@ renders:
   the same size and scene flags, nothing else.
 
 What perception adds on top of rendering (detection, box estimate, fusion) is measured inside the same
-calls (a perception's time less its own renders' time) and set against the bare render.
+calls (a perception's time less its own renders' time) and set against the bare render; it is split into
+the blob detection and the box estimate (``perceiver.Timing``) and the team's fusion (the rest).
 
 The fastest of each is reported (the minimum is what the code costs; slower runs are other work on the
 shared machine), with the medians beside. Goal (issue 11): at most 40 ms per decision step for all three
@@ -70,13 +71,14 @@ def run(repeats: int = 30, width: int = 160, height: int = 120, seed: int = 0) -
     bare = _bare_renderers(env, camera)
     data = env.physics.data.ptr
     seen = source.perceive()
-    perception, render, detect, bare_times = [], [], [], []
+    perception, render, blobs, estimate, bare_times = [], [], [], [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
         seen = source.perceive() and seen
         perception.append(time.perf_counter() - t0)
         render.append(sum(p.timing.render for p in source.perceivers))
-        detect.append(sum(p.timing.detect for p in source.perceivers))
+        blobs.append(sum(p.timing.blobs for p in source.perceivers))
+        estimate.append(sum(p.timing.estimate for p in source.perceivers))
         t0 = time.perf_counter()
         for r, cam in bare:
             r.update_scene(data, camera=cam)
@@ -85,8 +87,9 @@ def run(repeats: int = 30, width: int = 160, height: int = 120, seed: int = 0) -
     for r, _ in bare:
         r.close()
     source.close()
-    return {"perception": np.array(perception), "render": np.array(render), "detect": np.array(detect),
-            "bare": np.array(bare_times), "seen": seen, "views": [v.seen for v in source.views]}
+    return {"perception": np.array(perception), "render": np.array(render), "blobs": np.array(blobs),
+            "estimate": np.array(estimate), "bare": np.array(bare_times), "seen": seen,
+            "views": [v.seen for v in source.views]}
 
 
 def main(argv=None) -> None:
@@ -96,7 +99,7 @@ def main(argv=None) -> None:
     parser.add_argument("--height", type=int, default=120, help="image height [px] (default 120)")
     args = parser.parse_args(argv)
     res = run(args.repeats, args.width, args.height)
-    ms = {k: 1e3 * res[k] for k in ("perception", "render", "detect", "bare")}
+    ms = {k: 1e3 * res[k] for k in ("perception", "render", "blobs", "estimate", "bare")}
     best = {k: float(v.min()) for k, v in ms.items()}
     med = {k: float(np.median(v)) for k, v in ms.items()}
     over = ms["perception"] - ms["render"]  # detection, box estimate and fusion, within the same calls
@@ -105,7 +108,9 @@ def main(argv=None) -> None:
           f"{args.repeats} decision steps; every robot saw the box: {res['views']}")
     print(f"perception per decision step: best {best['perception']:.1f} ms, median {med['perception']:.1f} ms "
           f"(goal <= 40 ms)")
-    print(f"  of which render {best['render']:.1f} ms, detection + box estimate {best['detect']:.1f} ms (best)")
+    fusion = ms["perception"] - ms["render"] - ms["blobs"] - ms["estimate"]
+    print(f"  of which (best) render {best['render']:.1f} ms, blob detection {best['blobs']:.2f} ms, box estimate "
+          f"{best['estimate']:.2f} ms, team fusion {float(fusion.min()):.2f} ms")
     print(f"bare renderer (3 renders): best {best['bare']:.1f} ms, median {med['bare']:.1f} ms; "
           f"share of perception {best['bare'] / best['perception']:.0%}")
     print(f"detection + fusion on top of the bare render: {other:.1f} ms = {other / best['bare']:.0%} "

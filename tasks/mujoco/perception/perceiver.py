@@ -22,10 +22,16 @@ __all__ = ["RobotPerceiver", "Timing"]
 
 
 class Timing(NamedTuple):
-    """Wall-clock cost of one ``observe`` [s]: the render, then the detection and box estimate."""
+    """Wall-clock cost of one ``observe`` [s]: the render, the blob detection and the box estimate."""
 
     render: float
-    detect: float
+    blobs: float
+    estimate: float
+
+    @property
+    def detect(self) -> float:
+        """The blob detection and the box estimate together [s]."""
+        return self.blobs + self.estimate
 
 
 class RobotPerceiver:
@@ -55,7 +61,7 @@ class RobotPerceiver:
         self.estimate_config = estimate or EstimateConfig()
         #: The last image rendered, (h, w, 3) uint8.
         self.image = np.zeros((camera.height, camera.width, 3), dtype=np.uint8)
-        self.timing = Timing(0.0, 0.0)
+        self.timing = Timing(0.0, 0.0, 0.0)
 
     def observe(self, data, ranges: np.ndarray) -> BoxObservation:
         """Render the camera, detect the blobs and estimate the box in the robot frame.
@@ -68,8 +74,9 @@ class RobotPerceiver:
         self.image = self.camera.render(data)
         t1 = time.perf_counter()
         blobs = detect_blobs(self.image, self.thresholds)
+        t2 = time.perf_counter()
         obs = estimate_box(blobs, ranges, self.camera.model, self.laser, self.floor_height, self.estimate_config)
-        self.timing = Timing(t1 - t0, time.perf_counter() - t1)
+        self.timing = Timing(t1 - t0, t2 - t1, time.perf_counter() - t2)
         return obs
 
     def close(self) -> None:
