@@ -12,9 +12,15 @@ floor and walls below 0.1 (``models.specs``); the nearest hues of two blob color
 saturation ≥ 0.925 and value ≥ 0.24; every other pixel of value ≥ 0.12 (box, floor, walls, parked robots;
 753,548 of them) has saturation ≤ 0.474.
 
-**Components.** ``scipy.ndimage.label`` (8-connectivity) labels each color's mask; the statistics of every
-component come from ``numpy.bincount`` over its pixels. Components below ``min_area`` pixels are
-dropped (aliased slivers).
+**Colors.** The hue of a pixel depends only on which channel is its maximum, the difference of the other
+two and its chroma, so each pixel's blob color is read from a table over those (``_class_table``, built once
+per tolerance) rather than computed; the hue is evaluated there in float64 (``rgb_to_hsv`` works in float32,
+which can differ only for a hue within 1e-4° of a window's edge; the same blobs on the 300 detector views).
+
+**Components.** ``scipy.ndimage.label`` (8-connectivity) labels the pixels of all blob colors at once, in
+their bounding box; a component that holds two colors (two blobs touching) is labelled again one color at
+a time. The statistics of every component come from ``numpy.bincount`` over its pixels. Components below
+``min_area`` pixels are dropped (aliased slivers).
 """
 
 from __future__ import annotations

@@ -22,6 +22,18 @@ Once the pose is known, each other face that looks toward the camera is identifi
 visible blob pattern appears in the image where the pose puts it (a face at a grazing angle, with too few
 laser returns of its own to be matched on its line); it adds no weight to the pose.
 
+A blob that the pose puts at so grazing an angle that its image is narrower than ``sliver_width`` (a pixel)
+is below what the camera resolves: a neighbouring face is then confirmed by its other blobs, and a sliver
+of it, where seen, may be shorter than the disc.
+
+**From the image alone.** Where no laser segment gives a face (a face beyond the laser's range has no
+returns), the image alone may place the box (``image_faces``: the pattern's blobs' positions and sizes
+fitted under the camera's pinhole model, checked against every blob and against the laser, which must
+read nothing where the box would be beyond its range); such a view has no laser support (``weight`` 1).
+Where the faces found leave whole blobs unexplained (a neighbour's blobs farther from where a weak laser
+pose puts them than the confirmation allows), the image-only box names their face if it agrees with the
+laser's pose; the pose stays the laser's.
+
 No face identified is an explicit "not seen" (``BoxObservation.seen`` False, with the reason): the box is
 never guessed from laser returns alone.
 """
