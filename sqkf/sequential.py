@@ -12,9 +12,15 @@ import numpy as np
 from sqkf.errors import ConfigError, NoAvailableActionError
 from sqkf.index_filter import INDEX_KEY, index_reward_model
 from sqkf.learner import Decision, LearnInfo
-from sqkf.local_reward import LocalRewardModel
+from sqkf.local_reward import KalmanLocalReward, LocalRewardModel
 from sqkf.order import RobotOrder
-from sqkf.sequential_kernels import choose_sequential, layout, update_sequential
+from sqkf.sequential_kernels import (
+    choose_sequential_drawn,
+    generator_draw,
+    layout,
+    learn_state_key,
+    update_sequential,
+)
 from sqkf.spec import TaskSpec
 from sqkf.tabular import DEFAULT_EPSILON, DEFAULT_MU, KalmanMixin, TabularQLearner
 
@@ -87,7 +93,8 @@ class SequentialQLearner(TabularQLearner):
         self._ai = np.zeros(self.n_robots, dtype=np.int64)
         self._r = np.zeros(self.n_robots)
         self._out = np.zeros(self.n_robots, dtype=np.int64)
-        self._u = np.zeros(self.n_robots)  # the uniform draws of one choice
+        self._draw_rng: np.random.Generator | None = None  # the generator `_draw` belongs to
+        self._draw = (0, 0)  # its next_double and state addresses for the kernel (`generator_draw`)
         self._decisions: dict[int, Decision] = {}  # by the code of the joint action `choose_sequential` returns
         self._weights = np.zeros(max(self._m))
         self._n_states = spec.n_states
@@ -162,6 +169,13 @@ class SequentialQLearner(TabularQLearner):
         self._decisions = {}  # the codes are of this sequence's index tuples
         self._dirty = True  # the maxima depend on the layout
 
+    def __getstate__(self) -> dict[str, Any]:
+        # The draw handles are addresses inside this process's generator: a copy (or an unpickled learner)
+        # takes them anew from its own generator at its first `act`.
+        state = self.__dict__.copy()
+        state["_draw_rng"], state["_draw"] = None, (0, 0)
+        return state
+
     def _no_action(self, pos: int, robot: int, actions: list[int]) -> NoAvailableActionError:
         blocked = sorted({actions[r] for r in self.order.sequence[:pos]} - self._omega_set)
         return NoAvailableActionError(
@@ -186,9 +200,13 @@ class SequentialQLearner(TabularQLearner):
             self._sync()
         if not self.compiled:
             return self._act_reference(state)
-        out, u = self._out, self._u
-        self.rng.random(out=u)  # the same draws as rng.random(n_robots), into a buffer
-        code = choose_sequential(state, self.temperature.tau, u, self._q, self._lay, self._weights, out)
+        rng = self.rng
+        if rng is not self._draw_rng:  # the kernel draws from rng itself, the draws rng.random() would give
+            self._draw = generator_draw(rng)
+            self._draw_rng = rng
+        out = self._out
+        fn, st = self._draw
+        code = choose_sequential_drawn(state, self.temperature.tau, fn, st, self._q, self._lay, self._weights, out)
         decision = self._decisions.get(code)
         if decision is None:
             if code < 0:
@@ -346,6 +364,40 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
         self._index_params = dict(index_params or {})
         super().__init__(spec, rng, **kwargs)
         self.params.update(self._kalman)
+        model = self.reward_model
+        # The paper's state key, compiled: one shared filter, whose step runs in the same kernel call as eq. (2).
+        self._state_filter = (model.filters[0] if self.compiled and type(model) is KalmanLocalReward
+                              and model.key_mode == "state" else None)
+        self._ai_arrays: dict[tuple[int, ...], np.ndarray] = {}  # joint action → its indices, validated once
+
+    def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
+              terminal: bool) -> LearnInfo:
+        f = self._state_filter
+        if f is None:
+            return super().learn(state, actions, reward, next_state, terminal)
+        # `SequentialQLearner.learn` with `KalmanLocalReward.local_rewards` in one kernel call
+        # (`learn_state_key`): the same checks, float operations and order, so the same bits.
+        key = actions if type(actions) is tuple else tuple(actions)
+        ai = self._ai_arrays.get(key)
+        if ai is None:
+            ai = self._ai_arrays[key] = np.asarray(self._indices(key), dtype=np.int64)
+        if not (0 <= state < self._n_states and 0 <= next_state < self._n_states):
+            self._check_state("state", state)
+            self._check_state("next_state", next_state)
+        if self._dirty or self.order.sequence is not self._fast_seq:
+            self._sync()
+        j, n = f.prepare_step(state)
+        r = self._r
+        flags = learn_state_key(state, next_state, 1 if terminal else 0, ai, float(reward), self.epsilon, self.mu,
+                                self._q, self._mx_flat, self._lay, r, *f.kernel_arrays, j, n)
+        if flags:
+            f.finish_step(flags)
+        self.temperature.step()
+        self.steps += 1
+        local = r.copy()
+        if self.order.kind != "fixed":
+            self.order.observe(local.tolist())
+        return LearnInfo(local)
 
     def _build_reward_model(self) -> LocalRewardModel:
         if self._kalman["key_mode"] == INDEX_KEY:
