@@ -164,16 +164,31 @@ class _Touches:
                                                 self.executor.approach.phase(int(i)))
 
 
+def _room(executor, i: int, pose, obstacles, went_back: bool) -> str:
+    """Why robot i pushed elsewhere, with the room its chosen pushing pose ``pose`` leaves: the clearance [m]
+    of its footprint there, and 0.2 m back out, from the walls and the obstacles."""
+    from tasks.mujoco.control.geometry import Scene, rectangle
+
+    scene = Scene(executor.arena_half, obstacles[obstacles[:, 2] > 0] if len(obstacles) else (), [])
+    x, y, yaw = (float(v) for v in pose)
+    back = (x - 0.2 * math.cos(yaw), y - 0.2 * math.sin(yaw), yaw)
+    fp = executor.footprints[i]
+    room = [scene.rectangle_clearance(rectangle(p, fp)) * 100 for p in (pose, back)]
+    why = "no way led there, went back" if went_back else "no room there"
+    return f"{why}; footprint clearance from walls and obstacles {room[0]:.1f} cm there, {room[1]:.1f} cm 0.2 m back"
+
+
 def _miss(k: int, i: int, target: int, report, err: float, yaw: float, fell_back: bool, phase: str,
-          timeout: float, offset=(0.0, 0.0)) -> str | None:
+          timeout: float, offset=(0.0, 0.0), room: str = "") -> str | None:
     """One line on why robot i's manoeuvre in trial k missed, or None where it reached its pose; ``offset``:
-    the robot's (forward, left) offset from its pushing pose, in the pose's frame [m]."""
+    the robot's (forward, left) offset from its pushing pose, in the pose's frame [m]; ``room``: why it pushed
+    elsewhere (``_room``)."""
     docked = bool(report.docked[i])
     if docked and not fell_back and err <= _POSITION_TOLERANCE and yaw <= _HEADING_TOLERANCE:
         return None
     where = f"trial {k} robot {i} to location {target}"
     if fell_back:
-        return f"{where}: pushed from location {report.locations[i]} instead"
+        return f"{where}: pushed from location {report.locations[i]} instead ({room})"
     if not docked:
         why = "timeout" if report.approach_time[i] >= timeout - 1e-6 else "gave up"
         return f"{where}: not docked ({why} at {report.approach_time[i]:.1f} s, last phase {phase})"
@@ -243,7 +258,9 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
             fell_back = bool(report.fell_back[i]) if report.fell_back else False
             summary.fell_back += int(fell_back)
             miss = _miss(k, i, targets[i], report, err, yaw, fell_back, touches.last_phase.get(i, "undock"),
-                         executor.config.approach.timeout, offset)
+                         executor.config.approach.timeout, offset,
+                         _room(executor, i, target, obstacles.reshape(-1, 3), i in executor.approach.fell_back)
+                         if fell_back else "")
             summary.reached += int(miss is None)
             if miss is not None:
                 summary.misses.append(miss)

@@ -77,6 +77,9 @@ class ApproachConfig:
         margin: Clearance the travel path keeps from every shape beyond the robot's disc [m]; it absorbs the
             error of the pose estimates (about 1 cm per metre driven under ``realistic`` noise).
         min_margin: Smaller clearance tried where ``margin`` leaves no path [m].
+        last_margin: Smallest clearance, tried where ``min_margin`` leaves no path either (a robot that a push
+            left between the box and an obstacle or a wall) [m]; the collision filter still keeps its own
+            margin on the travel legs.
         pair_margin: Gap between the discs of two robots whose paths share a wave [m].
         dock_margin: Clearance of the swept footprint while undocking and docking [m].
         max_undock: Farthest a robot backs out of a face [m].
@@ -99,6 +102,7 @@ class ApproachConfig:
     approach_distances: tuple[float, ...] = (0.6, 0.8, 1.0, 0.45, 0.3, 0.2)
     margin: float = 0.12
     min_margin: float = 0.06
+    last_margin: float = 0.03
     pair_margin: float = 0.15
     dock_margin: float = 0.03
     max_undock: float = 1.2
@@ -118,7 +122,7 @@ class ApproachConfig:
                 isinstance(d, (int, float)) and math.isfinite(d) and d > 0 for d in self.approach_distances):
             raise ConfigError(f"approach_distances must be a non-empty tuple of numbers > 0 [m], "
                               f"got {self.approach_distances!r}")
-        for name in ("margin", "min_margin", "pair_margin", "dock_margin", "max_undock", "dock_speed",
+        for name in ("margin", "min_margin", "last_margin", "pair_margin", "dock_margin", "max_undock", "dock_speed",
                      "resolution", "timeout", "lateral_fix_until", "realign_threshold"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -272,7 +276,7 @@ class TeamApproach:
 
     def update_obstacles(self, obstacles) -> list[int]:
         """Take in the obstacles known now (k, 3) discs [m]: a robot whose remaining travel legs come closer to
-        a newly known one than its disc and ``min_margin`` stops and plans again (an obstacle that the lasers
+        a newly known one than its disc and the smallest margin stops and plans again (an obstacle that the lasers
         find during the approach). Returns the robots that stopped."""
         obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
         if obstacles.shape == self.obstacles.shape and np.array_equal(obstacles, self.obstacles):
@@ -287,7 +291,7 @@ class TeamApproach:
             legs = [m for m in mover.queue if any(m is leg for leg in mover.transit)]
             if mover.state != "moving" or not legs:
                 continue
-            need = self.footprints[i].radius + self.config.min_margin
+            need = self.footprints[i].radius + min(self.config.min_margin, self.config.last_margin)
             if not all(segment_clear(scene, leg.start, leg.end, need) for leg in legs):
                 mover.queue, mover.transit, mover.dock = [], [], None
                 mover.state = "waiting"
@@ -409,7 +413,7 @@ class TeamApproach:
                 swept_ok[d] = bool(free_of_box.rectangles_clearance(rectangles(poses, fp)).min() >= cfg.dock_margin)
             return swept_ok[d]
 
-        for margin in (cfg.margin, cfg.min_margin):  # the full margin where there is room, else the smaller
+        for margin in dict.fromkeys((cfg.margin, cfg.min_margin, cfg.last_margin)):  # the most there is room for
             for d in cfg.approach_distances:
                 a = approach_point(target, d)
                 if scene.clearance(a[None])[0] < fp.radius + margin or not dock_clear(d):
