@@ -1,11 +1,11 @@
-"""A face identified and placed from the camera image alone, where the laser has no returns of it (a face
-beyond the laser's range).
+"""The box placed, and its faces identified, from the camera image alone, where the laser has no returns
+of it (a face beyond the laser's range).
 
 **Pose from the blobs.** The box stands on the floor, so its pose in the robot frame has three unknowns
 (x, y, yaw). Each whole blob of a face's pattern gives four image measurements: its centroid (u, v) and
 the semi-axes of its ellipse along v and u (twice its pixels' standard deviations, ``ImageBlob.spread``).
-The pose is the (damped) Gauss–Newton least-squares fit of the pinhole projections of the pattern's blob centres
-and rims to those measurements: a disc of radius R at distance d is 2 f R / d pixels high (the range), its
+The pose is the (damped) Gauss–Newton least-squares fit of the pinhole projections of the pattern's blob
+centres and rims to those measurements: a disc of radius R at distance d is 2 f R / d pixels high (the range), its
 centroid gives its bearing, and its width (cos of the incidence as wide as high), the blobs' spacing and
 their relative sizes give the yaw. A single blob (the px face) fixes the yaw's size but not its sign: both
 signs are fitted.
@@ -13,8 +13,10 @@ signs are fitted.
 **Hypotheses.** For each face, each assignment of whole image blobs of the pattern's colours to the
 pattern's blobs, in the pattern's left-to-right order (a viewer facing a face sees its tangent run left
 to right), with at least one blob assigned. A pattern blob left unassigned must lie out of view at the
-fitted pose (such a *partial* hypothesis is never reported: it only makes a view ambiguous, e.g. the py
-face's big blue blob, its small one beyond the image border, against the px face's single blue blob).
+fitted pose, or be cut by the border there (such a *partial* hypothesis names no face: it makes a view
+ambiguous where it puts the box elsewhere, e.g. the py face's big blue blob, its small one beyond the
+image border, against the px face's single blue blob; or it adds its blobs where it puts the box at the
+same pose, e.g. one blob of a neighbouring face whose other blob is out of view).
 
 **Checks.** A fitted hypothesis holds when
 
@@ -29,9 +31,10 @@ face's big blue blob, its small one beyond the image border, against the px face
    ``range_margin``) reads the box's range there within ``range_tolerance``, and every beam that would
    hit it beyond the range (plus ``range_margin``) reads nothing.
 
-**Decision.** The face is identified when the hypotheses that hold all name one face, their poses agree
-(within ``agreement_distance`` and ``agreement_yaw``) and one of them shows the whole pattern in view;
-the pose is then the mean of the complete ones. Otherwise the view stays unidentified: no guess.
+**Decision.** The box is placed when the hypotheses that hold all put it at one pose (within
+``agreement_distance`` and ``agreement_yaw`` of each other) and one of them shows a face's whole pattern
+in view. The pose is then refitted to every blob they explain, the checks are repeated at it, and the
+faces whose whole patterns are matched are named. Otherwise the view stays unidentified: no guess.
 """
 
 from __future__ import annotations
@@ -340,8 +343,9 @@ def _hold(blobs, ranges, camera, laser, floor_height, face, pattern, choice, cfg
                for k, i in own_k.items()):
             continue
         missing = [k for k, f in enumerate(proj.face) if f == face and k not in own_k]
-        if any(proj.centre_in[k] for k in missing):
-            continue  # an unassigned blob of the pattern would be in view
+        if any(proj.whole[k] for k in missing):
+            continue  # an unassigned blob of the pattern would be whole in view (one the border cuts is
+            # left to the check that every image blob is explained)
         if not _explained(blobs, {i: k for k, i in own_k.items()}, proj, cfg):
             continue
         if not _laser_agrees(laser, ranges, pose, cfg):
