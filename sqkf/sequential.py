@@ -15,7 +15,7 @@ from sqkf.learner import Decision, LearnInfo
 from sqkf.local_reward import KalmanLocalReward, LocalRewardModel
 from sqkf.order import RobotOrder
 from sqkf.sequential_kernels import (
-    choose_sequential_drawn,
+    choose_sequential,
     generator_draw,
     layout,
     learn_state_key,
@@ -206,7 +206,7 @@ class SequentialQLearner(TabularQLearner):
             self._draw_rng = rng
         out = self._out
         fn, st = self._draw
-        code = choose_sequential_drawn(state, self.temperature.tau, fn, st, self._q, self._lay, self._weights, out)
+        code = choose_sequential(state, self.temperature.tau, fn, st, self._q, self._lay, self._weights, out)
         decision = self._decisions.get(code)
         if decision is None:
             if code < 0:

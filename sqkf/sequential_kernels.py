@@ -87,59 +87,7 @@ def draw_uniform(typingctx, fn, state):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def choose_sequential_drawn(state: int, tau: float, draw_fn: int, draw_state: int, q: np.ndarray,
-                            lay: np.ndarray, weights: np.ndarray, out: np.ndarray) -> int:
-    """Boltzmann choice over Δ_i for every sequence position in turn (paper eq. (1) with τ).
-
-    Args:
-        state: s.
-        tau: τ (> 0).
-        draw_fn, draw_state: The run generator's (`generator_draw`): each position with a non-empty Δ draws one
-            uniform in [0, 1) from it, in sequence order, as ``rng.random()`` would.
-        q, lay: The tables and the layout (module docstring).
-        weights: (max m,) scratch.
-        out: (n_robots,) the chosen actions (ids), world robot order, written here.
-
-    Returns:
-        The code of the joint action chosen, Σ_pos idx_pos·Π_{later positions} m (≥ 0; one code per joint
-        action, so a caller can keep one answer per code), or −1 − pos for the first position pos whose Δ is
-        empty (`out` then holds the earlier positions' choices).
-    """
-    e = state
-    c = 0
-    for pos in range(lay[0]):
-        f = 1 + FIELDS * pos
-        m = lay[f + M]
-        base = lay[f + OFFSET] + e * m
-        lo = lay[lay[f + AVAIL] + c]
-        hi = lay[lay[f + AVAIL] + c + 1]
-        k_n = hi - lo
-        if k_n == 0:
-            return -1 - pos
-        top = q[base + lay[lo]]
-        for k in range(1, k_n):
-            val = q[base + lay[lo + k]]
-            if val > top:
-                top = val
-        acc = 0.0
-        for k in range(k_n):
-            acc += math.exp((q[base + lay[lo + k]] - top) / tau)
-            weights[k] = acc
-        target = draw_uniform(draw_fn, draw_state) * acc
-        k = 0
-        while k < k_n and not target < weights[k]:  # bisect_right: the first cumulative weight > target
-            k += 1
-        if k == k_n:
-            k -= 1
-        idx = lay[lo + k]
-        e = e * m + idx
-        c = c * m + idx
-        out[lay[f + ROBOT]] = lay[lay[f + IDS] + idx]
-    return c
-
-
-@njit(cache=True)
-def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, lay: np.ndarray,
+def choose_sequential(state: int, tau: float, draw_fn: int, draw_state: int, q: np.ndarray, lay: np.ndarray,
                       weights: np.ndarray, out: np.ndarray) -> int:
     """Boltzmann choice over Δ_i for every sequence position in turn (paper eq. (1) with τ).
 
@@ -177,7 +125,7 @@ def choose_sequential(state: int, tau: float, u: np.ndarray, q: np.ndarray, lay:
         for k in range(k_n):
             acc += math.exp((q[base + lay[lo + k]] - top) / tau)
             weights[k] = acc
-        target = u[pos] * acc
+        target = draw_uniform(draw_fn, draw_state) * acc
         k = 0
         while k < k_n and not target < weights[k]:  # bisect_right: the first cumulative weight > target
             k += 1
