@@ -3,8 +3,9 @@
 - planar: SQKF decision steps per second in the planar world on one core, for the ``state`` and the
   ``state_action`` key (exact, and with the approximate Kalman key window ``--kalman-keys 256``), next to
   the world stepped alone with random actions (the learner's share is the ratio; world and training runs
-  alternate and the best of each is kept, so a machine shared with other work slows both alike); then each
-  learner alone per step, compiled and reference (`analysis.benchmarks.learners`);
+  alternate and the best of each is kept, so a machine shared with other work slows both alike); where a
+  ``state``-key training step's time goes (world step, act, learn, resets and loop; one more run, timed per
+  call); then each learner alone per step, compiled and reference (`analysis.benchmarks.learners`);
 - train: the wall time of a 10,000-round SQKF training (goal: at most 30 s);
 - kalman: the fast Kalman reward filter against filterpy at |S| + 1 = 2049 (goal: at least 200x);
 - physics / mujoco: the MuJoCo models' and task's benchmarks.
@@ -69,6 +70,44 @@ def _training(config: Any) -> tuple[float, int]:
     return result.decision_steps / result.wall_time, result.decision_steps
 
 
+def training_split(config: Any) -> dict[str, float]:
+    """Where a training step's time goes [s per decision step], from one more run of the training loop
+    (`analysis.train.play_learning_round`) with a timer around each call: ``step`` (the world), ``act`` and
+    ``learn`` (the learner), ``rest`` (resets, layouts and the loop itself) and ``total``. The timers add about
+    0.1 µs a call, so this run is not the one whose rate is reported."""
+    from types import SimpleNamespace
+
+    from analysis.factory import build_learner, build_world
+    from analysis.train import play_learning_round
+    from tasks.layout import LayoutStream
+
+    world = build_world(config)
+    rng = np.random.default_rng(config.seed)
+    layouts = LayoutStream(config.task, config.seed)
+    learner = build_learner(config, world.spec, rng)
+    clock = {"step": 0.0, "act": 0.0, "learn": 0.0}
+    now = time.perf_counter
+
+    def timed(name: str, fn: Any) -> Any:
+        def call(*args: Any) -> Any:
+            t0 = now()
+            out = fn(*args)
+            clock[name] += now() - t0
+            return out
+        return call
+
+    timed_world = SimpleNamespace(reset=world.reset, step=timed("step", world.step))
+    timed_learner = SimpleNamespace(act=timed("act", learner.act), learn=timed("learn", learner.learn))
+    steps, t0 = 0, now()
+    for _ in range(config.rounds):
+        steps += len(play_learning_round(timed_world, timed_learner, rng, layouts.next())[0])
+    total = now() - t0
+    out = {name: value / steps for name, value in clock.items()}
+    out["rest"] = (total - sum(clock.values())) / steps
+    out["total"] = total / steps
+    return out
+
+
 def bench_planar(rounds: int = 2000, repeats: int = 3, key_mode: str = "state",
                  kalman_keys: int = 0) -> dict[str, float]:
     """Decision steps per second of SQKF training vs the bare world with random actions, best of `repeats`
@@ -97,6 +136,13 @@ def _print_planar(r: dict[str, float], key_mode: str, goal: float) -> None:
           f"x{r['sqkf_steps_per_s'] / goal:.2f} of goal)")
 
 
+def _print_split(split: dict[str, float]) -> None:
+    us = {k: v * 1e6 for k, v in split.items()}
+    print(f"  where a training step goes (one more run, a timer around each call): world step {us['step']:.1f}, "
+          f"act {us['act']:.1f}, learn {us['learn']:.1f}, resets and loop {us['rest']:.1f} "
+          f"(total {us['total']:.1f} us/step)")
+
+
 def bench_train(rounds: int = 10_000) -> dict[str, float]:
     from analysis.config import TrainConfig
     from analysis.train import train
@@ -113,6 +159,9 @@ def main(which: str = "default", quick: bool = False) -> int:
     if which in ("default", "planar", "all"):
         rounds, repeats = (200, 1) if quick else (2000, 3)
         _print_planar(bench_planar(rounds, repeats, "state"), "state", STEPS_GOAL)
+        from analysis.config import TrainConfig
+
+        _print_split(training_split(TrainConfig(rounds=rounds, checkpoint_every=0, eval_every=0)))
         _print_planar(bench_planar(rounds, 1, "state_action"), "state_action", STATE_ACTION_GOAL)
         _print_planar(bench_planar(rounds, 1, "state_action", WINDOW_KEYS), f"state_action, --kalman-keys "
                       f"{WINDOW_KEYS} (approximate filter)", STATE_ACTION_GOAL)

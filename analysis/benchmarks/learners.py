@@ -7,7 +7,9 @@ cost is left out. Each learner is timed with its compiled per-step path and with
 (``compiled=False``; team Q has one path only), interleaved, best of `repeats`, and the world
 step is timed on the same machine in the same run. The ``state_action`` key is also timed with the Kalman key
 window (``--kalman-keys 256``, an approximation), with the distance of its r_i from the exact filter's on the
-same transitions.
+same transitions. The exact filter's step grows as O(n²) with the n keys it has seen, so each filtered
+learner's line gives its filters' key counts at the end: a training run that sees more keys than these
+transitions (`sqkf bench planar` trains 2,000 rounds) pays more per step than this benchmark shows.
 """
 
 from __future__ import annotations
@@ -61,15 +63,18 @@ def _learner(world: Any, learner: str, key_mode: str, compiled: bool, kalman_key
 
 
 def time_learner(world: Any, transitions: list[Any], learner: str, key_mode: str, compiled: bool,
-                 kalman_keys: int = 0) -> float:
-    """Seconds per step of one fresh learner's act + learn over `transitions`."""
+                 kalman_keys: int = 0) -> tuple[float, list[int]]:
+    """Seconds per step of one fresh learner's act + learn over `transitions`, and the keys its Kalman
+    filters hold at the end (the block size the exact filter's O(n²) step scales with; empty without one)."""
     agent = _learner(world, learner, key_mode, compiled, kalman_keys)
     act, learn = agent.act, agent.learn
     t0 = time.perf_counter()
     for s, a, g, s2, term in transitions:
         act(s)
         learn(s, a, g, s2, term)
-    return (time.perf_counter() - t0) / len(transitions)
+    dt = (time.perf_counter() - t0) / len(transitions)
+    filters = getattr(agent.reward_model, "filters", [])
+    return dt, [f.n_active - 1 for f in filters if hasattr(f, "n_active")]
 
 
 def window_error(world: Any, transitions: list[Any], key_mode: str, kalman_keys: int) -> dict[str, float]:
@@ -96,10 +101,10 @@ def run(rounds: int = 300, repeats: int = 3) -> dict[str, Any]:
         paths = (True, False) if learner in COMPILED else (True,)
         for _ in range(repeats):
             for compiled in paths:
-                dt = time_learner(world, transitions, learner, key_mode, compiled, keys)
+                dt, seen = time_learner(world, transitions, learner, key_mode, compiled, keys)
                 best[compiled] = min(best.get(compiled, dt), dt)
         label = TrainConfig(rounds=1, learner=learner, key_mode=key_mode, kalman_keys=keys).variant
-        out["learners"][label] = {"compiled": best[True], "reference": best.get(False)}
+        out["learners"][label] = {"compiled": best[True], "reference": best.get(False), "filter_keys": seen}
         if keys:
             out["learners"][label]["window_error"] = window_error(world, transitions, key_mode, keys)
     return out
@@ -119,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
         ref = t["reference"]
         extra = (f"   reference {ref * 1e6:7.1f} us/step (x{ref / t['compiled']:.1f})" if ref is not None
                  else "   (one path)")
-        print(f"  {label:27s} compiled {t['compiled'] * 1e6:7.1f} us/step{extra}")
+        keys = f"   (filter keys at the end: {', '.join(map(str, t['filter_keys']))})" if t["filter_keys"] else ""
+        print(f"  {label:27s} compiled {t['compiled'] * 1e6:7.1f} us/step{extra}{keys}")
         if "window_error" in t:
             e = t["window_error"]
             print(f"  {'':27s} its r_i against the exact filter's: mean |diff| {e['mean']:.4f}, largest "
