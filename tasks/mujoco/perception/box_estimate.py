@@ -59,7 +59,7 @@ from tasks.mujoco.perception.faces import (
     SegmentBlob,
     identify_face,
 )
-from tasks.mujoco.perception.image_faces import ImageFaceConfig, identify_from_image
+from tasks.mujoco.perception.image_faces import ImageFaceConfig, identify_from_image, laser_agrees
 from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig, LineSegment, extract_segments
 from tasks.mujoco.validation import check_number
 
@@ -92,7 +92,8 @@ class EstimateConfig:
         confirm_fraction: The same as a fraction of the blob's image radius (the larger of the two counts).
         sliver_width: A blob whose image the pose puts narrower than this [px] need not be seen.
         image: The camera-only box (``image_faces``), tried where no laser segment gives a face, and where
-            whole blobs are left unexplained by the faces found; None: off.
+            whole blobs are left unexplained by the faces found; its laser tolerances also settle a segment
+            that several faces fit (``_resolve``). None: neither.
     """
 
     lines: LineConfig = LineConfig()
@@ -250,11 +251,13 @@ def _combine(views: list[FaceView], cfg: EstimateConfig) -> tuple[np.ndarray, li
 
 
 def _resolve(open_: list, views: list[FaceView], blobs, camera: CameraModel, floor_height: float,
-             cfg: EstimateConfig) -> list[FaceView]:
+             cfg: EstimateConfig, laser: LaserModel, ranges: np.ndarray) -> list[FaceView]:
     """Segments that several faces fit, settled by the faces identified on other segments (a face shows
-    once, and a neighbour's pose must agree), else by the blobs each fit explains: its own and those of the
-    neighbouring faces its pose confirms (``_confirm_neighbours``); the fit that explains strictly the most
-    wins."""
+    once, and a neighbour's pose must agree), else by the laser (where some fits put the box where the
+    scan agrees with it, ``image_faces.laser_agrees``, the others are dropped: e.g. a longer face that
+    would go on where the laser reads nothing within its range), else by the blobs each fit explains: its
+    own and those of the neighbouring faces its pose confirms (``_confirm_neighbours``); the fit that
+    explains strictly the most wins."""
     out = []
     for seg, matches in open_:
         fits = [FaceView(m, seg, _face_pose(m, seg)) for m in matches]
@@ -262,6 +265,8 @@ def _resolve(open_: list, views: list[FaceView], blobs, camera: CameraModel, flo
             fits = [f for f in fits if all(v.match.face != f.match.face for v in views) and all(
                 np.hypot(*(v.pose[:2] - f.pose[:2])) <= cfg.agreement_distance
                 and abs(wrap(v.pose[2] - f.pose[2])) <= cfg.agreement_yaw for v in views)]
+        if len(fits) > 1 and cfg.image is not None:
+            fits = [f for f in fits if laser_agrees(laser, ranges, f.pose, cfg.image)] or fits
         if len(fits) > 1:
             explained = [len(f.match.matched) + sum(len(n.match.matched) for n in
                                                     _confirm_neighbours(f.pose, [f], blobs, camera, floor_height, cfg))
@@ -366,7 +371,7 @@ def estimate_box(blobs: list[ImageBlob], ranges: np.ndarray, camera: CameraModel
             views.append(FaceView(matches[0], seg, _face_pose(matches[0], seg)))
         elif matches:
             open_.append((seg, matches))
-    views += _resolve(open_, views, blobs, camera, floor_height, config)
+    views += _resolve(open_, views, blobs, camera, floor_height, config, laser, ranges)
     if not views:
         corner_views = [v for seg in segments for v in _open_corner_views(seg, blobs, camera, floor_height, config)]
         distinct = {(v.match.face, round(v.pose[0], 1), round(v.pose[1], 1)) for v in corner_views}

@@ -53,7 +53,7 @@ from tasks.mujoco.perception.faces import FACE_HALF_DEPTH, FACE_NORMAL_ANGLE, FA
 from tasks.mujoco.perception.laser_lines import LaserModel
 from tasks.mujoco.validation import check_integer, check_number
 
-__all__ = ["ImageBox", "ImageFaceConfig", "box_ranges", "identify_from_image"]
+__all__ = ["ImageBox", "ImageFaceConfig", "box_ranges", "identify_from_image", "laser_agrees"]
 
 #: Height of the box centre above the floor [m].
 _BOX_CENTRE_HEIGHT = BOX.size[2] / 2
@@ -273,7 +273,10 @@ def box_ranges(laser: LaserModel, pose: np.ndarray) -> np.ndarray:
     return np.where((hi >= lo) & (lo > 0.0), lo, np.inf)
 
 
-def _laser_agrees(laser: LaserModel, ranges: np.ndarray, pose: np.ndarray, cfg: ImageFaceConfig) -> bool:
+def laser_agrees(laser: LaserModel, ranges: np.ndarray, pose: np.ndarray, cfg: ImageFaceConfig) -> bool:
+    """Whether a scan agrees with a box at ``pose`` (robot frame; check 4 of the module docstring): every beam
+    that would hit it within the range less ``range_margin`` reads its range within ``range_tolerance``, and
+    every beam that would hit it beyond the range plus ``range_margin`` reads nothing."""
     expected = box_ranges(laser, pose)
     reads = np.asarray(ranges, dtype=float) < laser.max_range * (1.0 - 1e-6)
     near = expected < laser.max_range - cfg.range_margin
@@ -348,7 +351,7 @@ def _hold(blobs, ranges, camera, laser, floor_height, face, pattern, choice, cfg
             # left to the check that every image blob is explained)
         if not _explained(blobs, {i: k for k, i in own_k.items()}, proj, cfg):
             continue
-        if not _laser_agrees(laser, ranges, pose, cfg):
+        if not laser_agrees(laser, ranges, pose, cfg):
             continue
         complete = not missing and all(proj.whole[k] for k in own_k)
         out.append((pose, res, complete))
@@ -398,7 +401,7 @@ def identify_from_image(blobs: list[ImageBlob], ranges: np.ndarray, camera: Came
         return None
     if not _explained(blobs, {i: at[(f, id(m))] for i, (f, m) in pairs.items()}, proj, config):
         return None
-    if not _laser_agrees(laser, ranges, pose, config):
+    if not laser_agrees(laser, ranges, pose, config):
         return None
     faces = []
     for face, pattern in FACE_PATTERNS.items():

@@ -49,7 +49,7 @@ def test_face_and_pose_on_50_random_views(env, perceiver):
     Asserted: an identified face always faces the robot, median errors <= 5 cm and <= 3 deg, no error above
     10 cm, and the fully visible face identified in at least 98% of the views that have one (the issue's
     goal; all 23 here). Over 300 views (``test_identification_over_300_views``, an experiment) the detector
-    reaches 169/172 = 98.3% under ``perfect``, with faces beyond the laser's 1.5 m range placed from the
+    reaches 170/172 = 98.8% under ``perfect``, with faces beyond the laser's 1.5 m range placed from the
     image alone (``image_faces``).
     """
     full_views = identified = 0

@@ -156,6 +156,24 @@ def test_unexplained_blobs_are_placed_by_the_image_where_it_agrees_with_the_lase
     assert faces[True] == {"nx", "ny"} and faces[False] == {"nx"}
 
 
+def test_the_laser_settles_a_face_that_a_longer_one_could_be(env):
+    # px 1.2 m ahead, nearly head-on; its lone blue blob could also be py's big one with py's small blob
+    # beyond the border, and the laser line ends in nothing on both sides (near its range). py would go on
+    # 0.4 m to the left, where the laser reads nothing within its range: px it is.
+    box = (1.811, 0.247, 3.183)
+    seen = {}
+    for image in (True, False):
+        cfg = EstimateConfig() if image else EstimateConfig(image=None)
+        p = RobotPerceiver(env.task.robots[LOOKER], env.physics, estimate=cfg)
+        try:
+            obs, _ = _look(env, p, box)
+        finally:
+            p.close()
+        assert [b.color for b in obs.blobs] == ["blue"]
+        seen[image] = [f.match.face for f in obs.faces]
+    assert seen[True] == ["px"] and seen[False] == []
+
+
 def test_box_ranges_meet_the_footprint(perceiver):
     laser = perceiver.laser
     ahead = int(np.argmin(np.abs(np.arctan2(laser.directions[:, 1], laser.directions[:, 0]))))
