@@ -214,7 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_flags(p, exclude=("learner", "key_mode", "seed"))
     p.add_argument("--seeds", type=int, default=10, help="number of seeds (default: 10)")
     p.add_argument("--jobs", type=int, default=None, help="parallel runs (default: all cores)")
-    p.add_argument("--variants", nargs="+", default=None, help="subset of variants (default: all)")
+    p.add_argument("--variants", nargs="+", default=None,
+                   help="variants to run (default: every learner at its defaults, SQKF with the state key; "
+                        "others: sqkf[state_action], sqkf[index])")
     from analysis.compare import CONDITIONS
 
     p.add_argument("--conditions", nargs="+", default=["none"], choices=CONDITIONS,

@@ -58,6 +58,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
 """The compared variants: SQKF with the paper's two filter keys and the Q-table index key (``index``, beyond the
 paper), the credit filter (beyond the paper), and the paper's baselines and ablations."""
 
+DEFAULT_VARIANTS: tuple[str, ...] = ("sqkf[state]", "sqkf_credit", "sequential_q", "independent_q",
+                                     "independent_q_chang", "team_q")
+"""What ``compare`` runs when no variants are named: every learner at its defaults (SQKF with the paper's
+``state`` key). The other SQKF keys run when named: the exact ``state_action`` filter costs about 9x the
+``state`` key's time per run (its covariance grows with the keys seen)."""
+
 CONDITIONS: dict[str, dict[str, Any]] = {
     "none": {},
     "random_walk": {"planar.reward_noise_std": math.sqrt(0.1)},
@@ -194,7 +200,7 @@ def compare(base: TrainConfig, seeds: int, out_dir: str | Path, *, jobs: int | N
         seeds: Number of paired seeds, >= 1.
         out_dir: Output folder (see the module docstring).
         jobs: Parallel runs (default: all cores).
-        variants: Names of :data:`VARIANTS` (default: all).
+        variants: Names of :data:`VARIANTS` (default: :data:`DEFAULT_VARIANTS`).
         progress: Show a progress bar.
         conditions: Names of :data:`CONDITIONS` (default: ``["none"]``).
         eval_layouts: Evaluation layouts each run's final tables play, >= 1.
@@ -211,7 +217,7 @@ def compare(base: TrainConfig, seeds: int, out_dir: str | Path, *, jobs: int | N
     from joblib import Parallel, delayed
 
     out_dir = Path(out_dir)
-    names = list(variants or VARIANTS)
+    names = list(variants or DEFAULT_VARIANTS)
     conditions = list(conditions or ["none"])
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError(f"seeds must be an integer >= 1, got {seeds!r}")

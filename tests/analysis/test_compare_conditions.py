@@ -181,3 +181,34 @@ def test_sensitivity_table_is_paired_against_the_base(tmp_path):
     assert "| team_q | learning_rate=0.05 |" in (tmp_path / "sensitivity.md").read_text()
     saved = json.loads((tmp_path / "runs" / "team_q__learning_rate=0.05__1" / "config.json").read_text())
     assert saved["learning_rate"] == 0.05 and saved["seed"] == 1
+
+
+def test_default_variants_are_every_learner_once_at_its_defaults():
+    from analysis.compare import DEFAULT_VARIANTS, VARIANTS
+    from sqkf.registry import LEARNERS
+
+    learners = [VARIANTS[v]["learner"] for v in DEFAULT_VARIANTS]
+    assert sorted(learners) == sorted(LEARNERS)  # each learner exactly once
+    assert VARIANTS["sqkf[state]"]["key_mode"] == TrainConfig().key_mode  # SQKF at its default key
+    assert "sqkf[state_action]" not in DEFAULT_VARIANTS and "sqkf[state_action]" in VARIANTS
+
+
+def test_compare_without_variants_runs_the_defaults(tmp_path, monkeypatch):
+    import analysis.compare as compare_module
+    from analysis.compare import DEFAULT_VARIANTS
+
+    class Stop(Exception):
+        pass
+
+    ran = []
+
+    def fake(config, run_dir, layouts, threshold):
+        ran.append(run_dir.name.split("__")[1])
+        if len(ran) == len(DEFAULT_VARIANTS):
+            raise Stop  # every task has been handed over; nothing needs to train
+        return None
+
+    monkeypatch.setattr(compare_module, "run_and_evaluate", fake)
+    with pytest.raises(Stop):
+        compare(BASE, 1, tmp_path / "c", jobs=1, progress=False)
+    assert ran == list(DEFAULT_VARIANTS)
