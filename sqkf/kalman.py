@@ -86,13 +86,17 @@ class KalmanRewardEstimator:
 
     **Compiled step.** By default (``compiled=True``) each step runs in one compiled call
     (`sqkf.kalman_kernels.filter_step`: the predict and update of `kalman_step`, the step counters and the
-    noise window's push and estimate), on the filter's scalar state kept in one array (`mu_b`, `sigma_w2`,
-    `n_steps` and `n_degenerate` read it); the fold and the noise window's periodic re-summation stay a
-    `dsyrk` and numpy called from here. The numpy path (``compiled=False``) is its reference: both perform
-    the same float operations and reach the same BLAS routines, so they agree bit for bit
-    (`tests/sqkf/test_sqkf_compiled.py`). The filter's cost per step is still O(n²) in the n keys seen (the
-    fold streams the n×n block: about n²/2 multiply-adds per update), which the compiled step does not
-    change; it removes the per-step Python and numpy call overhead around it.
+    noise window's push and estimate, and every `FOLD_EVERY` updates the fold, the same `dsyrk` call), on the
+    filter's scalar state kept in one array (`mu_b`, `sigma_w2`, `n_steps` and `n_degenerate` read it); the
+    noise window's periodic re-summation stays numpy called from here (`finish_step`). The numpy path
+    (``compiled=False``) is its reference: both perform the same float operations and reach the same BLAS
+    routines, so they agree bit for bit (`tests/sqkf/test_sqkf_compiled.py`). A learner may run the kernel
+    itself, inside a larger compiled step (`prepare_step`, `kernel_arrays`, `finish_step`; SQKF's ``state``
+    key does, `sqkf.sequential_kernels.learn_state_key`). The filter's cost per step is still O(n²) in the n
+    keys seen (the fold streams the n×n block: about n²/2 multiply-adds per update), which the compiled step
+    does not change; it removes the per-step Python and numpy call overhead around it. Measured over the
+    2,000 rounds of `sqkf bench planar` (about 78,000 steps, up to 935 keys, CPU time): about 10 µs of the
+    state key's ~15 µs filter step is the fold.
 
     **Zero innovation variance.** If S ≤ `DEGENERATE_S_RTOL`·(P̂(key,key) + P̂(b,b)) (e.g. the same key observed
     twice with σ_w² = 0), C x̂ is already known without error: the observation carries no information about
@@ -189,7 +193,7 @@ class KalmanRewardEstimator:
         # Scratch of the compiled path (`filter_step`): v = P̂Cᵀ, W c, c and the BLAS α, β, in one array.
         self._work = np.zeros(2 * cap + self._fold_every + 2)
         #: The array arguments of `filter_step` (P_flat, W_flat, x, work, fs, noise_buf, ns), rebuilt when the
-        #: block grows, for a caller that runs the kernel itself (see `observe_slot`).
+        #: block grows, for a caller that runs the kernel itself (see `prepare_step`).
         self.kernel_arrays = (self._P_flat, self._W_flat, x, self._work, self._fs, self._nbuf, self._nst)
         self._v = np.zeros(cap)  # scratch for P̂Cᵀ (reference path)
         self._cap = cap
