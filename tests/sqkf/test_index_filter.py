@@ -263,6 +263,21 @@ def test_bad_input_raises_one_config_error(call, message):
         call()
 
 
+def test_trains_in_the_planar_world_and_refuses_tables_of_another_key(tmp_path):
+    from analysis.train import train
+
+    index = train(TrainConfig(key_mode="index", rounds=5, seed=0, checkpoint_every=0, eval_every=0),
+                  tmp_path / "index", progress=False, write_figures=False)
+    assert index.decision_steps > 5 and np.isfinite(index.metrics["filter_error"]).all()
+    header = load_q_tables(tmp_path / "index" / "qtables.npz").header
+    assert header["learner"] == "sqkf" and header["parameters"]["key_mode"] == "index"
+    train(TrainConfig(rounds=2, seed=0, checkpoint_every=0, eval_every=0), tmp_path / "state", progress=False,
+          write_figures=False)
+    with pytest.raises(ConfigError, match="written with key_mode 'state'"):
+        train(TrainConfig(key_mode="index", rounds=2, init_qtables=str(tmp_path / "state"), eval_every=0),
+              tmp_path / "tuned", progress=False, write_figures=False)
+
+
 def test_config_and_compare_name_the_variant():
     assert TrainConfig(key_mode="index").variant == "sqkf[index]"
     assert VARIANTS["sqkf[index]"] == {"learner": "sqkf", "key_mode": "index"}
