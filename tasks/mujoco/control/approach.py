@@ -99,7 +99,7 @@ class ApproachConfig:
             from where all stand now, at most this many times per step, before they give up.
     """
 
-    approach_distances: tuple[float, ...] = (0.6, 0.8, 1.0, 0.45, 0.3, 0.2)
+    approach_distances: tuple[float, ...] = (0.6, 0.8, 1.0, 0.45, 0.3, 0.2, 0.15, 0.1)
     margin: float = 0.12
     min_margin: float = 0.06
     last_margin: float = 0.03
@@ -257,6 +257,7 @@ class TeamApproach:
         self._steps = 0
         self._undocking = True
         self._retries = 0
+        self._yield_to: dict[int, int] = {}  # robot that made way -> the robot it waits for
         self._undock_all(self._order, views)
 
     def _undock_all(self, robots, views) -> bool:
@@ -472,7 +473,7 @@ class TeamApproach:
         mover = self._movers[i]
         mover.dock = Leg(plan.approach, plan.target[:2], self.config.motion, speed=self.config.dock_speed)
         mover.align = Turn(plan.target[2], self.config.motion)
-        mover.observe = _Observe(patience=0 if plan.tight else 5)
+        mover.observe = _Observe(patience=5)  # a tight approach looks too: the laser relocalizes it
         mover.tight = plan.tight
         mover.transit = self._legs(plan.path)
         mover.queue = mover.transit + [Turn(plan.target[2], self.config.motion), mover.observe, mover.dock,
@@ -492,7 +493,7 @@ class TeamApproach:
         waiting = [i for i in self._order if self._movers[i].state in ("undock", "waiting", "parked")]
         for tight in (False, True):  # a tight approach only where nobody moves and nobody starts otherwise
             for i in waiting:
-                if self._movers[i].state == "moving":
+                if self._movers[i].state == "moving" or self._yielding(i):
                     continue
                 moving = [j for j in self._order if self._movers[j].state == "moving"]
                 plan = self.plan(i, views[i], tight=tight)
@@ -507,9 +508,34 @@ class TeamApproach:
         if waiting:
             remaining = [i for i in waiting if self._movers[i].state != "moving"]
             if not (self._park(remaining, views) or self._undock_again(remaining, views)
-                    or self._fall_back(remaining)):
+                    or self._make_way(remaining, views) or self._fall_back(remaining)):
                 for i in waiting:
                     self._movers[i].state = "failed"
+
+    def _yielding(self, i: int) -> bool:
+        """Whether robot i made way for a robot that has not started yet (``_make_way``): it waits for it."""
+        other = self._yield_to.get(i)
+        return other is not None and self._movers[other].state in ("undock", "waiting", "parked")
+
+    def _make_way(self, remaining: list[int], views) -> bool:
+        """Where nobody can start, park or back out again, and a robot that docked in this step closes the only
+        way of a waiting one (its plan exists without that robot), the docked one backs out of its face and
+        waits until the other has started, then docks again; each robot at most once per step. Tried before
+        anyone falls back. False if there is no such robot."""
+        docked = [k for k in self._order if self._movers[k].state == "docked" and k not in self._yield_to]
+        for i in remaining:
+            for k in docked:
+                if self.plan(i, views[i], skip=(k,)) is None and self.plan(i, views[i], skip=(k,), tight=True) is None:
+                    continue
+                legs = self._undock(k, views[k])
+                if not legs:
+                    continue
+                mover = self._movers[k]
+                mover.queue, mover.state, mover.dock, mover.transit = legs, "waiting", None, []
+                self._yield_to[k] = i
+                self._undocking = True
+                return True
+        return False
 
     def _fall_back(self, remaining: list[int]) -> bool:
         """Send the robots that cannot reach their new location (it lies against a wall or an obstacle, or no
@@ -546,6 +572,8 @@ class TeamApproach:
         """Move a robot that blocks another out of its way; False if there is none to move."""
         cfg = self.config
         for first in remaining:
+            if self._yielding(first):
+                continue
             others = [k for k in remaining if k != first]
             plan = self.plan(first, views[first], skip=others)
             if plan is None:

@@ -105,6 +105,16 @@ class StepReport:
     fell_back: list[bool] = field(default_factory=list)
 
 
+def _clock(approach_time: list, targets, ready, gave_up, t: float) -> None:
+    """Note in ``approach_time`` when each moving robot docked or gave up (time ``t`` [s]); a robot that is not
+    docked (yet, or again: it made way for a peer) has none."""
+    for i in targets:
+        if not ready[i] and not gave_up[i]:
+            approach_time[i] = 0.0
+        elif approach_time[i] == 0.0:
+            approach_time[i] = t
+
+
 class DecisionStepExecutor:
     """Runs decision steps of one environment.
 
@@ -342,11 +352,7 @@ class DecisionStepExecutor:
             ready = np.array([i not in targets or self.approach.docked(i) for i in range(self.n)])
             gave_up = np.array([i in targets and not self.approach.docked(i) and self.approach.finished
                                 for i in range(self.n)])
-            for i in range(self.n):
-                if i in targets and ready[i] and approach_time[i] == 0.0:
-                    approach_time[i] = t
-                if i in targets and gave_up[i] and approach_time[i] == 0.0:
-                    approach_time[i] = t
+            _clock(approach_time, targets, ready, gave_up, t)
             if self.approach.finished and not push:
                 break
             if push:
@@ -360,14 +366,7 @@ class DecisionStepExecutor:
             for i in range(self.n):
                 if pushes[i].pushing and fresh[i]:
                     self._track_face(i, pushes[i], own[i], lasers[i], locations[i])
-            commands = []
-            for i in range(self.n):
-                if pushes[i].heading is not None:
-                    v, w = pushes[i].step(own[i], self.dt)
-                else:
-                    v, w = twists.get(i, (0.0, 0.0))
-                commands.append(self.wheels[i].command(v, w))
-            self._timestep = env.step(commands)
+            self._timestep = env.step(self._commands(pushes, own, twists))
             t += self.dt
             if on_step is not None:
                 on_step(self._timestep)
@@ -385,6 +384,17 @@ class DecisionStepExecutor:
             approach_duration=t if approach_end is None else approach_end, launches=self.approach.launches,
             timestep=self._timestep, locations=list(locations),
             fell_back=[bool(substituted[i] or i in self.approach.fell_back) for i in range(self.n)])
+
+    def _commands(self, pushes, own, twists) -> list:
+        """Each robot's wheel command: its push's twist while it pushes, else the approach's."""
+        commands = []
+        for i in range(self.n):
+            if pushes[i].heading is not None:
+                v, w = pushes[i].step(own[i], self.dt)
+            else:
+                v, w = twists.get(i, (0.0, 0.0))
+            commands.append(self.wheels[i].command(v, w))
+        return commands
 
     def _fix_at_approach(self, lasers, fresh, views, box, locations) -> bool:
         """Relocalize each robot that stands at its approach pose looking at its face (the approach's

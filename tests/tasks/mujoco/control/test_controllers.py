@@ -173,9 +173,10 @@ def test_team_approach_plans_around_the_box_and_orders_crossing_robots():
     box = np.array([0.0, 0.0, 0.0, 0.6, 0.4])
     # Robot 0 stands behind the box (-x face) and goes to the front face; robot 1 the reverse.
     targets = {0: np.array([0.6 + 0.2475, 0.0, math.pi]), 1: np.array([-0.6 - 0.2475, 0.0, 0.0])}
-    views = np.array([[[-1.6, 0.0, 0.0], [1.6, 0.0, math.pi]]] * 2)
+    views = np.array([[[-1.45, 0.0, 0.0], [1.45, 0.0, math.pi]]] * 2)
     team.start(targets, [0, 1], box, np.zeros((0, 3)), views)
-    assert team.plan(0, views[0]) is None  # robot 1 stands on robot 0's approach pose, and vice versa
+    # Robot 1 stands on robot 0's approach poses (every approach distance, 0.1 m to 1 m), and vice versa.
+    assert team.plan(0, views[0]) is None
     assert team.plan(1, views[1]) is None
     plan = team.plan(0, views[0], skip=(1,))
     assert plan is not None  # around the box
