@@ -12,9 +12,9 @@ floor and walls below 0.1 (``models.specs``); the nearest hues of two blob color
 saturation ≥ 0.925 and value ≥ 0.24; every other pixel of value ≥ 0.12 (box, floor, walls, parked robots;
 753,548 of them) has saturation ≤ 0.474.
 
-**Colors.** The hue of a pixel depends only on which channel is its maximum, the difference of the other
-two and its chroma, so each pixel's blob color is read from a table over those (``_class_table``, built once
-per tolerance) rather than computed; the hue is evaluated there in float64 (``rgb_to_hsv`` works in float32,
+**Colors.** The hue of a pixel depends only on its channel differences r − g and g − b, so each pixel's blob
+color is read from a table over those (``_class_table``, built once per tolerance, indexed linearly in
+r, g, b) rather than computed; the hue is evaluated there in float64 (``rgb_to_hsv`` works in float32,
 which can differ only for a hue within 1e-4° of a window's edge; the same blobs on the 300 detector views).
 
 **Components.** ``scipy.ndimage.label`` (8-connectivity) labels the pixels of all blob colors at once, in
@@ -126,30 +126,34 @@ def color_mask(hue: np.ndarray, sat: np.ndarray, value: np.ndarray, color: str,
     return (diff <= thresholds.hue_tolerance) & (sat >= thresholds.min_saturation) & (value >= thresholds.min_value)
 
 
+#: Weights of (r, g, b) in a pixel's index into ``_class_table``: 511 (r − g) + (g − b) + 255 · 512.
+_INDEX_WEIGHTS = np.array([511, -510, -1], dtype=np.int32)
+_INDEX_OFFSET = 255 * 512
+
+
 @functools.lru_cache(maxsize=8)
 def _class_table(tolerance: float) -> np.ndarray:
-    """The blob color (index into ``BLOB_HUES`` + 1; 0: none) of every hue, tabulated by what fixes it: the
-    channel that is the maximum (0 r, 1 g, 2 b; the first of equal ones), the difference of the other two
-    (g − b, b − r, r − g; −255..255) and the chroma (0..255), at index
-    ``(channel * 511 + difference + 255) * 256 + chroma``. The colors' hue windows do not overlap (their
+    """The blob color (index into ``BLOB_HUES`` + 1; 0: none) of every hue, tabulated by the two channel
+    differences that fix it, d1 = r − g and d2 = g − b (each −255..255), at index
+    ``(d1 + 255) * 511 + d2 + 255``: linear in (r, g, b) (``_INDEX_WEIGHTS``). The hue is ``rgb_to_hsv``'s
+    (the first maximum channel names the sector) in float64. The colors' hue windows do not overlap (their
     hues are at least 53° apart, the tolerance at most 26°)."""
-    channel, diff, chroma = np.meshgrid(np.arange(3), np.arange(-255, 256), np.arange(256), indexing="ij")
-    ratio = diff / np.maximum(chroma, 1e-12)
-    hue = 60.0 * np.where(channel == 0, ratio % 6.0, ratio + 2.0 * channel)
+    d1, d2 = np.meshgrid(np.arange(-255, 256), np.arange(-255, 256), indexing="ij")
+    d3 = -d1 - d2  # b - r
+    chroma = np.maximum(np.maximum(np.abs(d1), np.abs(d2)), np.abs(d3))  # max - min
+    c = np.maximum(chroma, 1e-12)
+    r_max = (d1 >= 0) & (d3 <= 0)  # r >= g and r >= b
+    g_max = ~r_max & (d2 >= 0) & (d1 <= 0)  # g >= b and g >= r
+    hue = 60.0 * np.where(r_max, (d2 / c) % 6.0, np.where(g_max, d3 / c + 2.0, d1 / c + 4.0))
     table = np.zeros(hue.shape, dtype=np.int8)
     for k, ref in enumerate(BLOB_HUES.values(), start=1):
         table[np.abs((hue - ref + 180.0) % 360.0 - 180.0) <= tolerance] = k
     return table.ravel()
 
 
-def _classify(pixels: np.ndarray, value: np.ndarray, chroma: np.ndarray, tolerance: float) -> np.ndarray:
-    """The blob color (``_class_table``) of RGB pixels (n, 3) uint8 with their maxima and chromas (n,)."""
-    r, g, b = (pixels[:, k].astype(np.int16) for k in range(3))
-    is_r = r == value
-    is_g = ~is_r & (g == value)
-    diff = np.where(is_r, g - b, np.where(is_g, b - r, r - g))
-    channel = np.where(is_r, 0, np.where(is_g, 1, 2))
-    return _class_table(float(tolerance))[(channel * 511 + diff + 255) * 256 + chroma]
+def _classify(pixels: np.ndarray, tolerance: float) -> np.ndarray:
+    """The blob color (``_class_table``) of RGB pixels (n, 3) uint8."""
+    return _class_table(float(tolerance)).take(pixels.astype(np.int32) @ _INDEX_WEIGHTS + _INDEX_OFFSET)
 
 
 def _label_sums(lab: np.ndarray, n: int, x: np.ndarray, y: np.ndarray, x_bound: int, y_bound: int
@@ -188,8 +192,7 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
     flat = np.flatnonzero(strong)
     if len(flat) < thresholds.min_area:
         return []
-    cls = _classify(np.take(image.reshape(-1, 3), flat, axis=0), np.take(mx.ravel(), flat),
-                    np.take(chroma.ravel(), flat), thresholds.hue_tolerance)
+    cls = _classify(np.take(image.reshape(-1, 3), flat, axis=0), thresholds.hue_tolerance)
     keep = np.flatnonzero(cls)
     flat, cls = flat[keep], cls[keep]
     if len(flat) < thresholds.min_area:
