@@ -233,8 +233,9 @@ def _face_pose(match: FaceMatch, seg: LineSegment) -> np.ndarray:
 def _combine(views: list[FaceView], cfg: EstimateConfig) -> tuple[np.ndarray, list[FaceView]]:
     """The pose from the views that agree with the best supported one, and those views."""
     best = max(views, key=lambda v: len(v.segment.points))
-    agree = [v for v in views if np.hypot(*(v.pose[:2] - best.pose[:2])) <= cfg.agreement_distance
-             and abs(wrap(v.pose[2] - best.pose[2])) <= cfg.agreement_yaw]
+    bx, by, byaw = best.pose.tolist()
+    agree = [v for v in views if math.hypot(float(v.pose[0]) - bx, float(v.pose[1]) - by) <= cfg.agreement_distance
+             and abs(wrap(float(v.pose[2]) - byaw)) <= cfg.agreement_yaw]
     # One view per face: a face seen on its returns and on a corner line counts once, by its returns.
     by_face: dict[str, FaceView] = {}
     for v in agree:
