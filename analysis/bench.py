@@ -3,7 +3,8 @@
 - planar: SQKF decision steps per second in the planar world on one core, for the ``state`` and the
   ``state_action`` key (exact, and with the approximate Kalman key window ``--kalman-keys 256``), next to
   the world stepped alone with random actions (the learner's share is the ratio; world and training runs
-  alternate and the best of each is kept, so a machine shared with other work slows both alike); where a
+  alternate and the best of each is kept, so a machine shared with other work slows both alike; each rate is
+  also given per second of CPU time, which such a machine inflates less than the wall clock); where a
   ``state``-key training step's time goes (world step, act, learn, resets and loop; one more run, timed per
   call); then each learner alone per step, compiled and reference (`analysis.benchmarks.learners`);
 - train: the wall time of a 10,000-round SQKF training (goal: at most 30 s);
@@ -39,14 +40,15 @@ def _one_core() -> str:
     return "not pinned (no sched_setaffinity on this OS)"
 
 
-def _world_alone(config: Any, rounds: int) -> tuple[float, int]:
-    """Steps per second of the bare world with random conflict-free actions, and the steps taken."""
+def _world_alone(config: Any, rounds: int) -> tuple[float, int, float]:
+    """Steps per second of the bare world with random conflict-free actions (wall clock), the steps taken, and
+    the steps per second of CPU time."""
     from analysis.factory import build_world
 
     world = build_world(config)
     rng = np.random.default_rng(0)
     sets = world.spec.action_sets
-    n_steps, t0 = 0, time.perf_counter()
+    n_steps, t0, c0 = 0, time.perf_counter(), time.process_time()
     for _ in range(rounds):
         world.reset(rng)
         while True:
@@ -58,16 +60,18 @@ def _world_alone(config: Any, rounds: int) -> tuple[float, int]:
             n_steps += 1
             if res.terminated or res.truncated:
                 break
-    return n_steps / (time.perf_counter() - t0), n_steps
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return n_steps / wall, n_steps, n_steps / cpu
 
 
-def _training(config: Any) -> tuple[float, int]:
-    """Decision steps per second of one `sqkf train` run (its training loop), and its decision steps."""
+def _training(config: Any) -> tuple[float, int, float]:
+    """Decision steps per second of one `sqkf train` run (its training loop; wall clock), its decision steps,
+    and its decision steps per second of CPU time."""
     from analysis.train import train
 
     with tempfile.TemporaryDirectory() as tmp:
         result = train(config, Path(tmp) / "run", progress=False, write_figures=False)
-    return result.decision_steps / result.wall_time, result.decision_steps
+    return result.decision_steps / result.wall_time, result.decision_steps, result.session_steps / result.cpu_time
 
 
 def training_split(config: Any) -> dict[str, float]:
@@ -116,13 +120,14 @@ def bench_planar(rounds: int = 2000, repeats: int = 3, key_mode: str = "state",
 
     config = TrainConfig(rounds=rounds, checkpoint_every=0, key_mode=key_mode, eval_every=0,  # training alone
                          kalman_keys=kalman_keys)
-    world_rate, rate, steps = 0.0, 0.0, 0
+    world_rate, rate, steps, world_cpu, cpu = 0.0, 0.0, 0, 0.0, 0.0
     for _ in range(repeats):
-        world_rate = max(world_rate, _world_alone(config, rounds)[0])
-        r, steps = _training(config)
-        rate = max(rate, r)
+        w, _, w_cpu = _world_alone(config, rounds)
+        r, steps, r_cpu = _training(config)
+        world_rate, world_cpu, rate, cpu = max(world_rate, w), max(world_cpu, w_cpu), max(rate, r), max(cpu, r_cpu)
     return {"sqkf_steps_per_s": rate, "world_only_steps_per_s": world_rate, "rounds": rounds,
-            "sqkf_decision_steps": steps, "repeats": repeats}
+            "sqkf_decision_steps": steps, "repeats": repeats, "sqkf_cpu_steps_per_s": cpu,
+            "world_only_cpu_steps_per_s": world_cpu}
 
 
 def _print_planar(r: dict[str, float], key_mode: str, goal: float) -> None:
@@ -134,6 +139,10 @@ def _print_planar(r: dict[str, float], key_mode: str, goal: float) -> None:
           f"(x{share:.2f} of the world alone, goal >= {SHARE_GOAL}: {'met' if share >= SHARE_GOAL else 'MISSED'}; "
           f"goal >= {goal:,.0f}: {'met' if r['sqkf_steps_per_s'] >= goal else 'MISSED'}, "
           f"x{r['sqkf_steps_per_s'] / goal:.2f} of goal)")
+    cpu_share = r["sqkf_cpu_steps_per_s"] / r["world_only_cpu_steps_per_s"]
+    print(f"  per second of CPU time (the same runs; less inflated where other work shares the core): world "
+          f"alone {r['world_only_cpu_steps_per_s']:,.0f}, SQKF {r['sqkf_cpu_steps_per_s']:,.0f} steps/s "
+          f"(x{cpu_share:.2f})")
 
 
 def _print_split(split: dict[str, float]) -> None:
@@ -151,7 +160,8 @@ def bench_train(rounds: int = 10_000) -> dict[str, float]:
         t0 = time.perf_counter()
         result = train(TrainConfig(rounds=rounds, eval_every=0), Path(tmp) / "run", progress=False)  # training alone
         wall = time.perf_counter() - t0
-    return {"wall_s": wall, "loop_s": result.wall_time, "rounds": rounds, "decision_steps": result.decision_steps}
+    return {"wall_s": wall, "loop_s": result.wall_time, "loop_cpu_s": result.cpu_time, "rounds": rounds,
+            "decision_steps": result.decision_steps}
 
 
 def main(which: str = "default", quick: bool = False) -> int:
@@ -175,7 +185,7 @@ def main(which: str = "default", quick: bool = False) -> int:
         verdict = ("met" if r["wall_s"] <= TRAIN_GOAL_S else "MISSED") if rounds == 10_000 else "n/a (quick)"
         print(f"\n[train] SQKF, {rounds:,} rounds, {r['decision_steps']:,} decision steps")
         print(f"  wall time {r['wall_s']:.1f} s (training loop {r['loop_s']:.1f} s, outputs and figures the rest); "
-              f"goal <= {TRAIN_GOAL_S:.0f} s: {verdict}")
+              f"goal <= {TRAIN_GOAL_S:.0f} s: {verdict}; the loop's CPU time {r['loop_cpu_s']:.1f} s")
     if which in ("default", "kalman", "all"):
         from analysis.benchmarks import kalman
 

@@ -63,12 +63,18 @@ def default_run_dir(config: TrainConfig, root: str | Path = "runs") -> Path:
 
 @dataclass
 class TrainResult:
+    """What `train` returns. `wall_time` [s] is the training loop's wall time over the whole run (resumes
+    included); `cpu_time` [s] the CPU time this process spent in the loop (this session's rounds only, with
+    `session_steps` their decision steps), which a machine shared with other work inflates less."""
+
     run_dir: Path
     config: TrainConfig
     metrics: dict[str, np.ndarray]
     wall_time: float
     decision_steps: int
     q_table_entries: list[int]
+    cpu_time: float = math.nan
+    session_steps: int = 0
 
 
 class _Trace:
@@ -316,7 +322,8 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
                    unit="round", mininterval=0.5, dynamic_ncols=True)
     steps_m, success_m, return_m = metrics["steps"], metrics["success"], metrics["return"]
     conflicts_m, error_m = metrics["conflicts"], metrics["filter_error"]
-    t0 = time.perf_counter()
+    steps_before = decision_steps
+    t0, c0 = time.perf_counter(), time.process_time()
     for rnd in range(start_round, config.rounds):
         if record is not None and rnd == record_round:
             rewards, local, diff, conflicts, result = _recorded_round(world, learner, rng, layouts.next(), record,
@@ -342,11 +349,13 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
     if bar is not None:
         bar.close()
     wall = wall_before + time.perf_counter() - t0
+    cpu = time.process_time() - c0
     checkpoint(config.rounds)
     if evaluation is not None:
         evaluation.write_csv(run_dir / "evaluation.csv")
     _write_outputs(run_dir, config, world, learner, metrics, trace, wall, decision_steps, write_figures)
-    return TrainResult(run_dir, config, metrics, wall, decision_steps, learner.q_table_entries())
+    return TrainResult(run_dir, config, metrics, wall, decision_steps, learner.q_table_entries(), cpu,
+                       decision_steps - steps_before)
 
 
 def _write_outputs(run_dir: Path, config: TrainConfig, world: Any, learner: Any, metrics: dict[str, np.ndarray],

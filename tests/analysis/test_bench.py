@@ -9,6 +9,8 @@ def test_bench_quick_prints_each_goal_with_its_baseline(tmp_path):
     out = proc.stdout
     assert "world alone, random actions" in out and "SQKF training (world+learner)" in out
     assert "goal >= 20,000" in out
+    assert out.count("per second of CPU time") == 3  # the state key, state_action exact and with the key window
+    assert "where a training step goes" in out and "the loop's CPU time" in out
     assert "[train] SQKF, 1,000 rounds" in out
     assert "filterpy" in out and "speedup" in out and "max rel diff" in out
     assert list(tmp_path.iterdir()) == []  # benchmarks write nothing into the working directory
