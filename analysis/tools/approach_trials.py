@@ -8,7 +8,9 @@ locations and a random decision order, and runs the approach of ``DecisionStepEx
 robots get the true box pose and the obstacles' discs (what a perfect perception would give them); they
 plan and drive on their own pose estimates. A robot *reached* its target if its true pose ends within
 5 cm and 5° of the pushing pose for the box's true pose; one that pushed elsewhere (its target had no
-room, ``control.substitution``, or no way led there and it went back) did not, and is counted apart.
+room, ``control.substitution``, or no way led there and it went back) did not, and is counted apart. Every
+robot whose target differs from its start location is a manoeuvre, also where the substitution left it
+where it stood.
 Contacts are read from ``physics.data.contact`` after every physics step, for this analysis only.
 
 It prints the counts, then one line per miss: a robot that pushed elsewhere, one that did not dock (timed out
@@ -245,7 +247,9 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
         summary.trials += 1
         errors = []
         for i, moved in enumerate(report.moved):
-            if not moved:
+            # A manoeuvre: the robot's target differs from where it stands, or it drove (off its pose); one whose
+            # target was swapped for where it stands (no room there) counts too, as pushed elsewhere.
+            if not (moved or targets[i] != current[i]):
                 continue
             target = np.array(task.pushing_pose(true_box, i, targets[i]))
             delta = poses[i, :2] - target[:2]

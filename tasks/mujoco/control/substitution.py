@@ -25,9 +25,10 @@ from tasks.mujoco.control.geometry import Scene, rectangle
 __all__ = ["has_room", "substitute_locations"]
 
 
-def has_room(pose, footprint, scene: Scene, margin: float, room_depth: float = 0.2) -> bool:
+def has_room(pose, footprint, scene: Scene, margin: float, room_depth: float = 0.1) -> bool:
     """Whether the footprint at pushing pose ``pose`` (x, y, yaw) and ``room_depth`` [m] back out along the face
-    normal keeps ``margin`` [m] from the scene's walls and discs."""
+    normal keeps ``margin`` [m] from the scene's walls and discs (0.1 m: the shortest approach distance the
+    approach tries, ``ApproachConfig.approach_distances``)."""
     x, y, yaw = (float(v) for v in pose)
     back = (x - room_depth * math.cos(yaw), y - room_depth * math.sin(yaw), yaw)
     return all(scene.rectangle_clearance(rectangle(p, footprint)) >= margin for p in (pose, back))
