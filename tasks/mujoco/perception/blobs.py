@@ -126,6 +126,19 @@ def color_mask(hue: np.ndarray, sat: np.ndarray, value: np.ndarray, color: str,
     return (diff <= thresholds.hue_tolerance) & (sat >= thresholds.min_saturation) & (value >= thresholds.min_value)
 
 
+@functools.lru_cache(maxsize=8)
+def _chroma_table(min_saturation: float, min_value: float) -> np.ndarray:
+    """(256,) uint8: for each maximum channel value, the least chroma of a saturated pixel, i.e. the least
+    chroma c with c ≥ ``min_saturation`` × max (in float32), or 255 (never reached below a maximum of
+    255) where the maximum is below ``min_value`` × 255. A table instead of the float32 product of the
+    whole image: the same pixels, with one lookup and one comparison."""
+    mx = np.arange(256)
+    chroma = np.arange(256, dtype=np.float32)
+    ok = chroma[None, :] >= np.float32(min_saturation) * mx[:, None].astype(np.float32)
+    least = np.where(ok.any(axis=1), ok.argmax(axis=1), 255)
+    return np.where(mx >= min_value * 255.0, least, 255).astype(np.uint8)
+
+
 #: Weights of (r, g, b) in a pixel's index into ``_class_table``: 511 (r − g) + (g − b) + 255 · 512.
 _INDEX_WEIGHTS = np.array([511, -510, -1], dtype=np.int32)
 _INDEX_OFFSET = 255 * 512
@@ -172,9 +185,9 @@ def _label_sums(lab: np.ndarray, n: int, x: np.ndarray, y: np.ndarray, x_bound: 
 def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds()) -> list[ImageBlob]:
     """The blobs of every blob color in an RGB image.
 
-    Saturation and value are thresholded on the whole image; hue is computed for the saturated pixels only,
-    which are classified by color, and the components of all colors are labelled at once in the bounding
-    box of those pixels (a component that holds two colors, where two blobs touch, is split by color).
+    Saturation and value are thresholded on the whole image (``_chroma_table``); the saturated pixels alone
+    are classified by color (``_class_table``), and the components of all colors are labelled at once in the
+    bounding box of those pixels (a component that holds two colors, where two blobs touch, is split by color).
     Statistics come from ``numpy.bincount`` over the labelled pixels.
 
     Args:
@@ -188,7 +201,7 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
     r, g, b = image[..., 0], image[..., 1], image[..., 2]
     mx = np.maximum(np.maximum(r, g), b)  # element-wise: ~30x faster than a reduction over the last axis
     chroma = mx - np.minimum(np.minimum(r, g), b)  # uint8: max >= min
-    strong = (chroma >= np.float32(thresholds.min_saturation) * mx) & (mx >= thresholds.min_value * 255.0)
+    strong = chroma >= _chroma_table(thresholds.min_saturation, thresholds.min_value).take(mx)
     flat = np.flatnonzero(strong)
     if len(flat) < thresholds.min_area:
         return []
