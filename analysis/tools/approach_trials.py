@@ -223,7 +223,8 @@ def run_trials(trials: int, seed: int, preset: str = "realistic", progress: bool
 
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
-    env = make_env(preset=preset, seed=int(seed))
+    # No episode time limit: a manoeuvre ends when the approach docks or gives up (its own timeout).
+    env = make_env(preset=preset, seed=int(seed), time_limit=1e6)
     monitor = ContactMonitor(env)
     summary = TrialSummary()
     n_locations = len(env.task.config.definition.pushing_locations)

@@ -110,7 +110,7 @@ class ApproachConfig:
     motion: MotionLimits = field(default_factory=MotionLimits)
     resolution: float = 0.05
     laser_docking: bool = True
-    timeout: float = 120.0
+    timeout: float = 180.0
     realign_threshold: float = 0.015
     lateral_fix_until: float = 0.25
     admit_every: int = 5

@@ -59,7 +59,7 @@ class ExecutorConfig:
 
     approach: ApproachConfig = field(default_factory=ApproachConfig)
     acceleration: AccelerationLimits = field(default_factory=AccelerationLimits)
-    sync_timeout: float = 150.0
+    sync_timeout: float = 200.0
     push_duration: float = 4.0
     push_speed: float = 0.3
     keep_tolerance: tuple[float, float] = (0.15, math.radians(10.0))
