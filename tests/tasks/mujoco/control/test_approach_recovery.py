@@ -101,3 +101,26 @@ def test_a_refused_plan_is_asked_again_only_once_something_changed():
     assert searched == [0, 0]
     team.obstacles = np.zeros((0, 3))  # the obstacle proved a ghost: the target is reachable now
     assert team.plan(0, view) is not None
+
+
+def test_a_robot_that_docked_across_the_only_way_of_a_waiting_one_makes_way():
+    # Seed 0's trial 17 of the approach trials, as the robots saw it: the box near the arena's corner, the
+    # 3-AT (robot 0) docked at its front face, robot 2 keeping the rear face, robot 1 on its way to the left
+    # face: round the front it passes only where the 3-AT stands.
+    foot = [Footprint(-0.254, 0.254, 0.249), Footprint(-0.288, 0.198, 0.191), Footprint(-0.288, 0.198, 0.191)]
+    box = np.array([-2.524, 2.454, 0.825, 0.6, 0.4])
+    obstacles = np.array([[-1.341, -0.908, 0.25]])
+    poses = [(-1.916, 3.114, -2.318), (-2.067, 1.631, 2.392), (-3.095, 1.826, 0.858)]
+    targets = {0: np.array(poses[0]), 1: np.array([-3.203, 2.672, -0.746])}
+    views = _views(poses)
+    team = TeamApproach(foot, 4.0)
+    team.start(targets, [0, 1], box, obstacles, views)
+    team._movers[0].queue, team._movers[0].state = [], "docked"  # robot 0 has docked in this step
+    assert team.plan(1, views[1]) is None and team.plan(1, views[1], tight=True) is None
+    assert team.plan(1, views[1], skip=(0,)) is not None, "the layout must leave robot 1 a way without robot 0"
+    team.step(views)
+    mover = team._movers[0]
+    assert mover.state == "waiting" and mover.queue and mover.queue[0].reverse, "robot 0 backs out of its face"
+    assert team._yielding(0) and team._movers[1].state != "failed" and team.fell_back == set()
+    team.step(views)  # robot 0 has not moved yet (the views are frozen): it waits for robot 1, which waits
+    assert team._movers[0].state == "waiting"

@@ -105,3 +105,36 @@ def test_relocalization_at_the_face_undoes_the_slip_of_an_opposed_push(env):
     after = np.hypot(*(views[own][:, :2] - true[:, :2]).T)
     assert after[0] < 0.03 and np.all(after < 0.05)
     assert views[1, 0, :2] == pytest.approx(views[0, 0, :2])  # the peers get the corrected pose too
+
+
+def _box_contacts(env, robot: int):
+    """Whether robot ``robot`` touches the box now (MuJoCo's contact list)."""
+    physics, task = env.physics, env.task
+    mine = set(np.atleast_1d(physics.bind(task.robots[robot].mjcf_model.find_all("geom")).element_id).tolist())
+    box = set(np.atleast_1d(physics.bind(task.box.mjcf_model.find_all("geom")).element_id).tolist())
+    d = physics.data.ptr
+    pairs = zip(d.contact.geom1[:d.ncon].tolist(), d.contact.geom2[:d.ncon].tolist())
+    return any((a in mine and b in box) or (b in mine and a in box) for a, b in pairs)
+
+
+def test_a_robot_whose_estimate_drifted_relocalizes_at_its_approach_pose_and_docks_on_its_mark(env):
+    task = env.task
+    box = _place(env)
+    executor = DecisionStepExecutor(env)
+    executor.locations = [0, 1, 2]
+    # Robot 1's estimate 13 cm off across its target face and 15 cm along it, as after a long route: more than
+    # the docking leg's laser fix trusts (it would dock on dead reckoning, into the face or beside its mark).
+    c, s = math.cos(box[2]), math.sin(box[2])
+    executor.corrections[1] = [0.13 * c - 0.15 * s, 0.13 * s + 0.15 * c]
+    executor.at_face[1] = False  # no fix at the face it stands at, before the step
+    touched = []
+    report = executor.approach_step([0, 3, 2], box, [(2.2, 1.8, 0.25)],
+                                    on_step=lambda ts: touched.append(_box_contacts(env, 1)))
+    assert report.moved == [False, True, False] and report.docked == [True, True, True]
+    true = task.true_poses(env.physics)[1]
+    target = np.array(task.pushing_pose(box, 1, 3))
+    assert np.hypot(*(true[:2] - target[:2])) < 0.05
+    assert abs(math.remainder(true[2] - target[2], 2 * math.pi)) < math.radians(5.0)
+    estimate = executor.views(report.timestep.observation)[1, 1]
+    assert np.hypot(*(estimate[:2] - true[:2])) < 0.04, "the estimate was corrected on the way"
+    assert not any(touched), "it never touched the box"
