@@ -19,8 +19,9 @@ which can differ only for a hue within 1e-4° of a window's edge; the same blobs
 
 **Components.** ``scipy.ndimage.label`` (8-connectivity) labels the pixels of all blob colors at once, in
 their bounding box; a component that holds two colors (two blobs touching) is labelled again one color at
-a time. The statistics of every component come from ``numpy.bincount`` over its pixels. Components below
-``min_area`` pixels are dropped (aliased slivers).
+a time. Each component's statistics come from its row and column pixel counts within its bounding box
+(``scipy.ndimage.find_objects``), in integers. Components below ``min_area`` pixels are dropped (aliased
+slivers).
 """
 
 from __future__ import annotations
@@ -169,17 +170,21 @@ def _classify(pixels: np.ndarray, tolerance: float) -> np.ndarray:
     return _class_table(float(tolerance)).take(pixels.astype(np.int32) @ _INDEX_WEIGHTS + _INDEX_OFFSET)
 
 
-def _label_sums(lab: np.ndarray, n: int, x: np.ndarray, y: np.ndarray, x_bound: int, y_bound: int
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """The sums of the integers ``x`` and ``y`` (each ≥ 0, their totals below ``x_bound`` and ``y_bound``)
-    over each label 0..n, in one ``bincount`` where they pack exactly into float64 (x + K y with K a power
-    of two above ``x_bound``, the packed total below 2**53), else in two."""
-    k = 1 << int(x_bound).bit_length()
-    if (y_bound + 1) * k < 2 ** 53:
-        packed = np.bincount(lab, x + y * float(k), minlength=n + 1)
-        sy = np.floor(packed / k)
-        return packed - sy * k, sy
-    return np.bincount(lab, x, minlength=n + 1), np.bincount(lab, y, minlength=n + 1)
+def _blob(own: np.ndarray, color: int, top: int, left: int, h: int, w: int) -> tuple[int, int, ImageBlob]:
+    """(color index, raster index of the first pixel, the blob) of the component ``own`` (its pixels, a
+    boolean array over its bounding box, whose top-left pixel is (``left``, ``top``)) of an h x w image; the
+    statistics come from its row and column counts, in integers."""
+    rows, cols = own.sum(axis=1), own.sum(axis=0)
+    vs, us = np.arange(top, top + len(rows)), np.arange(left, left + len(cols))
+    area = int(rows.sum())
+    su, sv, suu, svv = int(cols @ us), int(rows @ vs), int(cols @ (us * us)), int(rows @ (vs * vs))
+    mu, mv = su / area, sv / area
+    spread = (math.sqrt(max(suu / area - mu * mu, 0.0)), math.sqrt(max(svv / area - mv * mv, 0.0)))
+    first = int(np.argmax(own))  # row-major: the first pixel in raster order
+    bottom, right = top + len(rows), left + len(cols)
+    return color, (top + first // len(cols)) * w + left + first % len(cols), ImageBlob(
+        list(BLOB_HUES)[color - 1], area, (mu + 0.5, mv + 0.5), (left, top, right, bottom),
+        left == 0 or right == w, top == 0 or bottom == h, spread)
 
 
 def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds()) -> list[ImageBlob]:
@@ -187,8 +192,8 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
 
     Saturation and value are thresholded on the whole image (``_chroma_table``); the saturated pixels alone
     are classified by color (``_class_table``), and the components of all colors are labelled at once in the
-    bounding box of those pixels (a component that holds two colors, where two blobs touch, is split by color).
-    Statistics come from ``numpy.bincount`` over the labelled pixels.
+    bounding box of those pixels (a component that holds two colors, where two blobs touch, is split by
+    color). Each component's statistics come from its row and column counts.
 
     Args:
         image: (h, w, 3) uint8 RGB, row 0 at the top.
@@ -210,50 +215,32 @@ def detect_blobs(image: np.ndarray, thresholds: BlobThresholds = BlobThresholds(
     flat, cls = flat[keep], cls[keep]
     if len(flat) < thresholds.min_area:
         return []
-    vv, uu = np.divmod(flat, w)
-    v0, v1 = int(vv[0]), int(vv[-1])  # flat is in raster order
-    u0, u1 = int(uu.min()), int(uu.max())
-    full = np.zeros(h * w, dtype=bool)
-    full[flat] = True
-    mask = full.reshape(h, w)[v0:v1 + 1, u0:u1 + 1]  # the colored pixels' bounding box
-    cu, cv = uu - u0, vv - v0
-    at = cv * mask.shape[1] + cu  # each pixel's index in the box
-    labels, n = ndimage.label(mask, structure=_EIGHT)
-    lab = np.take(labels.ravel(), at)
-    ncls = len(BLOB_HUES) + 1
-    counts = np.bincount(lab * ncls + cls, minlength=(n + 1) * ncls).reshape(n + 1, ncls)  # pixels per color
-    mixed = np.flatnonzero(np.count_nonzero(counts, axis=1) > 1)
-    if len(mixed):  # two colors touch: label their pixels again, one color at a time
-        sel = np.isin(lab, mixed)
-        for k in np.unique(cls[sel]):
-            part = sel & (cls == k)
-            sub = np.zeros(mask.shape, dtype=bool)
-            sub.ravel()[at[part]] = True
-            sub_labels, m = ndimage.label(sub, structure=_EIGHT)
-            lab[part] = np.take(sub_labels.ravel(), at[part]) + n
-            labels[sub] = sub_labels[sub] + n
-            n += m
-        counts = np.bincount(lab * ncls + cls, minlength=(n + 1) * ncls).reshape(n + 1, ncls)
-    area = counts.sum(axis=1)
-    colors = np.argmax(counts, axis=1)
-    # ndimage.label numbers components in raster order of their first pixels; relabelled ones come last.
-    order = np.arange(n + 1)
-    if len(mixed):
-        order = np.full(n + 1, len(flat))
-        np.minimum.at(order, lab, np.arange(len(flat)))
-    su, sv = _label_sums(lab, n, cu, cv, len(flat) * mask.shape[1], len(flat) * mask.shape[0])
-    suu, svv = _label_sums(lab, n, cu * cu, cv * cv, len(flat) * mask.shape[1] ** 2, len(flat) * mask.shape[0] ** 2)
-    names = list(BLOB_HUES)
-    found = []
+    colors = np.zeros(h * w, dtype=np.int8)
+    colors[flat] = cls
+    colors = colors.reshape(h, w)
+    v0, v1 = int(flat[0]) // w, int(flat[-1]) // w + 1  # flat is in raster order
+    used = np.flatnonzero(colors[v0:v1].any(axis=0))
+    u0, u1 = int(used[0]), int(used[-1]) + 1
+    box = colors[v0:v1, u0:u1]  # the colored pixels' bounding box
+    labels, n = ndimage.label(box, structure=_EIGHT)
+    area = np.bincount(labels.ravel(), minlength=n + 1)
+    found: list[tuple[int, int, ImageBlob]] = []
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None or area[k] < thresholds.min_area:
             continue
-        b0, b1, a0, a1 = sl[0].start + v0, sl[0].stop + v0, sl[1].start + u0, sl[1].stop + u0
-        mu, mv = su[k] / area[k], sv[k] / area[k]
-        spread = (math.sqrt(max(suu[k] / area[k] - mu * mu, 0.0)), math.sqrt(max(svv[k] / area[k] - mv * mv, 0.0)))
-        color = int(colors[k])
-        found.append((color, int(order[k]), ImageBlob(names[color - 1], int(area[k]), (mu + u0 + 0.5, mv + v0 + 0.5),
-                                                      (a0, b0, a1, b1), bool(a0 == 0 or a1 == w),
-                                                      bool(b0 == 0 or b1 == h), spread)))
+        own = labels[sl] == k
+        inside = box[sl]
+        shades = inside[own]
+        if shades.min() == shades.max():
+            found.append(_blob(own, int(shades[0]), sl[0].start + v0, sl[1].start + u0, h, w))
+            continue
+        # Two colors touch: label this component's pixels again, one color at a time.
+        for color in np.unique(shades):
+            parts, _ = ndimage.label(own & (inside == color), structure=_EIGHT)
+            for j, part in enumerate(ndimage.find_objects(parts), start=1):
+                piece = parts[part] == j
+                if np.count_nonzero(piece) >= thresholds.min_area:
+                    found.append(_blob(piece, int(color), sl[0].start + part[0].start + v0,
+                                       sl[1].start + part[1].start + u0, h, w))
     found.sort(key=lambda f: (f[0], f[1]))
     return [f[2] for f in found]
