@@ -90,6 +90,7 @@ tracks and removes the drift b as the paper's filter does.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -299,18 +300,22 @@ class IndexKalmanRewardEstimator:
         """Feed one (key, g); return x(key) after the update, the robot's local reward r_i.
 
         Raises:
-            ConfigError: key outside 0..K−1 or g not finite.
+            ConfigError: key not an integer in 0..K−1, or g not a finite number.
         """
-        if not 0 <= key < self.n_keys:
-            raise ConfigError(f"key must lie in [0, {self.n_keys}), got {key!r}")
-        g = float(g)
+        k = key if type(key) is int else self._key(key)
+        if not 0 <= k < self.n_keys:
+            raise ConfigError(f"key must be an integer in [0, {self.n_keys}), got {key!r}")
+        try:
+            g = float(g)
+        except (TypeError, ValueError):
+            raise ConfigError(f"the global reward g must be a finite number, got {g!r}") from None
         if g - g != 0.0:
             raise ConfigError(f"the global reward g must be finite, got {g!r}")
         out = self._out
-        r = _index_step(int(key), g, self._x, self._u, self._p, self._g0, self._h0, self._last_t, self._last_g,
+        r = _index_step(k, g, self._x, self._u, self._p, self._g0, self._h0, self._last_t, self._last_g,
                         self._s, self._touched, self._coupled, self._flag, out)
         if out[2] > 0.0 and (self.estimate_sigma_v2 or self.drift_estimate == "revisits"):
-            self._observe(int(key), out[0], out[1])
+            self._observe(k, out[0], out[1])
         if self.noise is not None:
             mu, sigma_w2 = self.noise.push(self._s[_MB])
             self._s[_MU] = mu
@@ -318,6 +323,22 @@ class IndexKalmanRewardEstimator:
                 self._s[_SW2] = sigma_w2
         self.n_steps += 1
         return r
+
+    def _key(self, key: Any) -> int:
+        """`key` as an int (any integer type); ConfigError for anything else (a float key is not rounded)."""
+        try:
+            return operator.index(key)
+        except TypeError:
+            raise ConfigError(f"key must be an integer in [0, {self.n_keys}), got {key!r}") from None
+
+    def _keys(self, keys: Any) -> np.ndarray:
+        """`keys` as an int64 array of keys in [0, K); ConfigError otherwise (negative keys do not wrap)."""
+        out = np.asarray(keys)
+        if out.size == 0 and out.ndim == 1:
+            return np.zeros(0, dtype=np.int64)
+        if out.dtype.kind not in "iu" or out.ndim != 1 or out.min() < 0 or out.max() >= self.n_keys:
+            raise ConfigError(f"keys must be integers in [0, {self.n_keys}), got {keys!r}")
+        return out.astype(np.int64)
 
     def _observe(self, key: int, h: float, d: float) -> None:
         """Slide the windows of revisits (gap h, difference d) and of cross-key pairs; re-estimate once full."""
@@ -373,8 +394,15 @@ class IndexKalmanRewardEstimator:
         return x, p, u * s[_F]
 
     def reward(self, key: int) -> float:
-        """x(key), the current estimate of r(key)."""
-        return float(self._current(np.array([key]))[0][0])
+        """x(key), the current estimate of r(key).
+
+        Raises:
+            ConfigError: key not an integer in 0..K−1.
+        """
+        k = self._key(key)
+        if not 0 <= k < self.n_keys:
+            raise ConfigError(f"key must be an integer in [0, {self.n_keys}), got {key!r}")
+        return float(self._current(np.array([k]))[0][0])
 
     @property
     def x(self) -> np.ndarray:
@@ -382,8 +410,12 @@ class IndexKalmanRewardEstimator:
         return np.append(self._current(np.arange(self.n_keys))[0], self._s[_MB])
 
     def covariance(self, keys: Sequence[int]) -> np.ndarray:
-        """The (len(keys)+1)² covariance of (r(keys), b) the filter holds (key-key terms c_i c_j / p_b)."""
-        keys = np.asarray(keys, dtype=np.int64)
+        """The (len(keys)+1)² covariance of (r(keys), b) the filter holds (key-key terms c_i c_j / p_b).
+
+        Raises:
+            ConfigError: a key not an integer in 0..K−1.
+        """
+        keys = self._keys(list(keys) if not isinstance(keys, np.ndarray) else keys)
         _, p, c = self._current(keys)
         pb = self._s[_PB]
         out = np.empty((keys.size + 1, keys.size + 1))

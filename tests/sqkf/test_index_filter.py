@@ -247,8 +247,14 @@ def test_same_seed_same_results():
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda: IndexKalmanRewardEstimator(4).update(4, 1.0), r"key must lie in \[0, 4\)"),
+    (lambda: IndexKalmanRewardEstimator(4).update(4, 1.0), r"key must be an integer in \[0, 4\), got 4"),
     (lambda: IndexKalmanRewardEstimator(4).update(0, float("nan")), "must be finite"),
+    (lambda: IndexKalmanRewardEstimator(4).update(1.5, 1.0), r"key must be an integer in \[0, 4\), got 1.5"),
+    (lambda: IndexKalmanRewardEstimator(4).update("1", 1.0), r"key must be an integer in \[0, 4\), got '1'"),
+    (lambda: IndexKalmanRewardEstimator(4).update(0, "x"), "g must be a finite number, got 'x'"),
+    (lambda: IndexKalmanRewardEstimator(4).reward(-1), r"key must be an integer in \[0, 4\), got -1"),
+    (lambda: IndexKalmanRewardEstimator(4).reward(4), r"key must be an integer in \[0, 4\), got 4"),
+    (lambda: IndexKalmanRewardEstimator(4).covariance([0, -1]), r"keys must be integers in \[0, 4\)"),
     (lambda: IndexKalmanRewardEstimator(4, sigma_v2=0.0), "sigma_v2 must be > 0"),
     (lambda: IndexKalmanRewardEstimator(4, window=100), "window must be an integer > 200"),
     (lambda: IndexKalmanRewardEstimator(4, sigma_r2=-1.0), "sigma_r2 must be >= 0"),
