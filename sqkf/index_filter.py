@@ -466,21 +466,50 @@ class IndexKalmanRewardEstimator:
                                "sums": self._sums.copy(), "n_revisits": self.n_revisits, "n_steps": self.n_steps,
                                "prev": self._prev.copy(), "pair_ring": self._pair_ring.copy(),
                                "pair_sums": self._pair_sums.copy(), "n_pairs": self.n_pairs}
+        out.update({f"setting/{k}": v for k, v in self._settings().items()})
         if self.noise is not None:
             out.update({f"noise/{k}": v for k, v in self.noise.state_dict().items()})
         return out
+
+    def _settings(self) -> dict[str, Any]:
+        """The constructor's settings that the state's numbers depend on (recorded in `state_dict`)."""
+        return {"drift_estimate": self.drift_estimate, "estimate_sigma_v2": self.estimate_sigma_v2,
+                "window": self.window, "revisit_window": self.revisit_window, "max_gap": int(self._s[_HMAX]),
+                "sigma_r2": float(self._s[_SR2]), "prior_variance": self.prior_variance,
+                "sigma_v2_min": self.sigma_v2_min, "sigma_w2_min": self.sigma_w2_min}
+
+    def _check_settings(self, state: dict[str, Any]) -> None:
+        """ConfigError naming the first setting in which `state` differs from this filter."""
+        scalars = np.asarray(state["scalars"], dtype=float)
+        if scalars.shape != self._s.shape:
+            raise ConfigError(f"the index filter state holds {scalars.size} scalars, this filter {self._s.size}")
+        # States written before the settings were recorded: what their arrays and scalars still tell.
+        saved = {"revisit_window": len(state["ring"]), "max_gap": int(scalars[_HMAX]), "sigma_r2": float(scalars[_SR2])}
+        saved.update({k[len("setting/"):]: v for k, v in state.items() if k.startswith("setting/")})
+        has_noise = any(k.startswith("noise/") for k in state)
+        if "drift_estimate" not in saved and has_noise != (self.noise is not None):
+            raise ConfigError(f"the index filter state was made with estimate_noise={has_noise}, this filter has "
+                              f"estimate_noise={not has_noise}; build the learner with the state's settings")
+        for name, mine in self._settings().items():
+            theirs = saved.get(name, mine)
+            if theirs != mine:
+                hint = " ('held': estimate_noise=False)" if "held" in (theirs, mine) else ""
+                raise ConfigError(f"the index filter state was made with {name}={theirs!r}, this filter has "
+                                  f"{name}={mine!r}{hint}; build the learner with the state's settings")
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore a state made by `state_dict`.
 
         Raises:
-            ConfigError: the state is of another filter or key count.
+            ConfigError: the state is of another filter or key count, or was made with other settings (the
+                windows, max_gap, sigma_r2, the noise estimates, the prior variance or the floors).
         """
         if str(state.get("key_mode", "")) != INDEX_KEY or "keys" not in state:
             raise ConfigError(f"the filter state is not of the {INDEX_KEY!r} key's filter (key mode "
                               f"{state.get('key_mode', 'state or state_action')!r}); build the learner with that key")
         if int(state["n_keys"]) != self.n_keys:
             raise ConfigError(f"the index filter state has {int(state['n_keys'])} keys, this filter {self.n_keys}")
+        self._check_settings(state)
         keys = np.asarray(state["keys"], dtype=np.int64)
         coupled = np.asarray(state["coupled"], dtype=np.int64)
         self._reset_keys()

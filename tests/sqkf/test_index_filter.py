@@ -1,5 +1,7 @@
 """The index key's filter (beyond the paper): keys (s, a^1..a^i), Σ₂ > 0, keys independent given b."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -167,6 +169,76 @@ def test_a_drift_of_each_key_is_not_taken_for_a_common_b(drift_estimate):
         assert f.sigma_w2 < 1e-3 and f.sigma_v2 > 0.05 and abs(f.b) < 0.3
     else:  # measured: σ_w² 0.84, Σ₂ at its floor 1e-4, b +0.99
         assert f.sigma_w2 > 0.3 and f.sigma_v2 < 0.01
+
+
+def _random_walk_rewards(K, T, seed):
+    """(key, g) pairs with g = r(key) + b + v, b a random walk (σ_w² 0.09, Σ₂ 0.09)."""
+    rng = np.random.default_rng(seed)
+    r, b, out = rng.normal(0.0, 1.0, K), 0.0, []
+    for _ in range(T):
+        key = int(rng.integers(0, K))
+        b += rng.normal(0.0, 0.3)
+        out.append((key, r[key] + b + rng.normal(0.0, 0.3)))
+    return out
+
+
+@pytest.mark.parametrize("drift_estimate", ["revisits", "paper"])
+def test_filter_state_resumes_bit_for_bit_after_the_windows_filled(drift_estimate):
+    """Resumed past the full revisit and pair windows, their re-sums and many rebases: the same numbers."""
+    seq = _random_walk_rewards(10, 4000, seed=17)
+    make = lambda: IndexKalmanRewardEstimator(10, drift_estimate=drift_estimate, revisit_window=300)  # noqa: E731
+    whole = make()
+    ra = [whole.update(k, g) for k, g in seq]
+    first = make()
+    for k, g in seq[:2501]:
+        first.update(k, g)
+    assert first.n_revisits > 2 * 300 and first.n_pairs > 2 * 300 and first.n_rebases > 5
+    resumed = make()
+    resumed.load_state_dict({k: np.copy(v) if isinstance(v, np.ndarray) else v
+                             for k, v in first.state_dict().items()})
+    assert ra[2501:] == [resumed.update(k, g) for k, g in seq[2501:]]
+    assert (resumed.sigma_w2, resumed.sigma_v2, resumed.b) == (whole.sigma_w2, whole.sigma_v2, whole.b)
+
+
+def _refused(saved, loading, message, drop_settings=False):
+    """A state of a filter built with `saved` loads into one built with `loading`: one ConfigError, nothing loaded."""
+    a = IndexKalmanRewardEstimator(10, **saved)
+    for k, g in _random_walk_rewards(10, 600, seed=3):
+        a.update(k, g)
+    state = a.state_dict()
+    if drop_settings:  # a state written before the settings were recorded
+        state = {k: v for k, v in state.items() if not k.startswith("setting/")}
+    b = IndexKalmanRewardEstimator(10, **loading)
+    before = b.state_dict()
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        b.load_state_dict(state)
+    after = b.state_dict()
+    assert all(np.array_equal(before[k], after[k]) for k in before)  # refused before anything was loaded
+
+
+@pytest.mark.parametrize("saved, loading, message", [
+    ({"revisit_window": 300}, {"revisit_window": 400}, "revisit_window=300, this filter has revisit_window=400"),
+    ({"max_gap": 50}, {"max_gap": 20}, "max_gap=50, this filter has max_gap=20"),
+    ({"sigma_r2": 0.0}, {"sigma_r2": 0.01}, "sigma_r2=0.0, this filter has sigma_r2=0.01"),
+    ({}, {"estimate_noise": False}, "drift_estimate='revisits', this filter has drift_estimate='held'"),
+    ({}, {"drift_estimate": "paper"}, "drift_estimate='revisits', this filter has drift_estimate='paper'"),
+    ({"window": 250}, {"window": 300}, "window=250, this filter has window=300"),
+    ({"estimate_sigma_v2": False}, {}, "estimate_sigma_v2=False, this filter has estimate_sigma_v2=True"),
+    ({"prior_variance": 1.0}, {"prior_variance": 2.0}, "prior_variance=1.0, this filter has prior_variance=2.0"),
+])
+def test_a_state_made_with_other_settings_is_refused(saved, loading, message):
+    _refused(saved, loading, message)
+
+
+@pytest.mark.parametrize("saved, loading, message", [
+    ({"revisit_window": 300}, {"revisit_window": 400}, "revisit_window=300, this filter has revisit_window=400"),
+    ({"max_gap": 50}, {"max_gap": 20}, "max_gap=50, this filter has max_gap=20"),
+    ({"sigma_r2": 0.0}, {"sigma_r2": 0.01}, "sigma_r2=0.0, this filter has sigma_r2=0.01"),
+    ({}, {"estimate_noise": False}, "estimate_noise=True, this filter has estimate_noise=False"),
+    ({"estimate_noise": False}, {}, "estimate_noise=False, this filter has estimate_noise=True"),
+])
+def test_a_state_without_recorded_settings_refuses_what_its_arrays_show(saved, loading, message):
+    _refused(saved, loading, message, drop_settings=True)
 
 
 def _learner(key_mode="index", seed=0, **kw):
