@@ -90,6 +90,7 @@ tracks and removes the drift b as the paper's filter does.
 
 from __future__ import annotations
 
+import math
 import operator
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -97,7 +98,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from sqkf._validate import non_negative, positive, positive_int
+from sqkf._validate import non_negative, positive
 from sqkf.errors import ConfigError
 from sqkf.local_reward import LocalRewardModel
 from sqkf.noise import MIN_WINDOW, NoiseParameterEstimator
@@ -121,6 +122,30 @@ DECOUPLE_BELOW = 1e-24
 # that enters the Σ₂ estimate.
 _MB, _PB, _F, _G, _H, _MU, _SW2, _SV2, _SR2, _NT, _NC, _NR, _T, _HMAX = range(14)
 _N_SCALARS = 14
+
+
+def _finite(check: Callable[[str, Any], float], name: str, value: Any) -> float:
+    """`check(name, value)` (a `sqkf._validate` range check), also refusing what is not a finite number."""
+    try:
+        v = check(name, value)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a finite number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ConfigError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def _integer(name: str, value: Any, lowest: int, accepted: str) -> int:
+    """`value` as an int if it is an integer >= `lowest` (not a bool), else ConfigError naming `accepted`."""
+    try:
+        ok = not isinstance(value, bool) and int(value) == value and value >= lowest
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise ConfigError(f"{name} must be {accepted}, got {value!r}")
+    return int(value)
 
 
 @njit(cache=True)
@@ -245,31 +270,25 @@ class IndexKalmanRewardEstimator:
                  sigma_v2: float = 1.0, sigma_v2_min: float = 1e-4, estimate_sigma_v2: bool = True,
                  revisit_window: int = 2000, max_gap: int = 50, sigma_r2: float = 0.0,
                  prior_variance: float = 1.0) -> None:
-        self.n_keys = positive_int("n_keys", n_keys)
-        self.prior_variance = positive("prior_variance", prior_variance)
-        if isinstance(window, bool) or int(window) != window or window < MIN_WINDOW:
-            raise ConfigError(f"window must be an integer > 200 (paper Section III.C), got {window!r}")
-        self.window = int(window)
-        sigma_w2 = non_negative("sigma_w2", sigma_w2)
-        self.sigma_v2_min = positive("sigma_v2_min", sigma_v2_min)
-        sigma_v2 = positive("sigma_v2", sigma_v2)
-        if not np.isfinite(mu_b):
-            raise ConfigError(f"mu_b must be finite, got {mu_b!r}")
+        self.n_keys = _integer("n_keys", n_keys, 1, "an integer >= 1")
+        self.prior_variance = _finite(positive, "prior_variance", prior_variance)
+        self.window = _integer("window", window, MIN_WINDOW, "an integer > 200 (paper Section III.C)")
+        sigma_w2 = _finite(non_negative, "sigma_w2", sigma_w2)
+        self.sigma_v2_min = _finite(positive, "sigma_v2_min", sigma_v2_min)
+        sigma_v2 = _finite(positive, "sigma_v2", sigma_v2)
+        mu_b = _finite(lambda name, v: float(v), "mu_b", mu_b)
+        sigma_r2 = _finite(non_negative, "sigma_r2", sigma_r2)
         self.estimate_sigma_v2 = bool(estimate_sigma_v2)
-        if isinstance(max_gap, bool) or int(max_gap) != max_gap or max_gap < 1:
-            raise ConfigError(f"max_gap must be an integer >= 1 [steps], got {max_gap!r}")
-        if isinstance(revisit_window, bool) or int(revisit_window) != revisit_window or revisit_window < 2:
-            raise ConfigError(f"revisit_window must be an integer >= 2, got {revisit_window!r}")
-        self.revisit_window = int(revisit_window)
+        max_gap = _integer("max_gap", max_gap, 1, "an integer >= 1 [steps]")
+        self.revisit_window = _integer("revisit_window", revisit_window, 2, "an integer >= 2")
         if drift_estimate not in DRIFT_ESTIMATES:
             raise ConfigError(f"drift_estimate must be one of {list(DRIFT_ESTIMATES)}, got {drift_estimate!r}")
         self.drift_estimate = drift_estimate if estimate_noise else "held"
-        self.sigma_w2_min = non_negative("sigma_w2_min", sigma_w2_min)
-        self.noise = (NoiseParameterEstimator(self.window, float(mu_b), sigma_w2, sigma_w2_min)
+        self.sigma_w2_min = _finite(non_negative, "sigma_w2_min", sigma_w2_min)
+        self.noise = (NoiseParameterEstimator(self.window, mu_b, sigma_w2, self.sigma_w2_min)
                       if self.drift_estimate != "held" else None)
         self._s = np.zeros(_N_SCALARS)
-        self._s[[_PB, _F, _MU, _SW2, _SV2, _SR2, _HMAX]] = (1.0, 1.0, float(mu_b), sigma_w2, sigma_v2,
-                                                            non_negative("sigma_r2", sigma_r2), int(max_gap))
+        self._s[[_PB, _F, _MU, _SW2, _SV2, _SR2, _HMAX]] = (1.0, 1.0, mu_b, sigma_w2, sigma_v2, sigma_r2, max_gap)
         self._reset_keys()
         self._out = np.zeros(3)
         self._ring = np.zeros((self.revisit_window, 3))  # (h, d, d²) of the last revisits
