@@ -21,8 +21,9 @@ def _fixed(n_keys, sigma_w2=0.0, sigma_v2=1.0, **kw):
                                       estimate_sigma_v2=False, **kw)
 
 
-def _dense_step(x, P, key, g, sigma_w2, sigma_v2, mu_b=0.0, star=False):
-    """One step of a dense filter over (r(0..K−1), b), b last; `star` projects after the predict."""
+def _dense_step(x, P, key, g, sigma_w2, sigma_v2, mu_b=0.0, star=False, sigma_r2=0.0):
+    """One step of a dense filter over (r(0..K−1), b), b last; `star` projects after the predict; the observed
+    key's variance grows by `sigma_r2` before the update."""
     x, P = x.copy(), P.copy()
     x[-1] += mu_b
     P[-1, -1] += sigma_w2
@@ -31,6 +32,7 @@ def _dense_step(x, P, key, g, sigma_w2, sigma_v2, mu_b=0.0, star=False):
         d = np.diag(P)[:-1].copy()
         P[:-1, :-1] = np.outer(c, c) / P[-1, -1]
         P[np.arange(d.size), np.arange(d.size)] = d
+    P[key, key] += sigma_r2
     C = np.zeros(len(x))
     C[key] = 1.0
     C[-1] = 1.0
@@ -80,18 +82,19 @@ def test_equals_filterpy_full_filter_when_b_is_constant():
     assert np.allclose(f.covariance(range(K)), kf.P, rtol=0, atol=1e-10)
 
 
-def test_lazy_updates_and_rebases_equal_the_dense_star_filter():
+@pytest.mark.parametrize("sigma_r2", [0.0, 0.03])
+def test_lazy_updates_and_rebases_equal_the_dense_star_filter(sigma_r2):
     """σ_w² > 0: the O(1) lazy bookkeeping (with its rebases) is the documented projection, computed densely."""
     rng = np.random.default_rng(5)
     K, T = 30, 3000
-    f = _fixed(K, sigma_w2=0.1, sigma_v2=0.05, mu_b=0.02)
+    f = _fixed(K, sigma_w2=0.1, sigma_v2=0.05, mu_b=0.02, sigma_r2=sigma_r2)
     x, P = np.zeros(K + 1), np.eye(K + 1)
     b, r = 0.0, rng.normal(0.0, 1.0, K)
     for _ in range(T):
         key = int(rng.integers(0, K))
         b += rng.normal(0.02, 0.3)
         g = r[key] + b + rng.normal(0.0, 0.2)
-        x, P = _dense_step(x, P, key, g, 0.1, 0.05, mu_b=0.02, star=True)
+        x, P = _dense_step(x, P, key, g, 0.1, 0.05, mu_b=0.02, star=True, sigma_r2=sigma_r2)
         assert f.update(key, g) == pytest.approx(x[key], rel=0, abs=1e-8)
     assert np.allclose(f.x, x, rtol=0, atol=1e-8)
     assert np.allclose(f.covariance(range(K)), P, rtol=0, atol=1e-8)
