@@ -491,11 +491,15 @@ class IndexKalmanRewardEstimator:
         return out
 
     def _settings(self) -> dict[str, Any]:
-        """The constructor's settings that the state's numbers depend on (recorded in `state_dict`)."""
-        return {"drift_estimate": self.drift_estimate, "estimate_sigma_v2": self.estimate_sigma_v2,
-                "window": self.window, "revisit_window": self.revisit_window, "max_gap": int(self._s[_HMAX]),
-                "sigma_r2": float(self._s[_SR2]), "prior_variance": self.prior_variance,
-                "sigma_v2_min": self.sigma_v2_min, "sigma_w2_min": self.sigma_w2_min}
+        """The constructor's settings that the state's numbers depend on (recorded in `state_dict`; the noise
+        estimator's window only where μ_b and σ_w² are estimated)."""
+        out = {"drift_estimate": self.drift_estimate, "estimate_sigma_v2": self.estimate_sigma_v2,
+               "revisit_window": self.revisit_window, "max_gap": int(self._s[_HMAX]),
+               "sigma_r2": float(self._s[_SR2]), "prior_variance": self.prior_variance,
+               "sigma_v2_min": self.sigma_v2_min, "sigma_w2_min": self.sigma_w2_min}
+        if self.noise is not None:
+            out["window"] = self.window
+        return out
 
     def _check_settings(self, state: dict[str, Any]) -> None:
         """ConfigError naming the first setting in which `state` differs from this filter."""

@@ -233,6 +233,18 @@ def test_a_state_made_with_other_settings_is_refused(saved, loading, message):
     _refused(saved, loading, message)
 
 
+def test_the_noise_window_of_a_filter_that_holds_mu_b_and_sigma_w2_does_not_matter():
+    a = IndexKalmanRewardEstimator(10, estimate_noise=False, window=250, revisit_window=300)
+    seq = _random_walk_rewards(10, 1500, seed=8)
+    ra = [a.update(k, g) for k, g in seq]
+    first = IndexKalmanRewardEstimator(10, estimate_noise=False, window=250, revisit_window=300)
+    for k, g in seq[:700]:
+        first.update(k, g)
+    b = IndexKalmanRewardEstimator(10, estimate_noise=False, window=400, revisit_window=300)
+    b.load_state_dict(first.state_dict())
+    assert ra[700:] == [b.update(k, g) for k, g in seq[700:]]
+
+
 @pytest.mark.parametrize("saved, loading, message", [
     ({"revisit_window": 300}, {"revisit_window": 400}, "revisit_window=300, this filter has revisit_window=400"),
     ({"max_gap": 50}, {"max_gap": 20}, "max_gap=50, this filter has max_gap=20"),
