@@ -12,7 +12,8 @@ signs are fitted.
 
 **Hypotheses.** For each face, each assignment of whole image blobs of the pattern's colours to the
 pattern's blobs, in the pattern's left-to-right order (a viewer facing a face sees its tangent run left
-to right), with at least one blob assigned. A pattern blob left unassigned must lie out of view at the
+to right), with at least one blob assigned (every blob, for a face whose colors no other face has). A
+pattern blob left unassigned must lie out of view at the
 fitted pose, or be cut by the border there (such a *partial* hypothesis names no face: it makes a view
 ambiguous where it puts the box elsewhere, e.g. the py face's big blue blob, its small one beyond the
 image border, against the px face's single blue blob; or it adds its blobs where it puts the box at the
@@ -57,6 +58,9 @@ __all__ = ["ImageBox", "ImageFaceConfig", "box_ranges", "identify_from_image", "
 
 #: Height of the box centre above the floor [m].
 _BOX_CENTRE_HEIGHT = BOX.size[2] / 2
+#: The faces that share a blob color with another face (px and py: blue).
+_SHARED_COLOR_FACES = frozenset(f for f, pattern in FACE_PATTERNS.items() for g, other in FACE_PATTERNS.items()
+                                if g != f and {m.color for m in pattern} & {m.color for m in other})
 _HALF = (BOX.size[0] / 2, BOX.size[1] / 2)
 
 
@@ -75,6 +79,9 @@ class ImageFaceConfig:
         agreement_distance: Largest distance between the box centres of hypotheses that agree [m].
         agreement_yaw: Largest yaw difference of hypotheses that agree [rad].
         iterations: Gauss–Newton iterations of a fit.
+        max_distance: Farthest a blob may lie, by its size, for a hypothesis to be fitted [m].
+        spacing_ratio: Largest ratio (either way) between the distance of two blobs placed by their sizes
+            and bearings and their distance on the face, for a hypothesis to be fitted [-].
     """
 
     max_residual: float = 1.0
@@ -87,6 +94,8 @@ class ImageFaceConfig:
     agreement_distance: float = 0.1
     agreement_yaw: float = math.radians(8.0)
     iterations: int = 10
+    max_distance: float = 4.0
+    spacing_ratio: float = 1.6
 
     def __post_init__(self) -> None:
         check_number("max_residual", self.max_residual, 0.0, low_open=True, unit=" [px]")
@@ -98,6 +107,8 @@ class ImageFaceConfig:
             check_number(name, getattr(self, name), 0.0, low_open=True, unit=" [m]")
         check_number("agreement_yaw", self.agreement_yaw, 0.0, math.pi, low_open=True, unit=" [rad]")
         check_integer("iterations", self.iterations, 1)
+        check_number("max_distance", self.max_distance, 0.0, low_open=True, unit=" [m]")
+        check_number("spacing_ratio", self.spacing_ratio, 1.0, low_open=True)
 
 
 class ImageBox(NamedTuple):
@@ -139,23 +150,34 @@ def _face_frame(pose: np.ndarray, face: str) -> tuple[np.ndarray, np.ndarray, np
 def _project_blobs(camera: CameraModel, pose: np.ndarray, pairs, floor_height: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centres (k, 2) [px], semi-axes along u and v (k, 2) [px] and whether in front (k,) of the blobs
-    ``pairs`` ((face, ``FaceBlob``) each) of a box at ``pose``."""
-    z0 = floor_height + _BOX_CENTRE_HEIGHT
-    frames = {}
-    pts = []
+    ``pairs`` ((face, ``FaceBlob``) each) of a box at ``pose``: ``CameraModel.project`` of each blob's centre
+    and four rim points, in plain floats (a fit projects a few blobs some fifty times)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = camera.rotation.tolist()
+    cx, cy, cz = camera.position.tolist()
+    f, half_w, half_h = camera.focal, camera.width / 2, camera.height / 2
+    x0, y0, yaw = (float(v) for v in pose[:3])
+    dz0 = floor_height + _BOX_CENTRE_HEIGHT - cz
+    uv, axes, ahead = [], [], []
     for face, m in pairs:
-        if face not in frames:
-            frames[face] = _face_frame(pose, face)
-        _, t, c = frames[face]
-        p = np.array([c[0] + m.s * t[0], c[1] + m.s * t[1], z0 + m.z])
-        side = np.array([t[0], t[1], 0.0]) * m.radius
-        up = np.array([0.0, 0.0, m.radius])
-        pts += [p, p - side, p + side, p + up, p - up]
-    uv, ahead = camera.project(np.array(pts))
-    uv = uv.reshape(-1, 5, 2)
-    ahead = ahead.reshape(-1, 5).all(axis=1)
-    axes = np.stack([np.abs(uv[:, 2, 0] - uv[:, 1, 0]) / 2, np.abs(uv[:, 4, 1] - uv[:, 3, 1]) / 2], 1)
-    return uv[:, 0], axes, ahead
+        a = yaw + FACE_NORMAL_ANGLE[face]
+        nx, ny = math.cos(a), math.sin(a)
+        tx, ty = -ny, nx
+        depth_face = FACE_HALF_DEPTH[face]
+        px, py, pz = x0 + depth_face * nx + m.s * tx - cx, y0 + depth_face * ny + m.s * ty - cy, dz0 + m.z
+        rim = m.radius
+        out = []
+        in_front = True
+        for dx, dy, dz in ((px, py, pz), (px - rim * tx, py - rim * ty, pz), (px + rim * tx, py + rim * ty, pz),
+                           (px, py, pz + rim), (px, py, pz - rim)):
+            depth = -(dx * r02 + dy * r12 + dz * r22)
+            if depth <= 1e-6:
+                in_front, depth = False, 1.0
+            out.append((half_w + f * (dx * r00 + dy * r10 + dz * r20) / depth,
+                        half_h - f * (dx * r01 + dy * r11 + dz * r21) / depth))
+        uv.append(out[0])
+        axes.append((abs(out[2][0] - out[1][0]) / 2, abs(out[4][1] - out[3][1]) / 2))
+        ahead.append(in_front)
+    return np.array(uv).reshape(-1, 2), np.array(axes).reshape(-1, 2), np.array(ahead, dtype=bool)
 
 
 def _project_box(camera: CameraModel, pose: np.ndarray, floor_height: float) -> _Projected:
@@ -194,16 +216,20 @@ def _residual(camera, pose, pairs, meas, floor_height) -> np.ndarray:
     uv, axes, ahead = _project_blobs(camera, pose, pairs, floor_height)
     if not ahead.all():
         return np.full(meas.size, 1e3)
-    return (np.concatenate([uv, axes], axis=1) - meas).ravel()
+    return np.hstack([uv, axes]).ravel() - meas.ravel()
 
 
-def _fit(camera, start: np.ndarray, pairs, meas, floor_height, iterations: int) -> tuple[np.ndarray, float]:
+def _fit(camera, start: np.ndarray, pairs, meas, floor_height, iterations: int, give_up: float = math.inf
+         ) -> tuple[np.ndarray, float]:
     """Damped Gauss–Newton (Levenberg–Marquardt, steps of at most 0.2 m and 0.2 rad) from ``start``: the
     pose and the RMS residual [px]. The damping keeps a direction the blobs hardly fix (the yaw of a lone
-    blob seen head-on, whose width changes with the cosine of the yaw) where it started."""
+    blob seen head-on, whose width changes with the cosine of the yaw) where it started. A fit whose RMS
+    residual is still above ``give_up`` [px] after three iterations is abandoned (a wrong hypothesis)."""
     pose = start.astype(float).copy()
     r = _residual(camera, pose, pairs, meas, floor_height)
-    for _ in range(iterations):
+    for it in range(iterations):
+        if it == 3 and float(r @ r) > give_up * give_up * r.size:
+            break
         jac = np.empty((r.size, 3))
         for j in range(3):
             d = np.zeros(3)
@@ -214,24 +240,33 @@ def _fit(camera, start: np.ndarray, pairs, meas, floor_height, iterations: int) 
         step *= min(1.0, 0.2 / max(float(np.hypot(step[0], step[1])), 1e-12), 0.2 / max(abs(float(step[2])), 1e-12))
         trial = pose + step
         r_trial = _residual(camera, trial, pairs, meas, floor_height)
-        if float(r_trial @ r_trial) > float(r @ r):
+        cost, cost_trial = float(r @ r), float(r_trial @ r_trial)
+        if cost_trial > cost:
             break
         pose, r = trial, r_trial
-        if abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5:
-            break
+        if cost_trial > 0.99 * cost or (abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5):
+            break  # converged: the last step bought less than 1 % of the cost
     return pose, float(np.sqrt(np.mean(r * r)))
 
 
-def _starts(camera, blobs, indices, face, models, floor_height) -> list[np.ndarray]:
+def _starts(camera, blobs, indices, face, models, cfg: ImageFaceConfig) -> list[np.ndarray]:
     """Start poses of a fit: each blob's range from its height and its bearing place it; the face's normal
     points toward the camera turned by ± the incidence its largest blob's width gives, or runs along the
-    line through two blobs."""
+    line through two blobs. None where the ranges rule the hypothesis out: a blob farther than
+    ``max_distance``, or two blobs placed farther apart or nearer together than ``spacing_ratio`` times
+    their distance on the face."""
     rays = camera.rays(np.array([blobs[i].centroid for i in indices]))
     pts = []
     for i, m, ray in zip(indices, models, rays):
         d = camera.focal * m.radius / max(2.0 * blobs[i].spread[1], 1e-6)
+        if d > cfg.max_distance:
+            return []
         pts.append(camera.position[:2] + d * ray[:2])
     pts = np.array(pts)
+    for j in range(1, len(pts)):
+        ratio = float(np.linalg.norm(pts[j] - pts[0])) / abs(models[j].s - models[0].s)
+        if not 1.0 / cfg.spacing_ratio <= ratio <= cfg.spacing_ratio:
+            return []
     centroid = pts.mean(axis=0)
     facing = camera.position[:2] - centroid
     base = math.atan2(facing[1], facing[0])
@@ -314,7 +349,10 @@ def _hypotheses(blobs):
     whole = [i for i, b in enumerate(blobs) if not b.touches_border and b.spread[1] > 0.0]
     for face, pattern in FACE_PATTERNS.items():
         models = sorted(pattern, key=lambda m: m.s)  # s grows left to right for a viewer facing the face
-        options = [[None] + [i for i in whole if blobs[i].color == m.color] for m in models]
+        # A face whose colors no other face has is tried whole only: a part of it could only place the box
+        # elsewhere by leaving its other blobs unexplained (no other face has their color).
+        partial = [None] if face in _SHARED_COLOR_FACES else []
+        options = [partial + [i for i in whole if blobs[i].color == m.color] for m in models]
         for choice in itertools.product(*options):
             chosen = [i for i in choice if i is not None]
             if not chosen or len(set(chosen)) != len(chosen):
@@ -333,8 +371,14 @@ def _hold(blobs, ranges, camera, laser, floor_height, face, pattern, choice, cfg
     models = [m for m, i in zip(pattern, choice) if i is not None]
     meas = _measurements(blobs, idx)
     out: list[tuple[np.ndarray, float, bool]] = []
-    for start in _starts(camera, blobs, idx, face, models, floor_height):
-        pose, res = _fit(camera, start, [(face, m) for m in models], meas, floor_height, cfg.iterations)
+    starts: list[np.ndarray] = []
+    for start in _starts(camera, blobs, idx, face, models, cfg):
+        if any(np.hypot(*(start[:2] - s[:2])) < 0.02
+               and abs(math.remainder(float(start[2] - s[2]), 2 * math.pi)) < 0.02 for s in starts):
+            continue  # the same start (a blob seen head-on turns by ±0)
+        starts.append(start)
+        pose, res = _fit(camera, start, [(face, m) for m in models], meas, floor_height, cfg.iterations,
+                         give_up=2.0 * cfg.max_residual)
         if res > cfg.max_residual or any(_close(pose, p, cfg) for p, _, _ in out):
             continue
         proj = _project_box(camera, pose, floor_height)
