@@ -213,6 +213,8 @@ def test_search_rotates_then_wanders_and_turns_away():
     (lambda: EstimateConfig(sliver_width=-1.0), "sliver_width must be"),
     (lambda: ImageFaceConfig(max_incidence=2.0), "max_incidence must be"),
     (lambda: ImageFaceConfig(iterations=0), "iterations must be"),
+    (lambda: ImageFaceConfig(max_distance=0.0), "max_distance must be"),
+    (lambda: ImageFaceConfig(spacing_ratio=1.0), "spacing_ratio must be"),
     (lambda: SearchConfig(max_time=0.0), "max_time must be"),
 ])
 def test_bad_settings_raise_one_config_error(make, message):
