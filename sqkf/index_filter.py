@@ -59,12 +59,16 @@ so the rebases cost O(1) per step on average.
 observation g' was at t − h with h <= h_max (``max_gap``, 50 steps) gives d = g − g'. Under the model
 d = b_t − b_{t−h} + v_t − v_{t−h} (+ any change of r(k) itself), so:
 
-- Σ₂ (``estimate_sigma_v2``, default on): E[d²] = 2Σ₂ + σ_w²·h, so over the last ``revisit_window`` (2,000)
-  revisits Σ₂ = max(Σ₂_min, ½(mean d² − σ_w²·mean h)). Until the window is full Σ₂ stays at Σ₂₀ (``sigma_v2``).
+- the drift: E[d] = μ_b·h, so over the last ``revisit_window`` (2,000) revisits μ̂ = Σd / Σh (used only to
+  take the drift out of the two estimates below; the filter's μ_b is the paper's, see below).
+- Σ₂ (``estimate_sigma_v2``, default on): E[d²] = 2Σ₂ + σ_w²·h + μ_b²·h², so over the same revisits
+  Σ₂ = max(Σ₂_min, ½(mean d² − μ̂²·mean h² − σ_w²·mean h)). Until the window is full Σ₂ stays at Σ₂₀
+  (``sigma_v2``).
 - σ_w² (``drift_estimate="revisits"``, the default): two consecutive revisits of *different* keys j, k whose
   intervals overlap by o steps share the increments of b over the overlap and nothing else (v, and each key's
-  own change, are independent across keys), so E[d_j d_k] = σ_w²·o and σ_w² = max(σ_w²_min, Σ d_j d_k / Σ o)
-  over the last ``revisit_window`` such pairs; until then the paper's warm-up value. μ_b is the paper's
+  own change, are independent across keys), so E[d_j d_k] = σ_w²·o + μ_b²·h_j h_k and
+  σ_w² = max(σ_w²_min, (Σ d_j d_k − μ̂²·Σ h_j h_k) / Σ o) over the last ``revisit_window`` such pairs; until
+  then the paper's warm-up value. μ_b is the paper's
   Section III.C estimate (mean of the last n − 1 increments of m_b; `sqkf.noise.NoiseParameterEstimator`).
 - ``drift_estimate="paper"``: μ_b and σ_w² both as Section III.C says, the mean and variance of the increments
   of m_b. It is kept for comparison; here it feeds on itself. When the rewards of a key move by themselves (in
@@ -294,8 +298,8 @@ class IndexKalmanRewardEstimator:
         self._ring = np.zeros((self.revisit_window, 3))  # (h, d, d²) of the last revisits
         self._sums = np.zeros(5)  # Σh, Σh², Σd, Σd², Σh·d² over the ring
         self._prev = np.array([-1.0, 0.0, 0.0, 0.0])  # the last revisit: key, start, end [steps], d
-        self._pair_ring = np.zeros((self.revisit_window, 2))  # (d_j·d_k, overlap) of cross-key pairs
-        self._pair_sums = np.zeros(2)
+        self._pair_ring = np.zeros((self.revisit_window, 3))  # (d_j·d_k, overlap, h_j·h_k) of cross-key pairs
+        self._pair_sums = np.zeros(3)
         self.n_pairs = 0
         self.n_revisits = 0
         self.n_steps = 0
@@ -376,7 +380,7 @@ class IndexKalmanRewardEstimator:
         prev_key, prev_start, prev_end, prev_d = self._prev
         overlap = min(prev_end, end) - max(prev_start, end - h)
         if prev_key != key and prev_key >= 0 and overlap > 0.0:
-            self._push_pair(prev_d * d, overlap)
+            self._push_pair(prev_d * d, overlap, (prev_end - prev_start) * h)
         self._prev[:] = key, end - h, end, d
         if t + 1 < n:
             return
@@ -384,21 +388,23 @@ class IndexKalmanRewardEstimator:
             hs, ds, d2s = ring.T
             sums[:] = hs.sum(), hs @ hs, ds.sum(), d2s.sum(), hs @ d2s
         s = self._s
+        mu2 = (sums[2] / sums[0]) ** 2  # μ̂² (E[d] = μ_b h; every h >= 1)
         if self.drift_estimate == "revisits":
-            if self.n_pairs >= n:
-                s[_SW2] = max(self.sigma_w2_min, self._pair_sums[0] / self._pair_sums[1])
-        if self.estimate_sigma_v2:  # E[d²] = 2Σ₂ + σ_w² h
-            s[_SV2] = max(self.sigma_v2_min, 0.5 * (sums[3] - s[_SW2] * sums[0]) / n)
+            if self.n_pairs >= n:  # E[d_j d_k] = σ_w² o + μ_b² h_j h_k
+                pairs = self._pair_sums
+                s[_SW2] = max(self.sigma_w2_min, (pairs[0] - mu2 * pairs[2]) / pairs[1])
+        if self.estimate_sigma_v2:  # E[d²] = 2Σ₂ + σ_w² h + μ_b² h²
+            s[_SV2] = max(self.sigma_v2_min, 0.5 * (sums[3] - mu2 * sums[1] - s[_SW2] * sums[0]) / n)
 
-    def _push_pair(self, product: float, overlap: float) -> None:
-        """One pair of consecutive revisits of two keys whose intervals overlap: d_j·d_k and the overlap."""
+    def _push_pair(self, product: float, overlap: float, gaps: float) -> None:
+        """One pair of consecutive revisits of two keys whose intervals overlap: d_j·d_k, the overlap, h_j·h_k."""
         n = self.revisit_window
         t = self.n_pairs
         ring, sums = self._pair_ring, self._pair_sums
         pos = t % n
         if t >= n:
             sums -= ring[pos]
-        ring[pos] = product, overlap
+        ring[pos] = product, overlap, gaps
         sums += ring[pos]
         self.n_pairs = t + 1
         if self.n_pairs % n == 0:
@@ -506,6 +512,9 @@ class IndexKalmanRewardEstimator:
         scalars = np.asarray(state["scalars"], dtype=float)
         if scalars.shape != self._s.shape:
             raise ConfigError(f"the index filter state holds {scalars.size} scalars, this filter {self._s.size}")
+        if np.shape(state["pair_ring"])[1:] != self._pair_ring.shape[1:]:
+            raise ConfigError("the index filter state was written before the revisit estimates took the drift "
+                              "out (its pairs lack h_j·h_k); it cannot be continued by this version")
         # States written before the settings were recorded: what their arrays and scalars still tell.
         saved = {"revisit_window": len(state["ring"]), "max_gap": int(scalars[_HMAX]), "sigma_r2": float(scalars[_SR2])}
         saved.update({k[len("setting/"):]: v for k, v in state.items() if k.startswith("setting/")})

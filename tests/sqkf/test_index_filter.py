@@ -156,6 +156,25 @@ def test_tracks_and_removes_the_drift_where_a_running_mean_cannot():
     assert 0.05 < f.sigma_v2 < 0.15  # revisit differences: E[d²] = 2Σ₂ + σ_w² h
 
 
+@pytest.mark.parametrize("mu_b", [0.0, 0.05])
+def test_the_revisit_estimates_take_a_drift_out(mu_b):
+    """b with a drift μ_b: E[d] = μ_b h adds μ_b² h² to E[d²] and μ_b² h_j h_k to E[d_j d_k]; both are taken out."""
+    rng = np.random.default_rng(101)
+    K, T = 30, 20000
+    f = IndexKalmanRewardEstimator(K)
+    r, b = rng.normal(0.0, 1.0, K), 0.0
+    for _ in range(T):
+        key = int(rng.integers(0, K))
+        b += rng.normal(mu_b, np.sqrt(0.1))
+        f.update(key, r[key] + b + rng.normal(0.0, 0.3))
+    # The world's σ_w² = 0.1 and Σ₂ = 0.09. Without the correction, μ_b = 0.05 gave σ_w² 0.195 ± 0.025 and Σ₂
+    # 0.009 ± 0.018 (mean ± sd of seeds 100-103), with it 0.109 ± 0.018 and 0.087 ± 0.045; here (seed 101)
+    # 0.122 and 0.064 with μ_b = 0, 0.124 and 0.023 with μ_b = 0.05. Σ₂ varies much from seed to seed: an error
+    # of σ_w² enters it times mean h / 2.
+    assert 0.07 < f.sigma_w2 < 0.14
+    assert 0.01 < f.sigma_v2 < 0.2
+
+
 @pytest.mark.parametrize("drift_estimate", ["revisits", "paper"])
 def test_a_drift_of_each_key_is_not_taken_for_a_common_b(drift_estimate):
     """Each key's own autocorrelated deviation, no common drift: the revisit estimate keeps σ_w² at its floor
