@@ -66,10 +66,10 @@ class IndependentQLearner(TabularQLearner):
             self._check_state("state", state)
         if not self.compiled:
             return self._act_reference(state)
-        out, u = self._out, self._u
-        self.rng.random(out=u)  # the same draws as rng.random(n_robots), into a buffer
-        conflicts = choose_independent(state, self.temperature.tau, u, self._q, self._offsets, self._m_np,
-                                       self._ids_flat, self._shared, self._taken, out)
+        out = self._out
+        fn, st = self._draws()  # the kernel draws rng.random(n_robots) itself
+        conflicts = choose_independent(state, self.temperature.tau, fn, st, self._u, self._q, self._offsets,
+                                       self._m_np, self._ids_flat, self._shared, self._taken, out)
         if conflicts < 0:
             robot = -1 - conflicts
             taken = sorted({a for a in out.tolist()[:robot] if a not in self._omega_set})

@@ -16,15 +16,19 @@ import math
 import numpy as np
 from numba import njit
 
+from sqkf.draw_kernels import draw_uniform
+
 
 @njit(cache=True)
-def choose_independent(state: int, tau: float, u: np.ndarray, q: np.ndarray, offsets: np.ndarray,
-                       m: np.ndarray, ids_flat: np.ndarray, shared: np.ndarray, taken: np.ndarray,
-                       out: np.ndarray) -> int:
+def choose_independent(state: int, tau: float, draw_fn: int, draw_state: int, u: np.ndarray, q: np.ndarray,
+                       offsets: np.ndarray, m: np.ndarray, ids_flat: np.ndarray, shared: np.ndarray,
+                       taken: np.ndarray, out: np.ndarray) -> int:
     """Every robot's Boltzmann choice over all of Λ_i, then the conflict rule in world robot order.
 
     Args:
-        state: s. tau: τ (> 0). u: (n_robots,) uniform draws in [0, 1).
+        state: s. tau: τ (> 0).
+        draw_fn, draw_state: The run generator's (`sqkf.draw_kernels.generator_draw`): one uniform in [0, 1) per robot
+            is drawn from it into `u` ((n_robots,) scratch) before anything else, as ``rng.random(n_robots)``.
         q, offsets, m, shared: The layout (module docstring). ids_flat: ``ids`` of the layout, flattened (a
             1-D array argument costs a numba call about a quarter of what a 2-D one does).
         taken: (max action id + 1,) scratch.
@@ -34,6 +38,8 @@ def choose_independent(state: int, tau: float, u: np.ndarray, q: np.ndarray, off
         The number of conflicts (robots moved), or −1 − i when robot i found no free action.
     """
     ids = ids_flat.reshape((m.shape[0], ids_flat.shape[0] // m.shape[0]))
+    for robot in range(m.shape[0]):
+        u[robot] = draw_uniform(draw_fn, draw_state)
     taken[:] = 0
     conflicts = 0
     for robot in range(m.shape[0]):

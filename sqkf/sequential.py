@@ -9,18 +9,13 @@ from typing import Any
 
 import numpy as np
 
+from sqkf.draw_kernels import generator_draw
 from sqkf.errors import ConfigError, NoAvailableActionError
 from sqkf.index_filter import INDEX_KEY, index_reward_model
 from sqkf.learner import Decision, LearnInfo
 from sqkf.local_reward import KalmanLocalReward, LocalRewardModel
 from sqkf.order import RobotOrder
-from sqkf.sequential_kernels import (
-    choose_sequential,
-    generator_draw,
-    layout,
-    learn_state_key,
-    update_sequential,
-)
+from sqkf.sequential_kernels import choose_sequential, layout, learn_state_key, update_sequential
 from sqkf.spec import TaskSpec
 from sqkf.tabular import DEFAULT_EPSILON, DEFAULT_MU, KalmanMixin, TabularQLearner
 
@@ -93,8 +88,6 @@ class SequentialQLearner(TabularQLearner):
         self._ai = np.zeros(self.n_robots, dtype=np.int64)
         self._r = np.zeros(self.n_robots)
         self._out = np.zeros(self.n_robots, dtype=np.int64)
-        self._draw_rng: np.random.Generator | None = None  # the generator `_draw` belongs to
-        self._draw = (0, 0)  # its next_double and state addresses for the kernel (`generator_draw`)
         self._decisions: dict[int, Decision] = {}  # by the code of the joint action `choose_sequential` returns
         self._weights = np.zeros(max(self._m))
         self._n_states = spec.n_states
@@ -169,13 +162,6 @@ class SequentialQLearner(TabularQLearner):
         self._decisions = {}  # the codes are of this sequence's index tuples
         self._dirty = True  # the maxima depend on the layout
 
-    def __getstate__(self) -> dict[str, Any]:
-        # The draw handles are addresses inside this process's generator: a copy (or an unpickled learner)
-        # takes them anew from its own generator at its first `act`.
-        state = self.__dict__.copy()
-        state["_draw_rng"], state["_draw"] = None, (0, 0)
-        return state
-
     def _no_action(self, pos: int, robot: int, actions: list[int]) -> NoAvailableActionError:
         blocked = sorted({actions[r] for r in self.order.sequence[:pos]} - self._omega_set)
         return NoAvailableActionError(
@@ -201,7 +187,7 @@ class SequentialQLearner(TabularQLearner):
         if not self.compiled:
             return self._act_reference(state)
         rng = self.rng
-        if rng is not self._draw_rng:  # the kernel draws from rng itself, the draws rng.random() would give
+        if rng is not self._draw_rng:  # the kernel draws from rng itself (`sqkf.draw_kernels.GeneratorDraws`)
             self._draw = generator_draw(rng)
             self._draw_rng = rng
         out = self._out

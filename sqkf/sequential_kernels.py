@@ -18,14 +18,12 @@ start and action-ids start. Δ for the code c = ((k1·m2 + k2)·m3 + …) of the
 
 from __future__ import annotations
 
-import ctypes
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
+from sqkf.draw_kernels import draw_uniform
 from sqkf.kalman_kernels import filter_step
 
 FIELDS = 7
@@ -59,31 +57,6 @@ def layout(seq_robot: list[int], m: list[int], offsets: list[int], avail: list[l
         lay[f + IDS] = len(lay)
         lay += list(action_sets[robot])
     return np.asarray(lay, dtype=np.int64)
-
-
-def generator_draw(rng: np.random.Generator) -> tuple[int, int]:
-    """(next_double, state address) of `rng`'s bit generator, numpy's ctypes interface (``BitGenerator.ctypes``)
-    for compiled code: `draw_uniform` with them returns what ``rng.random()`` would, and advances `rng` alike.
-
-    The addresses stay valid while `rng` lives; the kernel does not take the generator's lock, so the learner
-    must not share `rng` with another thread while it acts (it never did: a learner is not thread-safe).
-    """
-    handle = rng.bit_generator.ctypes
-    return ctypes.cast(handle.next_double, ctypes.c_void_p).value, int(handle.state_address)
-
-
-@intrinsic
-def draw_uniform(typingctx, fn, state):  # type: ignore[no-untyped-def]
-    """One uniform in [0, 1) from the bit generator behind `generator_draw`'s (fn, state): a call of its C
-    ``next_double(state)``, the function that ``Generator.random`` calls for each float64 it returns."""
-    sig = types.float64(types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        void_p = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.DoubleType(), [void_p])
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [builder.inttoptr(args[1], void_p)])
-
-    return sig, codegen
 
 
 @njit(cache=True)

@@ -8,6 +8,7 @@ import numpy as np
 
 from sqkf._validate import open_unit
 from sqkf.boltzmann import TemperatureSchedule
+from sqkf.draw_kernels import GeneratorDraws
 from sqkf.errors import ConfigError
 from sqkf.learner import Learner
 from sqkf.local_reward import GlobalReward, KalmanLocalReward, LocalRewardModel
@@ -19,7 +20,7 @@ DEFAULT_EPSILON = 0.2
 DEFAULT_MU = 0.9
 
 
-class TabularQLearner(Learner):
+class TabularQLearner(GeneratorDraws, Learner):
     """Base of the Q-table learners.
 
     Args:

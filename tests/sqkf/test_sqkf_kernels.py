@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from numba import njit
 
+from sqkf.draw_kernels import draw_uniform, generator_draw
 from sqkf.kalman import FOLD_EVERY, KalmanRewardEstimator
 from sqkf.registry import make_learner
-from sqkf.sequential_kernels import draw_uniform, generator_draw
 from sqkf.spec import TaskSpec
 
 BOX = TaskSpec(n_states=40, action_sets=((0, 1, 2, 3, 4, 5),) * 3)
@@ -73,9 +73,10 @@ def test_only_the_compiled_state_key_takes_the_one_call_step() -> None:
     assert make_learner("sqkf", BOX, np.random.default_rng(0), key_mode="state_action")._state_filter is None
 
 
+@pytest.mark.parametrize("name", ["sequential_q", "independent_q"])
 @pytest.mark.parametrize("duplicate", [copy.deepcopy, lambda obj: pickle.loads(pickle.dumps(obj))])
-def test_a_copied_learner_draws_from_its_own_generator(duplicate) -> None:
-    original, twin, third = (make_learner("sequential_q", BOX, np.random.default_rng(9)) for _ in range(3))
+def test_a_copied_learner_draws_from_its_own_generator(duplicate, name: str) -> None:
+    original, twin, third = (make_learner(name, BOX, np.random.default_rng(9)) for _ in range(3))
     assert _drive(original, 300, 1) == _drive(twin, 300, 1) == _drive(third, 300, 1)
     clone = duplicate(original)
     # The copy continues as the original would have, from its own generator ...
