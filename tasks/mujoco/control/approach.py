@@ -62,9 +62,9 @@ __all__ = ["ApproachConfig", "RobotPlan", "TeamApproach", "approach_point"]
 #: A corner-based docking target farther than this from the planned one is taken for a misreading (a peer's
 #: edge seen as the face's corner) and only the face's distance and direction are used [m].
 _SIDEWAYS_TRUST = 0.08
-#: Farthest a robot steps sideways onto its docking line at the approach pose [m]; beyond ``margin`` only
-#: where the step keeps clear of everything it knows of.
-_MAX_SIDESTEP = 0.3
+#: Farthest a robot steps sideways onto its docking line at the approach pose [m] (only where the step keeps
+#: clear of everything it knows of).
+_MAX_SIDESTEP = 0.5
 
 
 @dataclass(frozen=True)
@@ -674,24 +674,20 @@ class TeamApproach:
         here = np.asarray(pose[:2], dtype=float)
         on_line = dock.end - float((dock.end - here) @ n) * n  # the docking line's point abreast of the robot
         offset = float(np.linalg.norm(on_line - here))
-        if self.config.realign_threshold < offset <= _MAX_SIDESTEP and not mover.tight and (
-                offset <= self.config.margin or self._sidestep_clear(i, here, on_line)):
+        if (self.config.realign_threshold < offset <= _MAX_SIDESTEP and not mover.tight
+                and self._sidestep_clear(i, here, on_line)):
             lim = self.config.motion
             k = mover.queue.index(dock)
             mover.queue[k:k] = [Leg(here, on_line, lim, speed=self.config.dock_speed), Turn(direction, lim)]
 
     def _sidestep_clear(self, i: int, here, on_line) -> bool:
-        """Whether a sidestep longer than the margin, from ``here`` onto the docking line at ``on_line``, keeps
-        the robot's disc ``dock_margin`` from everything it knows of (less where it stands closer now, so that
-        it does not come closer), and its end the full ``dock_margin``."""
+        """Whether a sidestep from ``here`` onto the docking line at ``on_line`` (a turn in place at each end)
+        keeps the robot's disc ``min_margin`` from everything it knows of, the peers waiting nearby included (their
+        shared poses can be several centimetres off, and the turns swing the footprint's corners round the disc)."""
         if self._views is None:
             return False
         scene = self._scene(i, self._views[i])
-        need = self.footprints[i].radius + self.config.dock_margin
-        if scene.clearance(np.asarray(on_line, dtype=float)[None])[0] < need:
-            return False
-        own = float(scene.clearance(np.asarray(here, dtype=float)[None])[0])
-        return segment_clear(scene, here, on_line, min(need, own - 0.005))
+        return segment_clear(scene, here, on_line, self.footprints[i].radius + self.config.min_margin)
 
     def _fix_dock(self, i: int, mover: _Mover, pose, ranges) -> None:
         """Re-aim the docking leg and the last turn on the face the laser sees, where the fix agrees with the
