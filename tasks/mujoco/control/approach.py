@@ -15,10 +15,14 @@ A moving robot's manoeuvre has three parts:
    or an obstacle) goes back to the location it came from where no robot takes it now, before it gives up.
 2. **Travel.** A collision-free path (``planner.GridPlanner``) for that disc to the *approach pose*, which lies
    ``approach_distances[0]`` out along the face normal from the pushing pose (farther or shorter, in the
-   order of ``approach_distances``, where an obstacle, a wall or a docked peer leaves no room). The robot
+   order of ``approach_distances``, where an obstacle, a wall or a docked peer leaves no room; with the
+   clearances ``margin``, ``min_margin`` and ``last_margin``, the largest that leaves a path). The robot
    follows the legs, turning in place at sharp corners and rolling through gentle ones.
-3. **Dock.** It turns to the face and looks at it with the laser (``docking``); if the face's corners show
-   it stands more than ``realign_threshold`` off its docking line, it first steps sideways onto it. Then it
+3. **Dock.** It turns to the face and looks at it with the laser (``docking``). The executor relocalizes it
+   there from the face (``DecisionStepExecutor``: its distance, and both corners for its place along the
+   face), since after a long route its dead-reckoned pose can be off by more than the docking leg's laser
+   fix trusts. If it then stands more than ``realign_threshold`` off its docking line, it first steps
+   sideways onto it, where that step keeps its turning disc ``min_margin`` clear of everything. Then it
    drives straight in, slowly, to the pushing pose, the laser re-aiming the leg at every scan, and turns
    square to the face. Its swept footprint along this leg was checked against the docked peers beside it and
    the obstacles.
@@ -40,7 +44,9 @@ also avoids the docked and the waiting ones. The waiting robots are tried in the
 the undocking, whenever a robot arrives, and every ``admit_every`` control steps. If nobody moves and nobody
 can start (robots swapping faces block each other's targets), a robot that blocks another's route moves out
 of the way, to the reachable place nearest it that is clear of that route and of every mover's target, and
-plans again later. Robots that keep their location do not move.
+plans again later. Where that fails too, a robot that has docked in this step and closes a waiting robot's
+only way backs out of its face and waits until that robot has started (once per step), before anyone falls
+back. Robots that keep their location do not move.
 """
 
 from __future__ import annotations
