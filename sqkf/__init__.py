@@ -1,7 +1,8 @@
 """sqkf: Sequential Q-learning with Kalman-filtered rewards (Wang & de Silva, 2010), and its baselines.
 
-numpy and scipy, and numba for the per-step kernels (`sequential_kernels`, `kalman_kernels`), which repeat
-the un-compiled reference paths (``compiled=False``) bit for bit; filterpy is imported lazily by the reference
+numpy and scipy, and numba for the per-step kernels (`sequential_kernels`, `independent_kernels`,
+`kalman_kernels`, and `draw_kernels`, whose uniforms are the run generator's own), which repeat the
+un-compiled reference paths (``compiled=False``) bit for bit; filterpy is imported lazily by the reference
 filter.
 """
 
