@@ -17,8 +17,8 @@ def test_all_names_resolve() -> None:
 def test_imports_stay_inside_numpy_scipy() -> None:
     # numba compiles the per-step paths; its llvmlite is for the kernel modules only.
     allowed = {"numpy", "scipy", "numba", "sqkf", "__future__"}
-    stdlib = {"abc", "bisect", "collections", "contextlib", "ctypes", "dataclasses", "itertools", "json", "math", "os",
-              "pathlib", "stat", "tempfile", "typing", "zipfile"}
+    stdlib = {"abc", "bisect", "collections", "contextlib", "ctypes", "dataclasses", "itertools", "json", "math",
+              "operator", "os", "pathlib", "stat", "tempfile", "typing", "zipfile"}
     for path in Path(sqkf.__file__).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import | ast.ImportFrom):
