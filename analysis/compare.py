@@ -1,11 +1,11 @@
-"""`sqkf compare`: every learner variant on the same paired seeds, under one or more noise conditions.
+"""`sqkf compare`: learner variants on the same paired seeds, under one or more noise conditions.
 
-For each condition, every variant trains on seeds 0..seeds−1 with the base config's other settings. Seeds
-are paired: a run's layouts come from their own stream (`tasks.layout.LayoutStream`), so the runs of all
-variants with seed k meet the same layouts in the same order, and differences between variants at one seed
-are differences between learners only. After training, each run's final tables play, greedily and with the
-threshold-keep rule, the same `eval_layouts` layouts of the evaluation stream (never seen in training;
-:mod:`analysis.periodic_evaluation`).
+For each condition, each named variant (default: every learner once, :data:`DEFAULT_VARIANTS`) trains on seeds
+0..seeds−1 with the base config's other settings. Seeds are paired: a run's layouts come from their own stream
+(`tasks.layout.LayoutStream`), so the runs of all variants with seed k meet the same layouts in the same
+order, and differences between variants at one seed are differences between learners only. After training,
+each run's final tables play, greedily and with the threshold-keep rule, the same `eval_layouts` layouts of
+the evaluation stream (never seen in training; :mod:`analysis.periodic_evaluation`).
 
 **Conditions** (:data:`CONDITIONS`; the paper's premise is that g is the robots' reward plus a random walk):
 

@@ -157,7 +157,7 @@ class TrainConfig:
             raise ConfigError(f"noise_window must be > 200 (paper III.C), got {self.noise_window}")
         if self.kalman_keys < 0:
             raise ConfigError(f"kalman_keys must be >= 0 (0: every key, the exact filter), got {self.kalman_keys}")
-        if self.kalman_keys and self.key_mode == "index":
+        if self.kalman_keys and self.key_mode == "index" and self.learner == "sqkf":
             raise ConfigError("kalman_keys applies to the state and state_action keys' exact filter; with key_mode "
                               f"index leave it at 0, got {self.kalman_keys}")
         if self.chang_sigma2 <= 0:

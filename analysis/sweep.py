@@ -192,11 +192,12 @@ def parse_learner(name: str) -> dict[str, Any]:
     m = re.fullmatch(r"([a-z_]+)(?:\[([a-z_]+)\])?", name.strip())
     if not m or m[1] not in LEARNERS:
         raise ConfigError(f"unknown learner {name!r}; accepted: {', '.join(sorted(LEARNERS))} "
-                          "(sqkf also as sqkf[state] or sqkf[state_action])")
+                          "(sqkf also as sqkf[state], sqkf[state_action] or sqkf[index])")
     if m[2] is None:
         return {"learner": m[1]}
     if m[1] != "sqkf":
-        raise ConfigError(f"learner {name!r}: only sqkf takes a filter key, as sqkf[state] or sqkf[state_action]")
+        raise ConfigError(f"learner {name!r}: only sqkf takes a filter key, as sqkf[state], sqkf[state_action] "
+                          "or sqkf[index]")
     return {"learner": "sqkf", "key_mode": m[2]}
 
 

@@ -13,7 +13,7 @@ from sqkf.draw_kernels import generator_draw
 from sqkf.errors import ConfigError, NoAvailableActionError
 from sqkf.index_filter import INDEX_KEY, index_reward_model
 from sqkf.learner import Decision, LearnInfo
-from sqkf.local_reward import KalmanLocalReward, LocalRewardModel
+from sqkf.local_reward import KEY_MODES, KalmanLocalReward, LocalRewardModel
 from sqkf.order import RobotOrder
 from sqkf.sequential_kernels import choose_sequential, layout, learn_state_key, update_sequential
 from sqkf.spec import TaskSpec
@@ -386,6 +386,8 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
         return LearnInfo(local)
 
     def _build_reward_model(self) -> LocalRewardModel:
+        if self._kalman["key_mode"] not in (*KEY_MODES, INDEX_KEY):
+            raise ConfigError(f"key_mode must be one of {[*KEY_MODES, INDEX_KEY]}, got {self._kalman['key_mode']!r}")
         if self._kalman["key_mode"] == INDEX_KEY:
             return index_reward_model(self, self._index_params)
         if self._index_params:

@@ -400,3 +400,10 @@ def test_trains_in_the_planar_world_and_refuses_tables_of_another_key(tmp_path):
 def test_config_and_compare_name_the_variant():
     assert TrainConfig(key_mode="index").variant == "sqkf[index]"
     assert VARIANTS["sqkf[index]"] == {"learner": "sqkf", "key_mode": "index"}
+
+
+def test_an_unknown_key_mode_names_every_accepted_one():
+    spec = TaskSpec(n_states=4, action_sets=((0, 1, 2),) * 3)
+    accepted = r"key_mode must be one of \['state', 'state_action', 'index'\], got 'indexx'"
+    with pytest.raises(ConfigError, match=accepted):
+        SQKFLearner(spec, np.random.default_rng(0), key_mode="indexx")
