@@ -8,10 +8,10 @@ from analysis.tools import approach_trials
 def test_sample_of_20_approach_trials_reaches_its_poses_without_touching():
     summary = approach_trials.run_trials(20, seed=0)
     assert summary.trials == 20 and summary.manoeuvres > 20
-    # The goal is 99 % (acceptance 1). This sample holds one layout the planner cannot solve (the box near a
-    # wall corner, a docked peer closing the other way round: no passage for the turning disc with its margin),
-    # so the sample asserts the 95 % reached so far; the 200-trial command reports the full count.
-    assert summary.reached >= 0.95 * summary.manoeuvres, "\n".join(summary.lines())
+    # The goal of acceptance 1: 99 % (the 200-trial command reports the full count). Trial 17, the box near a
+    # wall corner with a docked peer closing the other way round, is reached since that peer makes way.
+    assert summary.reached >= 0.99 * summary.manoeuvres, "\n".join(summary.lines())
+    assert summary.fell_back == 0
     assert summary.touched_box == 0
     assert summary.touched_peer == 0
     assert summary.touched_obstacle == 0
