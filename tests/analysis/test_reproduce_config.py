@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.config import TrainConfig, flatten, load_config_file, make_config
+from analysis.config import TrainConfig, flatten, leaves, load_config_file, make_config
 from analysis.factory import build_world
 from sqkf import load_q_tables
 from tasks.layout import Layout
@@ -45,6 +45,14 @@ OLD_VALUES = {
 }
 
 
+#: Settings the file leaves alone: the run's identity and budget (set by compare or the flags), bookkeeping,
+#: the box height (drawing only), the obstacle kinds (both, as the only choice that draws 0.1.1's mix of
+#: sizes most closely) and the MuJoCo world's settings.
+NOT_TRAINING = {"world", "learner", "rounds", "seed", "key_mode", "init_qtables", "checkpoint_every",
+                "eval_layouts", "task.box_height", "task.obstacle_kinds", "mujoco.preset", "mujoco.state",
+                "mujoco.wheel_friction", "mujoco.push_duration"}
+
+
 def _config() -> TrainConfig:
     return make_config(load_config_file(CONFIG))
 
@@ -59,6 +67,9 @@ def _named(table: dict, prefix: str = "") -> set[str]:
 
 def test_the_file_names_every_training_setting_at_its_old_value():
     assert _named(tomllib.loads(CONFIG.read_text())) == set(OLD_VALUES)
+    # A setting added later must be pinned at the value that gives 0.1.1's behaviour, or listed above.
+    unreviewed = {leaf.name for leaf in leaves()} - set(OLD_VALUES) - NOT_TRAINING
+    assert not unreviewed, f"settings neither pinned in {CONFIG.name} nor listed in NOT_TRAINING: {unreviewed}"
     config = flatten(_config())
     assert {name: config[name] for name in OLD_VALUES} == OLD_VALUES
 
