@@ -45,7 +45,7 @@ from sqkf.errors import ConfigError
 from tasks.mujoco.control.geometry import footprint_of
 from tasks.mujoco.perception.laser_box import align, alignment, laser_segments, start_estimate, track_box
 from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig
-from tasks.mujoco.perception.obstacle_map import LONGEST_OBSTACLE, MapConfig, ObstacleMap, world_hits
+from tasks.mujoco.perception.obstacle_map import LONGEST_OBSTACLE, MapConfig, ObstacleMap, points_to_world
 from tasks.mujoco.perception.tracking import TrackingConfig
 from tasks.mujoco.validation import check_number
 
@@ -229,25 +229,26 @@ class SensedState(WorldStateSource):
             peers = np.array([self._aligned(p, j) for p, j in zip(peers, others)]).reshape(-1, 3)
             pose = self._aligned(obs["pose_estimate"], i)
             self.map.clear_free(self.lasers[i], ranges, pose)
-            hits = world_hits(self.lasers[i], ranges, pose)
+            points, beams = self.lasers[i].points(ranges)
+            hits = points_to_world(points, pose)
+            explained = self.map.explained(hits, self._estimate, peers, self._radii[others])
             # Leaving the straight runs out only removes returns: where the box, the peers and the walls explain
             # every return, the map keeps none either way, and the scan need not be segmented.
-            if self.map.explained(hits, self._estimate, peers, self._radii[others]).all():
-                hits = hits[:0]
+            if explained.all():
+                hits, explained = hits[:0], explained[:0]
             else:
-                hits = world_hits(self.lasers[i], self._off_structure(ranges, i), pose)
-            self.map.add(hits, self._estimate, peers, self._radii[others], pose[:2])
+                keep = self._off_structure(ranges, beams, i)
+                hits, explained = hits[keep], explained[keep]
+            self.map.add(hits, self._estimate, peers, self._radii[others], pose[:2], explained)
 
-    def _off_structure(self, ranges: np.ndarray, i: int) -> np.ndarray:
-        """The scan without the returns of straight runs longer than any obstacle (a wall, a box face): those
-        are no obstacle wherever the robot's pose estimate puts them (``obstacle_map.LONGEST_OBSTACLE``)."""
-        long = [seg for seg in self._scan_segments(i, ranges) if seg.length > LONGEST_OBSTACLE]
+    def _off_structure(self, ranges: np.ndarray, beams: np.ndarray, i: int) -> np.ndarray:
+        """Which of the scan's returns (on ``beams``) lie on no straight run longer than any obstacle (a
+        wall, a box face): those runs are no obstacle wherever the robot's pose estimate puts them
+        (``obstacle_map.LONGEST_OBSTACLE``)."""
+        long = [seg.beams for seg in self._scan_segments(i, ranges) if seg.length > LONGEST_OBSTACLE]
         if not long:
-            return ranges
-        out = ranges.copy()
-        for seg in long:
-            out[seg.beams] = self.lasers[i].max_range
-        return out
+            return np.ones(len(beams), dtype=bool)
+        return ~np.isin(beams, np.concatenate(long))
 
     def _aligned(self, raw_pose, i: int) -> np.ndarray:
         """Robot ``i``'s pose estimate (as it reads or shares it, ``raw_pose``) in the frame of the team's box

@@ -38,7 +38,8 @@ from tasks.layout import OBSTACLE_KINDS, footprint_radius
 from tasks.mujoco.perception.laser_lines import LaserModel
 from tasks.mujoco.validation import check_integer, check_number
 
-__all__ = ["KIND_RADII", "LONGEST_OBSTACLE", "MapConfig", "ObstacleMap", "cluster_discs", "world_hits"]
+__all__ = ["KIND_RADII", "LONGEST_OBSTACLE", "MapConfig", "ObstacleMap", "cluster_discs", "points_to_world",
+           "world_hits"]
 
 #: The smallest obstacle kind's footprint radius [m].
 MIN_RADIUS = float(OBSTACLES.bin_radius)
@@ -83,7 +84,11 @@ class MapConfig:
 
 def world_hits(laser: LaserModel, ranges: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """The returns (k, 2) of one scan in the world frame [m], from the robot's pose estimate (x, y, θ)."""
-    points, _ = laser.points(ranges)
+    return points_to_world(laser.points(ranges)[0], pose)
+
+
+def points_to_world(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Points (k, 2) in the robot frame [m] in the world frame [m], from the robot's pose (x, y, θ)."""
     c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
     return np.stack([pose[0] + c * points[:, 0] - s * points[:, 1], pose[1] + s * points[:, 0] + c * points[:, 1]],
                     axis=1)
@@ -106,12 +111,14 @@ class ObstacleMap:
         self._discs: np.ndarray | None = None
         self._key_cache: tuple[list, np.ndarray] | None = None  # _keys() until the set of cells changes
         self._fans: dict[int, tuple] = {}  # per laser: (laser, beam bearings, step) (_beam_angles)
+        self._fits: dict[bytes, tuple] = {}  # a cluster's cells and observers -> its disc (cluster_discs)
 
     def clear(self) -> None:
         """Forget every obstacle."""
         self._cells.clear()
         self._discs = None
         self._key_cache = None
+        self._fits.clear()
 
     def explained(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """Whether each point (k, 2) is the box at ``box`` (3,), a peer (m, 3) of footprint ``radii`` (m,) or a
@@ -127,14 +134,15 @@ class ObstacleMap:
         return out
 
     def add(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray,
-            observer: np.ndarray | None = None) -> None:
+            observer: np.ndarray | None = None, explained: np.ndarray | None = None) -> None:
         """Keep the points (k, 2) of one scan that nothing explains; ``observer`` (2,): where the scanning
-        robot stood (None: at the points' centroid, no side known). Kept cells that the box now covers
-        are dropped (nothing else can stand there)."""
+        robot stood (None: at the points' centroid, no side known); ``explained`` (k,): what
+        :meth:`explained` says of the points, where already known (None: asked here). Kept cells that the
+        box now covers are dropped (nothing else can stand there)."""
         self._drop_under_box(box)
         if not len(points):
             return
-        points = points[~self.explained(points, box, peers, radii)]
+        points = points[~(self.explained(points, box, peers, radii) if explained is None else explained)]
         if len(points):
             seen_from = tuple(float(v) for v in (points.mean(axis=0) if observer is None else observer[:2]))
             before = len(self._cells)
@@ -201,15 +209,21 @@ class ObstacleMap:
             keys = sorted(self._cells)
             cells = np.array(keys, dtype=float).reshape(-1, 2)
             observers = np.array([self._cells[k] for k in keys], dtype=float).reshape(-1, 2)
-            self._discs = cluster_discs(cells, self.config, observers)
+            fits: dict[bytes, tuple] = {}
+            self._discs = cluster_discs(cells, self.config, observers, (self._fits, fits))
+            self._fits = fits  # only the clusters of now: the memo stays as large as the map
         return self._discs.copy()
 
 
-def cluster_discs(cells: np.ndarray, config: MapConfig = MapConfig(), observers: np.ndarray | None = None
-                  ) -> np.ndarray:
+def cluster_discs(cells: np.ndarray, config: MapConfig = MapConfig(), observers: np.ndarray | None = None,
+                  memo: tuple[dict, dict] | None = None) -> np.ndarray:
     """Discs (k, 3) of the clusters of grid cells (m, 2) (cell indices): the fitted kind's circle where
     ``observers`` (m, 2) (where each cell was seen from) are given and a kind fits (module docstring),
-    else the centroid and covering radius."""
+    else the centroid and covering radius.
+
+    ``memo`` (earlier, now): a cluster whose cells and observers (in order, bit for bit) are a key of
+    ``earlier`` gets that disc without a new fit; every cluster's disc is put into ``now`` under its key.
+    A disc is a function of exactly those values, so the memo changes no result."""
     if not len(cells):
         return np.zeros((0, 3))
     points = (cells + 0.5) * config.cell
@@ -229,14 +243,26 @@ def cluster_discs(cells: np.ndarray, config: MapConfig = MapConfig(), observers:
         if len(members) < config.min_cells:
             continue
         group = points[members]
-        fitted = None if observers is None else _fit_kind(group, observers[members].mean(axis=0), config.cell)
-        if fitted is not None:
-            discs.append(fitted)
-            continue
-        centre = group.mean(axis=0)
-        radius = max(float(np.max(np.hypot(*(group - centre).T))) + config.cell, MIN_RADIUS)
-        discs.append((centre[0], centre[1], radius))
+        seen = None if observers is None else observers[members]
+        key = None if memo is None else group.tobytes() + (b"" if seen is None else b"|" + seen.tobytes())
+        disc = None if memo is None else memo[0].get(key)
+        if disc is None:
+            disc = _cluster_disc(group, seen, config)
+        if memo is not None:
+            memo[1][key] = disc
+        discs.append(disc)
     return np.array(discs, dtype=float).reshape(-1, 3)
+
+
+def _cluster_disc(group: np.ndarray, seen: np.ndarray | None, config: MapConfig) -> tuple:
+    """The disc (x [m], y [m], radius [m]) of one cluster's cell centres (k, 2) [m], seen from ``seen``
+    (k, 2) [m] (None: no side known)."""
+    fitted = None if seen is None else _fit_kind(group, seen.mean(axis=0), config.cell)
+    if fitted is not None:
+        return fitted
+    centre = group.mean(axis=0)
+    radius = max(float(np.max(np.hypot(*(group - centre).T))) + config.cell, MIN_RADIUS)
+    return centre[0], centre[1], radius
 
 
 def _fit_kind(points: np.ndarray, observer: np.ndarray, cell: float) -> tuple[float, float, float] | None:
@@ -267,23 +293,32 @@ def _fit_kind(points: np.ndarray, observer: np.ndarray, cell: float) -> tuple[fl
 def _enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     """The smallest circle (centre (2,), radius) holding every point (k, 2) (Welzl's incremental form)."""
     pts = points[np.random.default_rng(0).permutation(len(points))]  # a fixed order: deterministic
-
-    def holds(c, r, q) -> bool:
-        return float(np.hypot(*(q - c))) <= r + 1e-9
-
+    # The incremental form point by point, each run of "is the point inside the circle so far" checks done
+    # at once: the first point outside is where the circle grows.
     c, r = pts[0].copy(), 0.0
-    for i in range(1, len(pts)):
-        if holds(c, r, pts[i]):
-            continue
+    i = _first_outside(pts, 1, len(pts), c, r)
+    while i < len(pts):
         c, r = pts[i].copy(), 0.0
-        for j in range(i):
-            if holds(c, r, pts[j]):
-                continue
+        j = _first_outside(pts, 0, i, c, r)
+        while j < i:
             c, r = 0.5 * (pts[i] + pts[j]), 0.5 * float(np.hypot(*(pts[i] - pts[j])))
-            for k in range(j):
-                if not holds(c, r, pts[k]):
-                    c, r = _circumcircle(pts[i], pts[j], pts[k])
+            k = _first_outside(pts, 0, j, c, r)
+            while k < j:
+                c, r = _circumcircle(pts[i], pts[j], pts[k])
+                k = _first_outside(pts, k + 1, j, c, r)
+            j = _first_outside(pts, j + 1, i, c, r)
+        i = _first_outside(pts, i + 1, len(pts), c, r)
     return c, r
+
+
+def _first_outside(pts: np.ndarray, start: int, stop: int, c: np.ndarray, r: float) -> int:
+    """The index of the first of ``pts[start:stop]`` (k, 2) [m] farther than ``r`` (+1e-9) [m] from ``c``
+    (2,) [m], or ``stop`` when none is."""
+    if start >= stop:
+        return stop
+    outside = np.hypot(pts[start:stop, 0] - c[0], pts[start:stop, 1] - c[1]) > r + 1e-9
+    k = int(np.argmax(outside))
+    return start + k if outside[k] else stop
 
 
 def _circumcircle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, float]:
