@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from tasks.mujoco.perception import obstacle_map as om
 from tasks.mujoco.perception.laser_box import align, alignment
 from tasks.mujoco.perception.laser_lines import LaserModel
 from tasks.mujoco.perception.obstacle_map import MapConfig, ObstacleMap, cluster_discs
@@ -107,3 +108,79 @@ def test_a_beam_through_kept_cells_clears_them_scan_after_scan():
     assert not m._cells and len(m.discs()) == 0
     m.add(np.array([[1.0, 0.0]]), far_box, np.zeros((0, 3)), np.zeros(0))
     assert len(m._cells) == 1, "cells found after a clearing are kept"
+
+
+def _welzl_point_by_point(points):
+    """The smallest enclosing circle in its textbook incremental form, one point check at a time."""
+    pts = points[np.random.default_rng(0).permutation(len(points))]
+
+    def holds(c, r, q):
+        return float(np.hypot(*(q - c))) <= r + 1e-9
+
+    c, r = pts[0].copy(), 0.0
+    for i in range(1, len(pts)):
+        if holds(c, r, pts[i]):
+            continue
+        c, r = pts[i].copy(), 0.0
+        for j in range(i):
+            if holds(c, r, pts[j]):
+                continue
+            c, r = 0.5 * (pts[i] + pts[j]), 0.5 * float(np.hypot(*(pts[i] - pts[j])))
+            for k in range(j):
+                if not holds(c, r, pts[k]):
+                    c, r = om._circumcircle(pts[i], pts[j], pts[k])
+    return c, r
+
+
+def test_enclosing_circle_is_the_point_by_point_one_bit_for_bit():
+    # Cell centres (collinear runs, repeated distances, ties at the margin) and scattered points.
+    rng = np.random.default_rng(7)
+    sets = [(np.unique(rng.integers(-6, 6, size=(n, 2)), axis=0) + 0.5) * 0.05 for n in (1, 2, 3, 5, 12, 40, 90)]
+    sets += [rng.normal(size=(n, 2)) for n in (4, 17, 60)]
+    sets += [np.stack([np.arange(9) * 0.05, np.zeros(9)], axis=1)]  # one straight row
+    for points in sets:
+        c, r = om._enclosing_circle(points)
+        c0, r0 = _welzl_point_by_point(points)
+        assert np.array_equal(c, c0) and r == r0
+        assert np.all(np.hypot(*(points - c).T) <= r + 1e-9)
+
+
+def test_a_maps_discs_are_those_of_its_cells_bit_for_bit_scan_after_scan():
+    # Scans that add cells (one seen again from another place), clear some and move the box over some: the
+    # map's discs, with the fits of unchanged clusters kept, are every time those clustered afresh.
+    rng = np.random.default_rng(3)
+    a = np.linspace(-math.pi / 2, math.pi / 2, 181)
+    laser = LaserModel(np.zeros(2), np.stack([np.cos(a), np.sin(a)], axis=1), 1.5)
+    m = ObstacleMap(4.0, (0.5, 0.3))
+    centres = rng.uniform(-2.5, 2.5, size=(8, 2))  # obstacles seen again, from other places
+    changed = 0
+    for step in range(40):
+        centre = centres[rng.integers(len(centres))]
+        arc = rng.uniform(0, math.pi, size=rng.integers(2, 15))
+        points = centre + rng.uniform(0.1, 0.3) * np.stack([np.cos(arc), np.sin(arc)], axis=1)
+        box = np.array([*rng.uniform(-3.0, 3.0, size=2), rng.uniform(-math.pi, math.pi)])
+        before = dict(m._cells)
+        if step % 4 == 3:  # the last returns seen again from elsewhere: only where they were seen from moves
+            m.add(*last, rng.uniform(-3.0, 3.0, size=2))
+        m.add(points, box, np.zeros((0, 3)), np.zeros(0), rng.uniform(-3.0, 3.0, size=2))
+        last = points, box, np.zeros((0, 3)), np.zeros(0)
+        if step % 3 == 2:
+            m.clear_free(laser, rng.uniform(0.2, 1.5, size=181), np.array([*rng.uniform(-2, 2, size=2), 0.0]))
+        changed += dict(m._cells) != before
+        keys = sorted(m._cells)
+        fresh = cluster_discs(np.array(keys, dtype=float).reshape(-1, 2), m.config,
+                              np.array([m._cells[k] for k in keys], dtype=float).reshape(-1, 2))
+        assert np.array_equal(m.discs(), fresh)
+    assert changed > 20 and len(m.discs()) > 3, "the scans changed the map and left obstacles on it"
+
+
+def test_adding_with_the_explained_returns_known_keeps_the_same_cells():
+    rng = np.random.default_rng(5)
+    box, peers, radii = np.array([0.5, 0.0, 0.3]), np.array([[-1.0, 1.0, 0.0]]), np.array([0.2])
+    points = rng.uniform(-4.0, 4.0, size=(300, 2))
+    asked, told = ObstacleMap(4.0, (0.5, 0.3)), ObstacleMap(4.0, (0.5, 0.3))
+    asked.add(points, box, peers, radii, np.zeros(2))
+    explained = told.explained(points, box, peers, radii)
+    assert 0 < explained.sum() < len(points)
+    told.add(points, box, peers, radii, np.zeros(2), explained)
+    assert list(asked._cells.items()) == list(told._cells.items())
