@@ -77,7 +77,8 @@ d = b_t − b_{t−h} + v_t − v_{t−h} (+ any change of r(k) itself), so:
   back as σ_w², and a larger σ_w² makes m_b follow the next deviation more closely. Measured (2,000 planar
   rounds, seeds 0–2, no reward noise, where b = 0), at the end: σ_w² 3.2–7.4, Σ₂ at its floor and m_b +8.0 to
   +9.5, against σ_w² at its floor, Σ₂ 1.4–2.3 and |m_b| < 0.7 with ``revisits``; after 10,000 rounds (seeds
-  0–9) ``revisits`` ends with σ_w² at its floor, Σ₂ 0.7–2.2 and |m_b| <= 0.4 at every position. A wandering
+  0–9, with the drift taken out of the revisit estimates) ``revisits`` ends with σ_w² at its floor, Σ₂ 0.96–2.02
+  and |m_b| <= 0.55 at every position. A wandering
   m_b is not harmless: r_i = x(key) carries −m_b, a reward offset that changes what the episodic Q-learner
   prefers (a negative offset is a time penalty).
   `tests/sqkf/test_index_filter.py` shows both on synthetic rewards.
