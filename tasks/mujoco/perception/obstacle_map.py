@@ -227,7 +227,7 @@ def cluster_discs(cells: np.ndarray, config: MapConfig = MapConfig(), observers:
     if not len(cells):
         return np.zeros((0, 3))
     points = (cells + 0.5) * config.cell
-    linked = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1)) <= config.link
+    linked = _linked(cells, points, config)
     label = np.full(len(points), -1)
     discs = []
     for seed in range(len(points)):
@@ -252,6 +252,24 @@ def cluster_discs(cells: np.ndarray, config: MapConfig = MapConfig(), observers:
             memo[1][key] = disc
         discs.append(disc)
     return np.array(discs, dtype=float).reshape(-1, 3)
+
+
+def _linked(cells: np.ndarray, points: np.ndarray, config: MapConfig) -> np.ndarray:
+    """Which cells (m, 2) (cell indices, centres ``points`` (m, 2) [m]) lie within ``config.link`` of each
+    other (m, m). Only the pairs a few columns apart are measured: cells more than ``reach`` columns apart
+    are farther than the link by at least a cell, so they would never pass the same test."""
+    m = len(cells)
+    reach = int(config.link / config.cell) + 2
+    order = np.argsort(cells[:, 0], kind="stable")
+    column = cells[order, 0]
+    lo = np.searchsorted(column, cells[:, 0] - reach, "left")
+    counts = np.searchsorted(column, cells[:, 0] + reach, "right") - lo
+    a = np.repeat(np.arange(m), counts)
+    b = order[np.repeat(lo - (np.cumsum(counts) - counts), counts) + np.arange(int(counts.sum()))]
+    near = np.hypot(points[a, 0] - points[b, 0], points[a, 1] - points[b, 1]) <= config.link
+    linked = np.zeros((m, m), dtype=bool)
+    linked[a[near], b[near]] = True
+    return linked
 
 
 def _cluster_disc(group: np.ndarray, seen: np.ndarray | None, config: MapConfig) -> tuple:

@@ -153,7 +153,7 @@ def test_a_maps_discs_are_those_of_its_cells_bit_for_bit_scan_after_scan():
     laser = LaserModel(np.zeros(2), np.stack([np.cos(a), np.sin(a)], axis=1), 1.5)
     m = ObstacleMap(4.0, (0.5, 0.3))
     centres = rng.uniform(-2.5, 2.5, size=(8, 2))  # obstacles seen again, from other places
-    changed = 0
+    changed, last = 0, ()
     for step in range(40):
         centre = centres[rng.integers(len(centres))]
         arc = rng.uniform(0, math.pi, size=rng.integers(2, 15))
@@ -184,3 +184,18 @@ def test_adding_with_the_explained_returns_known_keeps_the_same_cells():
     assert 0 < explained.sum() < len(points)
     told.add(points, box, peers, radii, np.zeros(2), explained)
     assert list(asked._cells.items()) == list(told._cells.items())
+
+
+@pytest.mark.parametrize("config", [MapConfig(), MapConfig(link=0.1), MapConfig(cell=0.07, link=0.5)])
+def test_the_cells_links_are_those_of_every_pair_measured(config):
+    # Cells in clumps and scattered, unsorted, some off the grid: only nearby columns are measured, and
+    # the links are every time those of measuring each pair.
+    rng = np.random.default_rng(11)
+    sets = [rng.integers(-80, 80, size=(n, 2)).astype(float) for n in (1, 2, 7, 300)]
+    sets += [np.unique(rng.integers(-4, 4, size=(60, 2)), axis=0)[::-1].astype(float), rng.uniform(-20, 20, (200, 2))]
+    for cells in sets:
+        points = (cells + 0.5) * config.cell
+        every_pair = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1)) <= config.link
+        linked = om._linked(cells, points, config)
+        assert np.array_equal(linked, every_pair)
+    assert linked.sum() > len(linked), "some cells are linked to others"
