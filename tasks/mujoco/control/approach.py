@@ -599,20 +599,23 @@ class TeamApproach:
         cfg = self.config
         fp = self.footprints[blocker]
         scene = self._scene(blocker, view)
-        costs, pred = self.planner.reachable(scene, view[blocker][:2], fp.radius + cfg.margin)
-        cells = self.planner.cells
-        ok = np.isfinite(costs)
         routes = [(plan.corridor, self.footprints[first].radius)]
         routes += [(np.array([approach_point(self.targets[k], cfg.approach_distances[0]), self.targets[k][:2]]),
                     self.footprints[k].radius) for k in remaining if k != blocker]
-        for line, radius in routes:
-            idx = np.flatnonzero(ok)
-            far = points_polyline_distance(cells[idx], line) >= fp.radius + radius + cfg.pair_margin
-            ok[idx[~far]] = False
-        if not ok.any():
+        cells = self.planner.cells
+        for margin in dict.fromkeys((cfg.margin, cfg.min_margin)):  # the full margins, else the smaller
+            costs, pred = self.planner.reachable(scene, view[blocker][:2], fp.radius + margin)
+            ok = np.isfinite(costs)
+            for line, radius in routes:
+                idx = np.flatnonzero(ok)
+                far = points_polyline_distance(cells[idx], line) >= fp.radius + radius + margin + 0.03
+                ok[idx[~far]] = False
+            if ok.any():
+                break
+        else:
             return False
         cell = int(np.flatnonzero(ok)[np.argmin(costs[ok])])
-        path = self.planner.path_to_cell(scene, view[blocker][:2], cell, pred, fp.radius + cfg.margin)
+        path = self.planner.path_to_cell(scene, view[blocker][:2], cell, pred, fp.radius + margin)
         mover = self._movers[blocker]
         mover.transit = self._legs(path)
         mover.queue, mover.state, mover.dock = list(mover.transit), "moving", None
