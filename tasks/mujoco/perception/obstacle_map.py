@@ -90,8 +90,10 @@ def world_hits(laser: LaserModel, ranges: np.ndarray, pose: np.ndarray) -> np.nd
 def points_to_world(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Points (k, 2) in the robot frame [m] in the world frame [m], from the robot's pose (x, y, θ)."""
     c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
-    return np.stack([pose[0] + c * points[:, 0] - s * points[:, 1], pose[1] + s * points[:, 0] + c * points[:, 1]],
-                    axis=1)
+    out = np.empty((len(points), 2))
+    out[:, 0] = pose[0] + c * points[:, 0] - s * points[:, 1]
+    out[:, 1] = pose[1] + s * points[:, 0] + c * points[:, 1]
+    return out
 
 
 class ObstacleMap:
@@ -185,13 +187,16 @@ class ObstacleMap:
         keys, centres = self._keys()
         c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
         dx, dy = centres[:, 0] - pose[0], centres[:, 1] - pose[1]
-        local = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1) - laser.origin
+        local = np.empty((len(keys), 2))  # the robot frame, from the laser
+        local[:, 0] = c * dx + s * dy
+        local[:, 1] = -s * dx + c * dy
+        local -= laser.origin
         dist = np.hypot(local[:, 0], local[:, 1])
         bearing = np.arctan2(local[:, 1], local[:, 0])
         beam_angles, step = self._beam_angles(laser)
         beam = np.rint((bearing - beam_angles[0]) / step).astype(int)
         inside = (beam >= 0) & (beam < len(beam_angles))
-        measured = np.asarray(ranges, dtype=float)[np.clip(beam, 0, len(beam_angles) - 1)]
+        measured = np.asarray(ranges, dtype=float)[np.minimum(np.maximum(beam, 0), len(beam_angles) - 1)]
         returned = measured < laser.max_range * (1.0 - 1e-6)
         self._drop(keys, inside & returned & (dist + self.config.free_margin < measured))
 
