@@ -6,8 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from tasks.mujoco.perception.laser_box import laser_segments
+from tasks.mujoco.perception.obstacle_map import LONGEST_OBSTACLE, ObstacleMap, world_hits
 from tasks.mujoco.perception.search import SearchConfig
 from tasks.mujoco.perception.state_source import BoxNotFoundError, PerceivedState
+from tasks.mujoco.state_sources import SensedState
 
 from ..helpers import PARKED, scripted_env
 from .views import robot_at_distance
@@ -89,3 +92,56 @@ def test_search_that_runs_out_fails_the_round(env):
         assert source.search_time >= 1.0
     finally:
         source.close()
+
+
+class _PlainMapping(SensedState):
+    """The sensed source with a second obstacle map fed the plain way: every new scan segmented, its long
+    runs read as max range, its returns put into the world and explained anew by ``ObstacleMap.add``."""
+
+    def reset(self):
+        super().reset()
+        self.plain = ObstacleMap(self.map.half_arena, self.map.half_box, self.map.config)
+        self._plain_last = [None] * self._n
+
+    def _map_scans(self, observation):
+        for i, obs in enumerate(observation):
+            ranges = np.asarray(obs["laser"], dtype=float)
+            if self._plain_last[i] is not None and np.array_equal(ranges, self._plain_last[i]):
+                continue
+            self._plain_last[i] = ranges
+            others = [j for j in range(self._n) if j != i]
+            peers = np.asarray(obs["peer_pose_estimates"], dtype=float).reshape(-1, 3)
+            peers = np.array([self._aligned(p, j) for p, j in zip(peers, others)]).reshape(-1, 3)
+            pose = self._aligned(obs["pose_estimate"], i)
+            self.plain.clear_free(self.lasers[i], ranges, pose)
+            off = ranges.copy()
+            for seg in laser_segments(self.lasers[i], ranges, self.lines):
+                if seg.length > LONGEST_OBSTACLE:
+                    off[seg.beams] = self.lasers[i].max_range
+            self.plain.add(world_hits(self.lasers[i], off, pose), self._estimate, peers, self._radii[others], pose[:2])
+        super()._map_scans(observation)
+
+
+def test_sensed_obstacle_map_is_the_plain_ones_bit_for_bit():
+    """Robots turning beside the box (its estimate off), a bin and a crate, with realistic noise: scan after
+    scan the source's map (returns explained once, unsegmented scans where everything is explained, fits
+    kept) holds the same cells, seen from the same places, in the same order, with the same discs as the
+    plain way."""
+    env = scripted_env("realistic")
+    box = (0.0, 0.0, 0.3)
+    robots = [robot_at_distance(box, 0.3, 1.0, 0.0), robot_at_distance(box, 0.3 + math.pi / 2, 1.2, 0.4),
+              robot_at_distance(box, 0.3 + math.pi, 1.1, -0.3)]
+    timestep = _start(env, box, robots, [("bin", 0.9, 1.5), ("crate", -1.6, 0.4)])
+    source = _PlainMapping(env)
+    source.reset()
+    source.observe(timestep.observation)
+    # The box known from the start, but 0.6 m off: its faces, long straight runs, are left unexplained.
+    source._estimate, source._looked_at = np.array(box) + (0.6, 0.0, 0.0), source._now()
+    turn = [np.array([0.6, -0.6]), np.array([-0.5, 0.5]), np.array([0.4, -0.4])]
+    kept = 0
+    for _ in range(40):
+        source.observe(env.step(turn).observation)
+        assert list(source.map._cells.items()) == list(source.plain._cells.items())
+        assert np.array_equal(source.obstacles(), source.plain.discs())
+        kept = max(kept, len(source.map._cells))
+    assert kept > 5 and len(source.obstacles()), "the scans kept cells and found obstacles"
