@@ -68,7 +68,7 @@ class LaserModel(NamedTuple):
     def points(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The returns of a scan: points (k, 2) in the robot frame [m] and their beam indices (k,)."""
         ranges = np.asarray(ranges, dtype=float)
-        beams = np.flatnonzero(ranges < self.max_range * (1.0 - 1e-6))
+        beams = np.nonzero(ranges < self.max_range * (1.0 - 1e-6))[0]
         return self.origin + ranges[beams, None] * self.directions[beams], beams
 
 
@@ -143,7 +143,7 @@ def _fit(points: np.ndarray, beams: np.ndarray, origin: np.ndarray, first: int =
          corners: np.ndarray | None = None) -> LineSegment:
     """The line through ``points``; its extent also covers the ``corners`` (k, 2) ending it (split points,
     left out of the fit)."""
-    centroid = points.mean(axis=0)
+    centroid = _mean(points)
     d = points - centroid
     # The principal direction of the 2 x 2 scatter matrix, in closed form.
     sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
@@ -153,7 +153,7 @@ def _fit(points: np.ndarray, beams: np.ndarray, origin: np.ndarray, first: int =
         normal = -normal
     tangent = np.array([-normal[1], normal[0]])
     s = d @ tangent
-    rms = float(np.sqrt(np.mean((d @ normal) ** 2)))
+    rms = float(np.sqrt(_mean((d @ normal) ** 2)))
     rightmost_high = s[0] >= s[-1]  # the first return (lowest beam) is the rightmost
     if corners is not None and len(corners):
         s = np.concatenate([s, (corners - centroid) @ tangent])
@@ -161,6 +161,11 @@ def _fit(points: np.ndarray, beams: np.ndarray, origin: np.ndarray, first: int =
     kinds = (last, first) if rightmost_high else (first, last)
     return LineSegment(centroid, normal, tangent, (float(s.min()), float(s.max())), points, beams, rms,
                        (kinds[0] == 2, kinds[1] == 2), (kinds[0] == 1, kinds[1] == 1))
+
+
+def _mean(values: np.ndarray) -> np.ndarray:
+    """``values.mean(axis=0)``, the same sum divided by the count, without ``numpy.mean``'s call overhead."""
+    return np.add.reduce(values, axis=0) / len(values)
 
 
 def _split(points: np.ndarray, lo: int, hi: int, threshold: float, out: list) -> None:
@@ -222,7 +227,7 @@ def extract_segments(points: np.ndarray, beams: np.ndarray, origin: np.ndarray,
         return []
     gaps = np.hypot(*(np.diff(points, axis=0).T))
     ranges = np.hypot(*((points - origin).T))
-    breaks = np.flatnonzero(gaps > config.jump + config.jump_per_meter * ranges[1:]) + 1
+    breaks = np.nonzero(gaps > config.jump + config.jump_per_meter * ranges[1:])[0] + 1
     bounds = np.concatenate([[0], breaks, [len(points)]])
     runs: list[tuple[int, int]] = []
     for lo, hi in zip(bounds[:-1], bounds[1:]):
@@ -258,11 +263,11 @@ def extract_segments(points: np.ndarray, beams: np.ndarray, origin: np.ndarray,
 def _line_angle_and_residual(points: np.ndarray) -> tuple[float, float]:
     """The direction [rad, mod π] of the total-least-squares line through ``points`` and their largest
     distance from it [m]."""
-    d = points - points.mean(axis=0)
+    d = points - _mean(points)
     sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
     theta = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
     normal = np.array([-math.sin(theta), math.cos(theta)])
-    return theta, float(np.max(np.abs(d @ normal)))
+    return theta, float(np.maximum.reduce(np.abs(d @ normal)))
 
 
 def _merge(points: np.ndarray, runs: list, config: LineConfig) -> list:

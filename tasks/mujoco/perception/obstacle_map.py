@@ -130,7 +130,7 @@ class ObstacleMap:
         dx, dy = points[:, 0] - box[0], points[:, 1] - box[1]
         on_box = ((np.abs(c * dx + s * dy) <= self.half_box[0] + cfg.box_margin)
                   & (np.abs(c * dy - s * dx) <= self.half_box[1] + cfg.box_margin))
-        out = on_box | (np.max(np.abs(points), axis=1) >= self.half_arena - cfg.wall_margin)
+        out = on_box | (np.maximum(np.abs(points[:, 0]), np.abs(points[:, 1])) >= self.half_arena - cfg.wall_margin)
         for (px, py, _), r in zip(peers, radii):
             out |= np.hypot(points[:, 0] - px, points[:, 1] - py) <= r + cfg.peer_margin
         return out

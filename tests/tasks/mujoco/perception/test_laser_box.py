@@ -10,6 +10,7 @@ from tasks.layout import LayoutStream
 from tasks.mujoco.decision_world import MujocoDecisionWorld
 from tasks.mujoco.perception.box_estimate import wrap
 from tasks.mujoco.perception.laser_box import docked_box
+from tasks.mujoco.perception.laser_lines import _mean
 from tasks.mujoco.perception.state_source import BoxNotFoundError
 from tasks.mujoco.state_sources import SensedState
 
@@ -94,3 +95,12 @@ def test_sensed_needs_a_confirmed_docked_start():
     assert source.confirmed == [False] * 3
     with pytest.raises(BoxNotFoundError, match="docked start"):
         source.box_pose()
+
+
+def test_the_line_fits_mean_is_numpys_bit_for_bit():
+    # Sizes across numpy's pairwise-summation blocks, one column and two.
+    rng = np.random.default_rng(2)
+    for n in (1, 2, 7, 8, 9, 127, 128, 129, 1000):
+        values = rng.normal(size=(n, 2)) * 10.0 ** rng.integers(-3, 4, size=(n, 2))
+        assert np.array_equal(_mean(values), values.mean(axis=0))
+        assert _mean(values[:, 0]) == np.mean(values[:, 0]) and _mean(values[:, 1] ** 2) == np.mean(values[:, 1] ** 2)
