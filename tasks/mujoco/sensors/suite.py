@@ -153,12 +153,14 @@ class SensorSuite:
         # The scans' noise, drawn ahead a block of scans at a time.
         self._laser_noise = PredrawnNoise(self.laser_corruptor, streams["laser"], self._laser_shape)
         self._sonar_noise = PredrawnNoise(self.sonar_corruptor, streams["sonar"], (len(self._sonar_message_index),))
+        if self.ray_scene is not None:
+            # Before the first scan: the episode's scene (box, obstacles) is new, and it may start at the
+            # time the last one started, so the cached poses would be the last episode's.
+            self.ray_scene.invalidate()
         data = physics.data.ptr
         self.scan(data, laser=True, sonar=True)
         self.restart_estimates(physics)
         self.sense(physics, integrate=False)
-        if self.ray_scene is not None:
-            self.ray_scene.invalidate()  # a new episode may start at the time the last one started
 
     def _scan_period(self, name: str, substeps: int) -> int:
         """Control steps between scans of the laser or sonar: their observables' common update interval."""

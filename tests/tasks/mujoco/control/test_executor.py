@@ -91,6 +91,8 @@ def test_relocalization_at_the_face_undoes_the_slip_of_an_opposed_push(env):
     locations = (0, 1, 3)  # the 3-AT pushes +x from the rear face, a 3-DX pushes back from the front face
     task.place(env.physics, box=tuple(box), robots=[task.pushing_pose(box, i, loc) for i, loc in enumerate(locations)],
                obstacles=[], goal=(0.0, -3.0))
+    task.sensors.invalidate()  # placed by hand: scan the placed scene before the step relocalizes from it
+    task.sensors.scan(env.physics.data.ptr, laser=True, sonar=True)
     executor = DecisionStepExecutor(env, ExecutorConfig(push_duration=3.0))
     executor.locations = list(locations)
     report = executor.execute(list(locations), box)
