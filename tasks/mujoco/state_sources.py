@@ -177,7 +177,7 @@ class SensedState(WorldStateSource):
         """The segments of robot ``i``'s scan ``ranges``, kept for its latest scan: the laser scans at half the
         control rate and a look and the map read the same scan, so each scan is segmented once."""
         cached = self._segment_cache[i]
-        if cached is not None and np.array_equal(cached[0], ranges):
+        if cached is not None and _same(cached[0], ranges):
             return cached[1]
         segments = laser_segments(self.lasers[i], ranges, self.lines)
         self._segment_cache[i] = (ranges.copy(), segments)
@@ -221,7 +221,7 @@ class SensedState(WorldStateSource):
         """Put each robot's new scan's unexplained returns on the obstacle map."""
         for i, obs in enumerate(observation):
             ranges = np.asarray(obs["laser"], dtype=float)
-            if self._last[i] is not None and np.array_equal(ranges, self._last[i]):
+            if self._last[i] is not None and _same(ranges, self._last[i]):
                 continue  # no new scan this control step
             self._last[i] = ranges
             others = [j for j in range(self._n) if j != i]
@@ -284,6 +284,12 @@ class SensedState(WorldStateSource):
 
     def obstacles(self) -> np.ndarray:
         return self.map.discs()
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.array_equal(a, b)`` for two float arrays (same shapes, every element equal; NaN equals nothing),
+    without its call overhead: it runs for every robot at every control step."""
+    return a.shape == b.shape and bool((a == b).all())
 
 
 def _perceived(env) -> WorldStateSource:
