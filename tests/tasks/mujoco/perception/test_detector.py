@@ -16,18 +16,6 @@ from .views import LOOKER, facing_faces, fully_visible_faces, miss_cause, place_
 _FAR_BOX = (3.0, 3.0, 0.0)  # the box parked in a corner, out of every view below
 
 
-@pytest.fixture(scope="module")
-def env():
-    return scripted_env("perfect")
-
-
-@pytest.fixture(scope="module")
-def perceiver(env):
-    p = RobotPerceiver(env.task.robots[LOOKER], env.physics)
-    yield p
-    p.close()
-
-
 def _random_views(n: int, seed: int):
     rng = np.random.default_rng(seed)
     for _ in range(n):

@@ -11,28 +11,30 @@ from tasks.mujoco.perception.box_estimate import EstimateConfig, wrap
 from tasks.mujoco.perception.image_faces import box_ranges
 from tasks.mujoco.perception.perceiver import RobotPerceiver
 
-from ..helpers import scripted_env
 from .views import LOOKER, facing_faces, fully_visible_faces, place_view, relative_pose
 
 _ORIGIN = (0.0, 0.0, 0.0)
-
-
-@pytest.fixture(scope="module")
-def env():
-    return scripted_env("perfect")
-
-
-@pytest.fixture(scope="module")
-def perceiver(env):
-    p = RobotPerceiver(env.task.robots[LOOKER], env.physics)
-    yield p
-    p.close()
 
 
 def _look(env, perceiver, box, robot=_ORIGIN, ranges=None):
     """The observation of ``box`` by the looking robot at ``robot``, with its own scan or ``ranges``."""
     scan = place_view(env, box, robot)
     return perceiver.observe(env.physics.data.ptr, scan if ranges is None else ranges), scan
+
+
+def _with_and_without_image(env, box):
+    """{True: ..., False: ...}: the observation of ``box`` and its fully visible faces, by a perceiver with the
+    image-only box (the default) and by one without it (``EstimateConfig(image=None)``)."""
+    out = {}
+    for image in (True, False):
+        cfg = EstimateConfig() if image else EstimateConfig(image=None)
+        p = RobotPerceiver(env.task.robots[LOOKER], env.physics, estimate=cfg)
+        try:
+            obs, _ = _look(env, p, box)
+            out[image] = obs, fully_visible_faces(p, box, _ORIGIN)
+        finally:
+            p.close()
+    return out
 
 
 def _errors(obs, box, robot=_ORIGIN):
@@ -143,14 +145,8 @@ def test_unexplained_blobs_are_placed_by_the_image_where_it_agrees_with_the_lase
     # agrees with the laser's and names ny.
     box = (2.157, 0.291, -0.29)
     faces = {}
-    for image in (True, False):
-        cfg = EstimateConfig() if image else EstimateConfig(image=None)
-        p = RobotPerceiver(env.task.robots[LOOKER], env.physics, estimate=cfg)
-        try:
-            obs, _ = _look(env, p, box)
-            assert fully_visible_faces(p, box, _ORIGIN) == {"ny"}
-        finally:
-            p.close()
+    for image, (obs, visible) in _with_and_without_image(env, box).items():
+        assert visible == {"ny"}
         assert obs.seen and len(obs.faces[0].segment.points) > 0  # the pose is the laser's
         faces[image] = {f.match.face for f in obs.faces}
     assert faces[True] == {"nx", "ny"} and faces[False] == {"nx"}
@@ -162,13 +158,7 @@ def test_the_laser_settles_a_face_that_a_longer_one_could_be(env):
     # 0.4 m to the left, where the laser reads nothing within its range: px it is.
     box = (1.811, 0.247, 3.183)
     seen = {}
-    for image in (True, False):
-        cfg = EstimateConfig() if image else EstimateConfig(image=None)
-        p = RobotPerceiver(env.task.robots[LOOKER], env.physics, estimate=cfg)
-        try:
-            obs, _ = _look(env, p, box)
-        finally:
-            p.close()
+    for image, (obs, _) in _with_and_without_image(env, box).items():
         assert [b.color for b in obs.blobs] == ["blue"]
         seen[image] = [f.match.face for f in obs.faces]
     assert seen[True] == ["px"] and seen[False] == []
