@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from analysis.tools import approach_trials
 
 
@@ -47,3 +49,14 @@ def test_contact_monitor_sees_a_robot_touch_the_box_and_a_peer():
         env.step([np.zeros(2), np.full(2, 3.0), np.full(2, 3.0)])
     assert monitor.box.tolist() == [False, True, False]
     assert monitor.peer.tolist() == [True, False, True]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--only", "x,1", "--trials", "3"], "--only must be a comma-separated list of trial indices >= 0, got 'x,1'"),
+    (["--only", "7", "--trials", "3"], "--only must list trial indices in [0, trials = 3), got [7]"),
+    (["--only", "-1"], "--only must be a comma-separated list of trial indices >= 0"),
+])
+def test_bad_only_is_one_line_and_exit_2_before_any_trial(argv, message, capsys):
+    assert approach_trials.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
