@@ -457,20 +457,23 @@ class DecisionStepExecutor:
         return targets, substituted, back_to
 
     def _track_face(self, i: int, push: PushController, pose, ranges, location: int) -> None:
-        """Keep a pushing robot square to the face its laser sees, and steer it back toward its location
-        where a corner shows it has slid along the face (``PushController.track``)."""
+        """Keep a pushing robot square to the face its laser sees, steer it back toward its location where a
+        corner shows it has slid along the face, and give the face's length on each side of it, from the
+        corners seen (``PushController.track``)."""
         fp = self.footprints[i]
         fix = fit_face(ranges, self.lasers[i])
         if fix is None or abs(fix.normal) > math.radians(30.0) or fix.distance > fp.front + 0.3:
             return
-        target, _, _ = dock_target(fix, face_ends(ranges, self.lasers[i], fix), self.face_span(location),
+        ends = face_ends(ranges, self.lasers[i], fix)
+        target, _, _ = dock_target(fix, ends, self.face_span(location),
                                    fp.front + float(getattr(self.env.task.config, "robot_standoff", 0.05)))
+        tangent = np.array([-math.sin(fix.normal), math.cos(fix.normal)])
         lateral = None
         if target is not None:
-            tangent = np.array([-math.sin(fix.normal), math.cos(fix.normal)])
             lateral = float(target @ tangent)
             lateral = lateral if abs(lateral) <= _MAX_SLIDE else None
-        push.track(wrap(float(pose[2]) + fix.normal), lateral)
+        room = tuple(None if end is None else sign * float(end @ tangent) for end, sign in zip(ends, (-1.0, 1.0)))
+        push.track(wrap(float(pose[2]) + fix.normal), lateral, room)
 
     def _settle(self) -> int:
         """Brake every robot to a standstill within the acceleration limits; the control steps it took."""

@@ -1,4 +1,4 @@
-"""Push: a robot drives into its face for a set duration at a set speed, square to the face, then stops.
+"""Push: a robot drives into its face for a set duration at a set speed, following the face, then stops.
 
 The heading is the one the robot had when its push began (from its own pose estimate), held with a small
 proportional correction, so a robot that meets the face slightly askew does not swing the box further.
@@ -7,6 +7,16 @@ box that turns under the push, and, where a corner shows how far it has slid alo
 toward its pushing location by at most ``max_steer``. Holding one world heading instead lets a turning box
 slide the robot along its face, off its location and into a peer or round a corner (measured: 0.68 m in one
 4 s push of three robots).
+
+A pusher cannot always keep its place: a differential-drive robot pressed against a face that the others
+shove along it can only follow the face as fast as ``tan(steer)`` times the face's normal speed, and a face
+that slides past a robot pushing it square (the squeezers of a joint action) takes the robot to its corner.
+There the bumper meets the box's edge off-centre, the robot turns round the corner (measured before this
+guard: up to 68° to the face within one push) and drives into the peer on the next face. So the push ends
+early for a robot that has lost its face (``lost``): whose laser shows less than ``min_room`` of face on one
+side of its centre line, that has turned more than ``max_twist`` from the face's normal, or whose laser has
+not seen the face for ``blind_time``. It stops where it is, square to the face, for the rest of the push;
+the step's timing is unchanged.
 """
 
 from __future__ import annotations
@@ -28,22 +38,38 @@ class PushController:
         heading_gain: Turn rate per radian of heading error [1/s].
         lateral_gain: Steering toward the pushing location per metre slid along the face [rad/m].
         max_steer: Largest steering angle off the face's normal toward the pushing location [rad].
+        min_room: Least length of face the laser must show on each side of the robot's centre line [m];
+            with less the robot has slid to the face's end and stops.
+        max_twist: Largest angle between the robot's heading and the face's normal it pushes at [rad]; a robot
+            turned farther stops.
+        blind_time: Longest time the robot pushes without its laser seeing the face [s].
     """
 
     def __init__(self, duration: float = 4.0, speed: float = 0.3, heading_gain: float = 1.0,
-                 lateral_gain: float = 1.5, max_steer: float = math.radians(12.0)):
+                 lateral_gain: float = 1.5, max_steer: float = math.radians(12.0), min_room: float = 0.05,
+                 max_twist: float = math.radians(20.0), blind_time: float = 1.0):
         for name, value in (("push duration [s]", duration), ("push speed [m/s]", speed),
                             ("push heading_gain [1/s]", heading_gain), ("push lateral_gain [rad/m]", lateral_gain),
-                            ("push max_steer [rad]", max_steer)):
+                            ("push max_steer [rad]", max_steer), ("push min_room [m]", min_room),
+                            ("push max_twist [rad]", max_twist), ("push blind_time [s]", blind_time)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+        if max_twist < max_steer:
+            raise ConfigError(f"push max_twist must be >= max_steer ({max_steer!r} rad), got {max_twist!r}")
         self.duration = float(duration)
         self.speed = float(speed)
         self.heading_gain = float(heading_gain)
         self.lateral_gain = float(lateral_gain)
         self.max_steer = float(max_steer)
+        self.min_room = float(min_room)
+        self.max_twist = float(max_twist)
+        self.blind_time = float(blind_time)
         self.heading: float | None = None
         self.elapsed = 0.0
+        #: Why the push ended early ("face_end", "twist", "blind"), or None.
+        self.lost: str | None = None
+        self._face: float | None = None
+        self._unseen = 0.0
 
     @property
     def pushing(self) -> bool:
@@ -58,19 +84,37 @@ class PushController:
         """Begin the push from pose estimate (x, y, θ) [m, rad]."""
         self.heading = float(pose[2])
         self.elapsed = 0.0
+        self.lost = None
+        self._face = None
+        self._unseen = 0.0
 
-    def track(self, face_direction: float, lateral: float | None = None) -> None:
+    def track(self, face_direction: float, lateral: float | None = None, room=None) -> None:
         """Follow the face the laser sees: hold ``face_direction`` (the face's inward normal in the world
         [rad]), turned toward the pushing location by ``lateral`` (its offset to the robot's left along the
-        face [m]; None where no corner shows it). Ignored before the start and after the end."""
-        if not self.pushing:
+        face [m]; None where no corner shows it). ``room``: the (right, left) length of face the laser shows
+        on each side of the robot's centre line [m], None for a side whose corner it does not see. Ignored
+        before the start, after the end and once the face is lost."""
+        if not self.pushing or self.lost is not None:
+            return
+        self._unseen = 0.0
+        self._face = float(face_direction)
+        if room is not None and any(r is not None and r < self.min_room for r in room):
+            self.lost = "face_end"
             return
         steer = 0.0 if lateral is None else max(-self.max_steer, min(self.max_steer, self.lateral_gain * lateral))
         self.heading = wrap(float(face_direction) + steer)
 
     def step(self, pose, dt: float) -> tuple[float, float]:
-        """The twist (v [m/s], ω [rad/s]) for the next ``dt`` [s]; (0, 0) before the start and after the end."""
+        """The twist (v [m/s], ω [rad/s]) for the next ``dt`` [s]; (0, 0) before the start, after the end and
+        once the face is lost."""
         if not self.pushing:
             return 0.0, 0.0
         self.elapsed += dt
+        self._unseen += dt
+        if self.lost is None and self._unseen > self.blind_time + 1e-9:
+            self.lost = "blind"
+        if self.lost is None and self._face is not None and abs(wrap(self._face - float(pose[2]))) > self.max_twist:
+            self.lost = "twist"
+        if self.lost is not None:
+            return 0.0, 0.0
         return self.speed, self.heading_gain * wrap(self.heading - float(pose[2]))
