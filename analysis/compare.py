@@ -15,7 +15,9 @@ name                overrides
 ``none``            none: the deterministic planar world
 ``random_walk``     b_t of paper eq. (4) with σ_w² = 0.1 per step (the filter's own start value)
 ``heavy_walk``      b_t with σ_w² = 1.0 per step
-``action_noise``    each robot's chosen location is replaced by a random free one with probability 0.1
+``action_noise``    each robot's chosen location is redrawn from the free ones with probability 0.1
+                    (the draw may return it: it changes with probability 0.075, on 21% of steps for
+                    some robot); learners learn from the executed locations
 ==================  ==============================================================================
 
 **Outputs.** The condition ``none`` writes into `out_dir` itself (``runs/``, ``curves.png``, ``table.md``,

@@ -43,8 +43,10 @@ class PlanarConfig:
         reward_noise_std: σ_w, standard deviation of the random-walk increment of b_t; 0 turns the
             reward noise off (with zero drift).
         reward_noise_reset: Restart b at 0 at each reset; otherwise b walks on across rounds.
-        action_noise_probability: Chance per robot and step that its action is replaced by a random free
-            pushing location (a failed approach to the chosen location).
+        action_noise_probability: Chance per robot and step that its action is redrawn uniformly from the
+            pushing locations the other robots do not take (a failed approach to the chosen location). The
+            draw may return the chosen location: with three robots and six locations a robot's location
+            changes with 3/4 of this probability. ``info["actions"]`` holds what was executed.
         push_force_noise_std: Relative standard deviation of each robot's push per step; the force is
             nominal · max(0, 1 + std · N(0, 1)).
         difference_rewards: Compute the difference rewards g(all) − g(all but i) by counterfactual steps;
