@@ -3,10 +3,10 @@
 With the ``state`` key and Σ₂ = 0, every update makes r(s) + b exactly known (the observation g = r(s) + b has
 no noise). If the next step observes the same key, the predict step adds σ_w² to b only, so the innovation
 variance is S = σ_w² and P̂Cᵀ has zero entries everywhere but at b: the gain on every r is exactly 0 and
-b ← g − r(s). In the planar world 41 % of SQKF's steps keep the state (69 % under action noise), and in those
-steps r_i = x(s) does not depend on the action at all, whatever g was. These tests pin that on small
-synthetic cases, for the filter and for the learners that use it (SQKF's ``state`` key and the Chang filter),
-against sequential Q-learning from g, which tells the actions apart.
+b ← g − r(s). In the second half of a 1,500-round planar SQKF run (seed 0) 41 % of the steps keep the state
+(69 % under action noise), and in those steps r_i = x(s) does not depend on the action at all, whatever g
+was. These tests pin that on small synthetic cases, for the filter and for the learners that use it (SQKF's
+``state`` key and the Chang filter), against sequential Q-learning from g, which tells the actions apart.
 """
 
 from __future__ import annotations
