@@ -15,8 +15,10 @@ There the bumper meets the box's edge off-centre, the robot turns round the corn
 guard: up to 68° to the face within one push) and drives into the peer on the next face. So the push ends
 early for a robot that has lost its face (``lost``): whose laser shows less than ``min_room`` of face on one
 side of its centre line, that has turned more than ``max_twist`` from the face's normal, or whose laser has
-not seen the face for ``blind_time``. It stops where it is, square to the face, for the rest of the push;
-the step's timing is unchanged.
+not seen the face for ``blind_time``. It backs off ``release`` at ``release_speed`` and stands still for the
+rest of the push (the step's timing is unchanged): a robot that only stopped, its bumper still on the box,
+had the passing box's corner scrape across its bumper and turn it (measured: 19° and 0.17 m off the face
+line within the push's last 1.6 s).
 """
 
 from __future__ import annotations
@@ -43,19 +45,25 @@ class PushController:
         max_twist: Largest angle between the robot's heading and the face's normal it pushes at [rad]; a robot
             turned farther stops.
         blind_time: Longest time the robot pushes without its laser seeing the face [s].
+        release: How far a robot that lost its face backs off from it [m].
+        release_speed: Its speed backing off [m/s] (> 0 where ``release`` > 0).
     """
 
     def __init__(self, duration: float = 4.0, speed: float = 0.3, heading_gain: float = 1.0,
-                 lateral_gain: float = 1.5, max_steer: float = math.radians(12.0), min_room: float = 0.05,
-                 max_twist: float = math.radians(20.0), blind_time: float = 1.0):
+                 lateral_gain: float = 1.5, max_steer: float = math.radians(12.0), min_room: float = 0.15,
+                 max_twist: float = math.radians(20.0), blind_time: float = 1.0, release: float = 0.05,
+                 release_speed: float = 0.15):
         for name, value in (("push duration [s]", duration), ("push speed [m/s]", speed),
                             ("push heading_gain [1/s]", heading_gain), ("push lateral_gain [rad/m]", lateral_gain),
                             ("push max_steer [rad]", max_steer), ("push min_room [m]", min_room),
-                            ("push max_twist [rad]", max_twist), ("push blind_time [s]", blind_time)):
+                            ("push max_twist [rad]", max_twist), ("push blind_time [s]", blind_time),
+                            ("push release [m]", release), ("push release_speed [m/s]", release_speed)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
         if max_twist < max_steer:
             raise ConfigError(f"push max_twist must be >= max_steer ({max_steer!r} rad), got {max_twist!r}")
+        if release > 0.0 and release_speed <= 0.0:
+            raise ConfigError(f"push release_speed must be > 0 [m/s] to back off {release!r} m, got {release_speed!r}")
         self.duration = float(duration)
         self.speed = float(speed)
         self.heading_gain = float(heading_gain)
@@ -64,12 +72,15 @@ class PushController:
         self.min_room = float(min_room)
         self.max_twist = float(max_twist)
         self.blind_time = float(blind_time)
+        self.release = float(release)
+        self.release_speed = float(release_speed)
         self.heading: float | None = None
         self.elapsed = 0.0
         #: Why the push ended early ("face_end", "twist", "blind"), or None.
         self.lost: str | None = None
         self._face: float | None = None
         self._unseen = 0.0
+        self._backed = 0.0
 
     @property
     def pushing(self) -> bool:
@@ -87,6 +98,7 @@ class PushController:
         self.lost = None
         self._face = None
         self._unseen = 0.0
+        self._backed = 0.0
 
     def track(self, face_direction: float, lateral: float | None = None, room=None) -> None:
         """Follow the face the laser sees: hold ``face_direction`` (the face's inward normal in the world
@@ -105,8 +117,8 @@ class PushController:
         self.heading = wrap(float(face_direction) + steer)
 
     def step(self, pose, dt: float) -> tuple[float, float]:
-        """The twist (v [m/s], ω [rad/s]) for the next ``dt`` [s]; (0, 0) before the start, after the end and
-        once the face is lost."""
+        """The twist (v [m/s], ω [rad/s]) for the next ``dt`` [s]; (0, 0) before the start and after the end;
+        once the face is lost, backing straight off by ``release``, then (0, 0)."""
         if not self.pushing:
             return 0.0, 0.0
         self.elapsed += dt
@@ -116,5 +128,8 @@ class PushController:
         if self.lost is None and self._face is not None and abs(wrap(self._face - float(pose[2]))) > self.max_twist:
             self.lost = "twist"
         if self.lost is not None:
-            return 0.0, 0.0
+            if self._backed >= self.release - 1e-9:
+                return 0.0, 0.0
+            self._backed += self.release_speed * dt
+            return -self.release_speed, 0.0
         return self.speed, self.heading_gain * wrap(self.heading - float(pose[2]))
