@@ -80,6 +80,12 @@ REFERENCE = "sqkf[state]"
 FINAL_EVALUATION = "final_evaluation.json"
 
 
+def _has_key_window(variant: dict[str, Any]) -> bool:
+    """Whether a :data:`VARIANTS` entry has the exact Kalman filter that ``kalman_keys`` (the key window)
+    bounds."""
+    return variant["learner"] == "sqkf" and variant.get("key_mode") in ("state", "state_action")
+
+
 class PairedDifference(NamedTuple):
     """Paired difference a − b over seeds.
 
@@ -233,7 +239,10 @@ def compare(base: TrainConfig, seeds: int, out_dir: str | Path, *, jobs: int | N
     for condition in conditions:
         for name in names:
             for seed in range(seeds):
-                config = dataclasses.replace(bases[condition], seed=seed, **VARIANTS[name])
+                fields = dict(VARIANTS[name])
+                if not _has_key_window(fields):  # the key window is sqkf's exact filter's
+                    fields["kalman_keys"] = 0
+                config = dataclasses.replace(bases[condition], seed=seed, **fields)
                 run_dir = condition_dir(out_dir, condition) / "runs" / f"{base.world}__{name}__{seed}"
                 tasks.append((condition, name, seed, config, run_dir))
     for *_, cfg, rd in tasks:

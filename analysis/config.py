@@ -106,7 +106,8 @@ class TrainConfig:
     kalman_keys: int = 0
     """sqkf only, beyond the paper: keep the Kalman covariance of at most this many keys per filter, the least
     recently observed key leaving with its estimate and variance (an approximation, for the state_action key's
-    speed); 0: every key, the exact filter."""
+    speed); 0: every key, the exact filter. Refused for other learners and the index key; ``sqkf compare``
+    applies it to its sqkf[state] and sqkf[state_action] variants only."""
     chang_sigma2: float = 0.1
     """Fixed noise variance sigma_w^2 of the Chang et al. (2003) filter (independent_q_chang), > 0."""
     init_qtables: str = ""
@@ -160,6 +161,9 @@ class TrainConfig:
         if self.kalman_keys and self.key_mode == "index" and self.learner == "sqkf":
             raise ConfigError("kalman_keys applies to the state and state_action keys' exact filter; with key_mode "
                               f"index leave it at 0, got {self.kalman_keys}")
+        if self.kalman_keys and self.learner != "sqkf":
+            raise ConfigError(f"kalman_keys applies to sqkf's exact filter (key_mode state or state_action); "
+                              f"learner {self.learner} has none, leave it at 0, got {self.kalman_keys}")
         if self.chang_sigma2 <= 0:
             raise ConfigError(f"chang_sigma2 must be > 0, got {self.chang_sigma2}")
         if self.checkpoint_every < 0 or self.trace_steps < 0:

@@ -40,6 +40,8 @@ def _assert_one_line_error(proc, *needles):
     (["compare", "--seeds", "0"], ["--seeds must be >= 1"]),
     (["compare", "--variants", "magic"], ["unknown variant(s) magic", "accepted:"]),
     (["bench", "fastest"], ["invalid choice"]),
+    (["train", "--learner", "sequential_q", "--kalman-keys", "64"],
+     ["kalman_keys applies to sqkf's exact filter", "learner sequential_q has none"]),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, needles):
     extra = ["--out", str(tmp_path / "runs")] if args[0] != "bench" else []
