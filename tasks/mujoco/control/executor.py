@@ -153,6 +153,8 @@ class DecisionStepExecutor:
         self._exact = getattr(task.config, "localization", None) == "ground_truth"
         self._box_rect = None
         self._timestep = None
+        #: The last decision step's push controllers, one per robot (empty before the first step).
+        self.pushes: list[PushController] = []
         self.reset(timestep)
 
     def reset(self, timestep=None) -> None:
@@ -168,6 +170,9 @@ class DecisionStepExecutor:
         self.corrections = np.zeros((self.n, 2))
         #: Whether each robot stands at the face of its location (it docked, or it starts there).
         self.at_face = np.ones(self.n, dtype=bool)
+        #: Whether each robot's last push ended early, its face lost (``PushController.lost``): it approaches
+        #: its location again even where it chose to keep it.
+        self.lost_face = np.zeros(self.n, dtype=bool)
 
     # --- observations --------------------------------------------------------------------------------------
 
@@ -305,7 +310,7 @@ class DecisionStepExecutor:
         pos_tol, yaw_tol = self.config.keep_tolerance
         for i, loc in enumerate(locations):
             target = np.array(task.pushing_pose(box, i, loc), dtype=float)
-            if self.locations is not None and self.locations[i] == loc:
+            if self.locations is not None and self.locations[i] == loc and not self.lost_face[i]:
                 own = views[i, i]
                 if np.hypot(*(own[:2] - target[:2])) <= pos_tol and abs(wrap(own[2] - target[2])) <= yaw_tol:
                     continue
@@ -321,7 +326,7 @@ class DecisionStepExecutor:
         views = self.views(self._timestep.observation)
         targets, substituted, back_to = self._begin(locations, box, obstacles, order, views)
         self.sync.reset()
-        pushes = [PushController(cfg.push_duration, cfg.push_speed) for _ in range(self.n)]
+        pushes = self.pushes = [PushController(cfg.push_duration, cfg.push_speed) for _ in range(self.n)]
         for w in self.wheels:
             w.reset()
         approach_time = [0.0] * self.n
@@ -375,6 +380,7 @@ class DecisionStepExecutor:
         t += self._settle() * self.dt
         self.locations = locations
         self.at_face = np.array([i not in targets or self.approach.docked(i) for i in range(self.n)])
+        self.lost_face = np.array([p.lost is not None for p in pushes])
         docked = [bool(r) for r in (i not in targets or self.approach.docked(i) for i in range(self.n))]
         return StepReport(
             moved=[i in targets for i in range(self.n)], docked=docked, approach_time=approach_time,

@@ -50,9 +50,9 @@ class PushController:
     """
 
     def __init__(self, duration: float = 4.0, speed: float = 0.3, heading_gain: float = 1.0,
-                 lateral_gain: float = 1.5, max_steer: float = math.radians(12.0), min_room: float = 0.15,
-                 max_twist: float = math.radians(20.0), blind_time: float = 1.0, release: float = 0.05,
-                 release_speed: float = 0.15):
+                 lateral_gain: float = 1.5, max_steer: float = math.radians(12.0), min_room: float = 0.2,
+                 max_twist: float = math.radians(20.0), blind_time: float = 1.0, release: float = 0.1,
+                 release_speed: float = 0.2):
         for name, value in (("push duration [s]", duration), ("push speed [m/s]", speed),
                             ("push heading_gain [1/s]", heading_gain), ("push lateral_gain [rad/m]", lateral_gain),
                             ("push max_steer [rad]", max_steer), ("push min_room [m]", min_room),
