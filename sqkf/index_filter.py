@@ -68,8 +68,9 @@ d = b_t − b_{t−h} + v_t − v_{t−h} (+ any change of r(k) itself), so:
   intervals overlap by o steps share the increments of b over the overlap and nothing else (v, and each key's
   own change, are independent across keys), so E[d_j d_k] = σ_w²·o + μ_b²·h_j h_k and
   σ_w² = max(σ_w²_min, (Σ d_j d_k − μ̂²·Σ h_j h_k) / Σ o) over the last ``revisit_window`` such pairs; until
-  then the paper's warm-up value. μ_b is the paper's
-  Section III.C estimate (mean of the last n − 1 increments of m_b; `sqkf.noise.NoiseParameterEstimator`).
+  then the warm-up value (the constructor's ``sigma_w2``; `INDEX_DEFAULTS`: the floor, see "Where b starts").
+  μ_b with ``estimate_mu_b``: the paper's Section III.C estimate (mean of the last n − 1 increments of m_b;
+  `sqkf.noise.NoiseParameterEstimator`); `INDEX_DEFAULTS` hold it at 0 instead (below).
 - ``drift_estimate="paper"``: μ_b and σ_w² both as Section III.C says, the mean and variance of the increments
   of m_b. It is kept for comparison; here it feeds on itself. When the rewards of a key move by themselves (in
   the planar world the pose inside a discrete state changes from step to step and the later robots change
@@ -86,6 +87,22 @@ d = b_t − b_{t−h} + v_t − v_{t−h} (+ any change of r(k) itself), so:
   paper's σ_w² estimate (Σ₂ to its floor and b following g, or σ_w² to its floor and Σ₂ growing without bound,
   on synthetic rewards with σ_w² = 0.1 and Σ₂ = 0.09): the lag-0 innovation variance cannot tell b's walk from
   observation noise, the revisits can.
+
+**Where b starts** (`INDEX_DEFAULTS`; beyond the paper, whose P = I and σ0² = 0.1 the constructor keeps as its
+defaults). The keys' prior x_j ~ N(0, P_0) makes the common level of the rewards indistinguishable from b, so
+whatever b takes early stays in every r_i as the offset −m_b. With the paper's start (p_b = 1, σ_w² = 0.1 until
+``revisit_window`` revisit pairs are in) b follows g through the warm-up and keeps the early rounds' level;
+the III.C μ_b then feeds on itself too: μ_b is the mean of m_b's increments, which contain μ_b, so it
+integrates the filter's own corrections and m_b keeps moving (at the end of 10,000 planar rounds still by
+0.02–0.04 per 250 steps, |m_b| up to 0.34, r_i − g +0.14 to +0.38 on average at the later two positions;
+validation seeds 100–104). The defaults therefore start b known at 0
+(``b_prior_variance`` = ``warmup_sigma_w2`` = 1e-8, the floor of σ_w²) and hold μ_b at 0
+(``estimate_mu_b=False``; every noise condition of `analysis.compare` has a zero-mean walk): b moves once the
+revisit pairs measure σ_w² > its floor, and tracks a walk then (a test: σ_w² 0.076 against the world's 0.1).
+Measured on seeds 100–104 (10,000 planar rounds, no reward noise; the evaluation seeds 0–9 were not used to
+choose): greedy success 0.730 with the paper's start, 0.736 with μ_b held alone, 0.764 with b known at the
+start, 0.784 with both (|m_b| <= 0.13 at the end); threshold-keep 0.702, 0.742, 0.798, 0.786. A vague key
+prior (P_0 = 100) instead collapsed on two of the five seeds (greedy 0.21 and 0.38, |m_b| up to 1.6).
 
 Each sequence position has its own filter (its own b), as each robot has its own filter in the paper. Without
 reward noise (the planar world's default) b should stay near a constant and the filter reduces to a running,
@@ -245,8 +262,9 @@ def _index_step(k: int, y: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, g
 class IndexKalmanRewardEstimator:
     """Estimates r(key) from g = r(key) + b + v with keys independent given b (see the module docstring).
 
-    State: per key x_j, P_j, c_j = P(j, b) (kept lazily); m_b, p_b. Start: x = 0, m_b = 0, P = I (P_j = 1,
-    c_j = 0, p_b = 1), as the paper's filter starts; μ_b = `mu_b`, σ_w² = `sigma_w2`, Σ₂ = `sigma_v2`.
+    State: per key x_j, P_j, c_j = P(j, b) (kept lazily); m_b, p_b. Start: x = 0, m_b = 0, P_j = `prior_variance`,
+    c_j = 0, p_b = `b_prior_variance` (both 1 by default: P = I, as the paper's filter starts); μ_b = `mu_b`,
+    σ_w² = `sigma_w2`, Σ₂ = `sigma_v2`.
 
     Args:
         n_keys: K, the number of keys (the entries of the position's Q-table).
@@ -265,6 +283,10 @@ class IndexKalmanRewardEstimator:
             estimate, >= 1.
         sigma_r2: σ_r² [reward² per visit], added to the observed key's variance before each update, >= 0.
         prior_variance: P_j at the start [reward²], > 0 (the paper's P = I: 1).
+        b_prior_variance: p_b at the start [reward²], > 0 (the paper's P = I: 1; `INDEX_DEFAULTS`: b starts
+            known at 0).
+        estimate_mu_b: Re-estimate μ_b as Section III.C says (default True, the paper's); False holds μ_b at
+            `mu_b` (`INDEX_DEFAULTS`: the III.C estimate feeds on itself, see the module docstring).
 
     Raises:
         ConfigError: an argument out of range.
@@ -274,9 +296,12 @@ class IndexKalmanRewardEstimator:
                  drift_estimate: str = "revisits", window: int = 250, sigma_w2_min: float = 1e-8,
                  sigma_v2: float = 1.0, sigma_v2_min: float = 1e-4, estimate_sigma_v2: bool = True,
                  revisit_window: int = 2000, max_gap: int = 50, sigma_r2: float = 0.0,
-                 prior_variance: float = 1.0) -> None:
+                 prior_variance: float = 1.0, b_prior_variance: float = 1.0, estimate_mu_b: bool = True) -> None:
         self.n_keys = _integer("n_keys", n_keys, 1, "an integer >= 1")
         self.prior_variance = _finite(positive, "prior_variance", prior_variance)
+        self.b_prior_variance = _finite(positive, "b_prior_variance", b_prior_variance)
+        if not isinstance(estimate_mu_b, (bool, np.bool_)):
+            raise ConfigError(f"estimate_mu_b must be True or False, got {estimate_mu_b!r}")
         self.window = _integer("window", window, MIN_WINDOW, "an integer > 200 (paper Section III.C)")
         sigma_w2 = _finite(non_negative, "sigma_w2", sigma_w2)
         self.sigma_v2_min = _finite(positive, "sigma_v2_min", sigma_v2_min)
@@ -289,11 +314,14 @@ class IndexKalmanRewardEstimator:
         if drift_estimate not in DRIFT_ESTIMATES:
             raise ConfigError(f"drift_estimate must be one of {list(DRIFT_ESTIMATES)}, got {drift_estimate!r}")
         self.drift_estimate = drift_estimate if estimate_noise else "held"
+        self.estimate_mu_b = bool(estimate_mu_b) and self.drift_estimate != "held"
         self.sigma_w2_min = _finite(non_negative, "sigma_w2_min", sigma_w2_min)
+        # The III.C estimator runs where it feeds μ_b or (``paper``) σ_w².
         self.noise = (NoiseParameterEstimator(self.window, mu_b, sigma_w2, self.sigma_w2_min)
-                      if self.drift_estimate != "held" else None)
+                      if self.estimate_mu_b or self.drift_estimate == "paper" else None)
         self._s = np.zeros(_N_SCALARS)
-        self._s[[_PB, _F, _MU, _SW2, _SV2, _SR2, _HMAX]] = (1.0, 1.0, mu_b, sigma_w2, sigma_v2, sigma_r2, max_gap)
+        self._s[[_PB, _F, _MU, _SW2, _SV2, _SR2, _HMAX]] = (self.b_prior_variance, 1.0, mu_b, sigma_w2, sigma_v2,
+                                                           sigma_r2, max_gap)
         self._reset_keys()
         self._out = np.zeros(3)
         self._ring = np.zeros((self.revisit_window, 3))  # (h, d, d²) of the last revisits
@@ -342,7 +370,8 @@ class IndexKalmanRewardEstimator:
             self._observe(k, out[0], out[1])
         if self.noise is not None:
             mu, sigma_w2 = self.noise.push(self._s[_MB])
-            self._s[_MU] = mu
+            if self.estimate_mu_b:
+                self._s[_MU] = mu
             if self.drift_estimate == "paper":
                 self._s[_SW2] = sigma_w2
         self.n_steps += 1
@@ -499,11 +528,15 @@ class IndexKalmanRewardEstimator:
 
     def _settings(self) -> dict[str, Any]:
         """The constructor's settings that the state's numbers depend on (recorded in `state_dict`; the noise
-        estimator's window only where μ_b and σ_w² are estimated)."""
+        estimator's window only where the Section III.C estimator runs, estimate_mu_b only where the drift is
+        estimated)."""
         out = {"drift_estimate": self.drift_estimate, "estimate_sigma_v2": self.estimate_sigma_v2,
                "revisit_window": self.revisit_window, "max_gap": int(self._s[_HMAX]),
                "sigma_r2": float(self._s[_SR2]), "prior_variance": self.prior_variance,
-               "sigma_v2_min": self.sigma_v2_min, "sigma_w2_min": self.sigma_w2_min}
+               "b_prior_variance": self.b_prior_variance, "sigma_v2_min": self.sigma_v2_min,
+               "sigma_w2_min": self.sigma_w2_min}
+        if self.drift_estimate != "held":
+            out["estimate_mu_b"] = self.estimate_mu_b
         if self.noise is not None:
             out["window"] = self.window
         return out
@@ -520,7 +553,11 @@ class IndexKalmanRewardEstimator:
         saved = {"revisit_window": len(state["ring"]), "max_gap": int(scalars[_HMAX]), "sigma_r2": float(scalars[_SR2])}
         saved.update({k[len("setting/"):]: v for k, v in state.items() if k.startswith("setting/")})
         has_noise = any(k.startswith("noise/") for k in state)
-        if "drift_estimate" not in saved and has_noise != (self.noise is not None):
+        # States written before b's start and μ_b's estimate were settings: p_b = 1, μ_b as Section III.C.
+        saved.setdefault("b_prior_variance", 1.0)
+        if saved.get("drift_estimate", "revisits" if has_noise else "held") != "held":
+            saved.setdefault("estimate_mu_b", True)
+        if "drift_estimate" not in saved and has_noise != (self.drift_estimate != "held"):
             raise ConfigError(f"the index filter state was made with estimate_noise={has_noise}, this filter has "
                               f"estimate_noise={not has_noise}; build the learner with the state's settings")
         for name, mine in self._settings().items():
@@ -535,7 +572,7 @@ class IndexKalmanRewardEstimator:
 
         Raises:
             ConfigError: the state is of another filter or key count, or was made with other settings (the
-                windows, max_gap, sigma_r2, the noise estimates, the prior variance or the floors).
+                windows, max_gap, sigma_r2, the noise estimates, the prior variances of r and b or the floors).
         """
         if str(state.get("key_mode", "")) != INDEX_KEY or "keys" not in state:
             raise ConfigError(f"the filter state is not of the {INDEX_KEY!r} key's filter (key mode "
@@ -565,9 +602,14 @@ class IndexKalmanRewardEstimator:
 
 
 #: The index filter's own parameters with their defaults (beyond the paper's; see `IndexKalmanRewardEstimator`).
+#: b starts known (``b_prior_variance``, ``warmup_sigma_w2`` at the floor of σ_w²) and μ_b is held at 0
+#: (``estimate_mu_b``): b moves only once the revisits measure a drift (module docstring, "Where b starts").
+#: ``warmup_sigma_w2`` [reward² per step] replaces the learner's ``sigma_w2`` (the paper's σ0² = 0.1) as the
+#: σ_w² held until the revisit estimate of σ_w² is in.
 INDEX_DEFAULTS: dict[str, Any] = {"drift_estimate": "revisits", "sigma_v2": 1.0, "sigma_v2_min": 1e-4,
                                   "revisit_window": 2000, "max_gap": 50, "sigma_r2": 0.0,
-                                  "prior_variance": 1.0}
+                                  "prior_variance": 1.0, "b_prior_variance": 1e-8, "warmup_sigma_w2": 1e-8,
+                                  "estimate_mu_b": False}
 
 
 class IndexLocalReward(LocalRewardModel):
@@ -647,12 +689,16 @@ class IndexLocalReward(LocalRewardModel):
 
 
 def index_reward_model(learner: Any, index_params: dict[str, Any]) -> IndexLocalReward:
-    """The ``index`` key's reward model for an `SQKFLearner`: its filter parameters (sigma_w2, estimate_noise,
-    window, sigma_w2_min) and `index_params` over `INDEX_DEFAULTS`; records the latter in ``learner.params``.
+    """The ``index`` key's reward model for an `SQKFLearner`: its filter parameters (estimate_noise, window,
+    sigma_w2_min) and `index_params` over `INDEX_DEFAULTS`; records the latter in ``learner.params``.
+
+    The σ_w² held until it is estimated is ``warmup_sigma_w2`` of `INDEX_DEFAULTS` / `index_params`, not the
+    learner's ``sigma_w2`` (the paper's σ0², which the ``state`` and ``state_action`` filters use).
 
     Raises:
         ConfigError: ``max_active_keys`` set (the key window of the exact filter; this filter keeps no dense
-            covariance) or an unknown name in `index_params`.
+            covariance), an unknown name in `index_params` or a ``warmup_sigma_w2`` that is not a finite
+            number >= 0.
     """
     params = dict(learner._kalman)
     params.pop("key_mode")
@@ -665,4 +711,5 @@ def index_reward_model(learner: Any, index_params: dict[str, Any]) -> IndexLocal
         raise ConfigError(f"unknown index_params {unknown}; accepted: {sorted(INDEX_DEFAULTS)}")
     own = {**INDEX_DEFAULTS, **index_params}
     learner.params.update({"observation_noise": "estimated", **own})
+    params["sigma_w2"] = _finite(non_negative, "warmup_sigma_w2", own.pop("warmup_sigma_w2"))
     return IndexLocalReward(learner.spec.n_states, learner._m, lambda: learner.order.sequence, **params, **own)

@@ -9,7 +9,7 @@ from analysis.compare import VARIANTS
 from analysis.config import TrainConfig
 from sqkf import SQKFLearner, load_q_tables, save_q_tables
 from sqkf.errors import ConfigError
-from sqkf.index_filter import IndexKalmanRewardEstimator, IndexLocalReward
+from sqkf.index_filter import INDEX_DEFAULTS, IndexKalmanRewardEstimator, IndexLocalReward
 from sqkf.spec import TaskSpec
 
 SPEC = TaskSpec(n_states=5, action_sets=((0, 1, 2), (0, 1, 2), (0, 1, 2)))
@@ -193,6 +193,66 @@ def test_a_drift_of_each_key_is_not_taken_for_a_common_b(drift_estimate):
         assert f.sigma_w2 > 0.3 and f.sigma_v2 < 0.01
 
 
+def _as_the_learner_builds_it(n_keys, **kw):
+    """A filter with `INDEX_DEFAULTS` as `index_reward_model` passes them (warmup_sigma_w2 as its sigma_w2)."""
+    params = {k: v for k, v in INDEX_DEFAULTS.items() if k != "warmup_sigma_w2"}
+    return IndexKalmanRewardEstimator(n_keys, sigma_w2=INDEX_DEFAULTS["warmup_sigma_w2"], **{**params, **kw})
+
+
+def test_index_defaults_start_b_known_and_hold_mu_b():
+    """The defaults, pinned: b starts known at 0 (p_b and the warm-up σ_w² at the floor) and μ_b stays 0."""
+    assert INDEX_DEFAULTS == {"drift_estimate": "revisits", "sigma_v2": 1.0, "sigma_v2_min": 1e-4,
+                              "revisit_window": 2000, "max_gap": 50, "sigma_r2": 0.0, "prior_variance": 1.0,
+                              "b_prior_variance": 1e-8, "warmup_sigma_w2": 1e-8, "estimate_mu_b": False}
+    learner = _learner()
+    for f in learner.reward_model.position_filters:
+        assert f.covariance([0])[-1, -1] == 1e-8 and f.sigma_w2 == 1e-8 and f.noise is None
+    _play(learner, 2000, np.random.default_rng(4))
+    for f in learner.reward_model.position_filters:
+        assert f.mu_b == 0.0 and f.n_steps == 2000
+    assert {k: learner.params[k] for k in ("b_prior_variance", "warmup_sigma_w2", "estimate_mu_b")} == {
+        "b_prior_variance": 1e-8, "warmup_sigma_w2": 1e-8, "estimate_mu_b": False}
+    paper = _learner(index_params={"b_prior_variance": 1.0, "warmup_sigma_w2": 0.1, "estimate_mu_b": True})
+    for f in paper.reward_model.position_filters:
+        assert f.covariance([0])[-1, -1] == 1.0 and f.sigma_w2 == 0.1 and f.noise is not None
+
+
+def test_a_common_reward_level_is_not_taken_for_b():
+    """No b at all, keys' rewards around −0.5: with the paper's start (p_b = 1, σ0² = 0.1 until the revisits
+    estimate σ_w², μ_b by III.C) m_b takes the common level and every x(key) carries −m_b as an offset; with
+    b known at the start and μ_b held, x(key) stays on r(key)."""
+    rng = np.random.default_rng(21)
+    K, T = 200, 20000
+    r = rng.normal(-0.5, 1.0, K)
+    keys, noise = rng.integers(0, K, T), rng.normal(0.0, 0.5, T)
+    offsets, bs = [], []
+    for f in (IndexKalmanRewardEstimator(K), _as_the_learner_builds_it(K)):
+        out = np.array([f.update(int(k), r[k] + v) for k, v in zip(keys, noise)])
+        offsets.append(np.mean(out[T // 2:] - r[keys[T // 2:]]))
+        bs.append(f.b)
+    # Measured: offsets +0.601 and +0.020, m_b −0.723 and −0.112 (seeds 22, 23: +0.48 / +0.01, +0.60 / +0.01).
+    assert offsets[0] > 0.3 and bs[0] < -0.3
+    assert abs(offsets[1]) < 0.1 and abs(bs[1]) < 0.3
+
+
+def test_the_index_defaults_still_track_and_remove_a_random_walk():
+    """b known at the start does not stop the filter from following b once the revisits measure its walk."""
+    rng = np.random.default_rng(11)
+    K, T = 10, 6000
+    f = _as_the_learner_builds_it(K)
+    r, b, track = rng.normal(0.0, 1.0, K), 0.0, []
+    for t in range(T):
+        key = int(rng.integers(0, K))
+        b += rng.normal(0.0, np.sqrt(0.1))
+        out = f.update(key, r[key] + b + rng.normal(0.0, 0.3))
+        if t >= T // 2:
+            track.append(abs(out + f.b - (r[key] + b)))
+    ours, truth = f.x[:K] - f.x[:K].mean(), r - r.mean()
+    # Measured: centred x within 0.075 of r, |x + m_b − (r + b)| 0.191, σ_w² 0.076 (the world's 0.1).
+    assert np.abs(ours - truth).max() < 0.2 and np.mean(track) < 0.3
+    assert 0.05 < f.sigma_w2 < 0.15 and f.mu_b == 0.0
+
+
 def _random_walk_rewards(K, T, seed):
     """(key, g) pairs with g = r(key) + b + v, b a random walk (σ_w² 0.09, Σ₂ 0.09)."""
     rng = np.random.default_rng(seed)
@@ -247,6 +307,9 @@ def _refused(saved, loading, message, drop_settings=False):
     ({"window": 250}, {"window": 300}, "window=250, this filter has window=300"),
     ({"estimate_sigma_v2": False}, {}, "estimate_sigma_v2=False, this filter has estimate_sigma_v2=True"),
     ({"prior_variance": 1.0}, {"prior_variance": 2.0}, "prior_variance=1.0, this filter has prior_variance=2.0"),
+    ({}, {"b_prior_variance": 1e-8}, "b_prior_variance=1.0, this filter has b_prior_variance=1e-08"),
+    ({}, {"estimate_mu_b": False}, "estimate_mu_b=True, this filter has estimate_mu_b=False"),
+    ({"estimate_mu_b": False}, {}, "estimate_mu_b=False, this filter has estimate_mu_b=True"),
 ])
 def test_a_state_made_with_other_settings_is_refused(saved, loading, message):
     _refused(saved, loading, message)
@@ -270,9 +333,39 @@ def test_the_noise_window_of_a_filter_that_holds_mu_b_and_sigma_w2_does_not_matt
     ({"sigma_r2": 0.0}, {"sigma_r2": 0.01}, "sigma_r2=0.0, this filter has sigma_r2=0.01"),
     ({}, {"estimate_noise": False}, "estimate_noise=True, this filter has estimate_noise=False"),
     ({"estimate_noise": False}, {}, "estimate_noise=False, this filter has estimate_noise=True"),
+    ({}, {"estimate_mu_b": False}, "estimate_mu_b=True, this filter has estimate_mu_b=False"),
+    ({}, {"b_prior_variance": 1e-8}, "b_prior_variance=1.0, this filter has b_prior_variance=1e-08"),
 ])
 def test_a_state_without_recorded_settings_refuses_what_its_arrays_show(saved, loading, message):
     _refused(saved, loading, message, drop_settings=True)
+
+
+def test_a_state_written_before_b_start_and_mu_b_were_settings():
+    """Such a state (p_b = 1 at the start, μ_b by III.C) continues in a filter of those settings and is refused
+    by one with the index defaults."""
+    a = IndexKalmanRewardEstimator(10)
+    seq = _random_walk_rewards(10, 900, seed=5)
+    ra = [a.update(k, g) for k, g in seq]
+    first = IndexKalmanRewardEstimator(10)
+    for k, g in seq[:500]:
+        first.update(k, g)
+    state = {k: v for k, v in first.state_dict().items()
+             if k not in ("setting/b_prior_variance", "setting/estimate_mu_b")}
+    b = IndexKalmanRewardEstimator(10)
+    b.load_state_dict(state)
+    assert ra[500:] == [b.update(k, g) for k, g in seq[500:]]
+    with pytest.raises(ConfigError, match=re.escape("b_prior_variance=1.0, this filter has b_prior_variance=1e-08")):
+        _as_the_learner_builds_it(10).load_state_dict(state)
+
+
+def test_a_filter_that_holds_the_drift_ignores_estimate_mu_b():
+    seq = _random_walk_rewards(10, 800, seed=6)
+    first = IndexKalmanRewardEstimator(10, estimate_noise=False)
+    for k, g in seq[:400]:
+        first.update(k, g)
+    b = IndexKalmanRewardEstimator(10, estimate_noise=False, estimate_mu_b=False)
+    b.load_state_dict(first.state_dict())
+    assert [first.update(k, g) for k, g in seq[400:]] == [b.update(k, g) for k, g in seq[400:]]
 
 
 def _learner(key_mode="index", seed=0, **kw):
@@ -367,6 +460,10 @@ def test_same_seed_same_results():
     (lambda: IndexKalmanRewardEstimator(4, sigma_r2=float("inf")), "sigma_r2 must be finite, got inf"),
     (lambda: IndexKalmanRewardEstimator(4, sigma_v2=float("inf")), "sigma_v2 must be finite, got inf"),
     (lambda: IndexKalmanRewardEstimator(4, prior_variance=float("inf")), "prior_variance must be finite"),
+    (lambda: IndexKalmanRewardEstimator(4, b_prior_variance=0.0), "b_prior_variance must be > 0"),
+    (lambda: IndexKalmanRewardEstimator(4, estimate_mu_b="no"), "estimate_mu_b must be True or False, got 'no'"),
+    (lambda: _learner(index_params={"warmup_sigma_w2": -1.0}), "warmup_sigma_w2 must be >= 0"),
+    (lambda: _learner(index_params={"warmup_sigma_w2": "x"}), "warmup_sigma_w2 must be a finite number"),
     (lambda: IndexKalmanRewardEstimator(4, mu_b="a"), "mu_b must be a finite number, got 'a'"),
     (lambda: IndexKalmanRewardEstimator(4, window="x"), r"window must be an integer > 200 \(paper"),
     (lambda: IndexKalmanRewardEstimator(4, max_gap=2.5), r"max_gap must be an integer >= 1 \[steps\], got 2.5"),
