@@ -28,12 +28,36 @@ def test_a_robot_at_the_face_end_backs_off_and_stops_for_the_rest_of_the_push():
     assert push.lost is None and push.step((0.0, 0.0, 0.0), 0.1)[0] == 0.3
     push.track(0.0, lateral=-0.25, room=(0.35, 0.04))
     assert push.lost == "face_end"
-    twists = _run_out(push)
-    assert twists[:3] == [(-0.1, 0.0)] * 3  # 3 cm back at 0.1 m/s in 0.1 s steps
-    assert len(twists) > 3 and all(t == (0.0, 0.0) for t in twists[3:])
+    # It backs off, facing +x, until its pose estimate stands 3 cm behind the farthest point it reached (the
+    # wheels' ramp carries it 1 cm on first).
+    xs = [0.01, 0.0, -0.01, -0.019, -0.021, -0.021]
+    twists = [push.step((x, 0.0, 0.0), 0.1) for x in xs]
+    assert twists[:4] == [(-0.1, 0.0)] * 4 and twists[4:] == [(0.0, 0.0)] * 2
+    assert all(t == (0.0, 0.0) for t in _run_out(push, (-0.021, 0.0, 0.0)))
     assert push.done and math.isclose(push.elapsed, 1.0, abs_tol=1e-9)
     push.track(0.0, room=(0.5, 0.5))  # after the end: ignored
     assert push.lost == "face_end"
+
+
+def test_the_face_end_is_predicted_from_the_rate_the_face_slides_at():
+    push = PushController(duration=4.0, speed=0.3, min_room=0.15, lead=1.0)
+    push.start((0.0, 0.0, 0.0))
+    left = [0.47, 0.45, 0.43, 0.41, 0.39, 0.37]  # the left end comes 0.2 m/s closer
+    for room in left:
+        push.track(0.0, room=(0.5, room))
+        assert push.lost is None, room
+        push.step((0.0, 0.0, 0.0), 0.1)
+    push.track(0.0, room=(0.5, 0.33))  # 0.33 - 0.24 m/s * 1 s < 0.15, though 0.33 is more than 0.15
+    assert push.lost == "face_end"
+
+
+def test_a_jump_in_the_room_seen_is_no_slide():
+    push = PushController(duration=4.0, speed=0.3, min_room=0.15, lead=1.0)
+    push.start((0.0, 0.0, 0.0))
+    for room in (0.9, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4):  # a misread first corner, then a steady face
+        push.track(0.0, room=(room, 0.5))
+        push.step((0.0, 0.0, 0.0), 0.1)
+    assert push.lost is None
 
 
 def test_an_unseen_corner_does_not_stop_the_push():
@@ -82,3 +106,14 @@ def test_bad_guard_settings_are_config_errors():
         PushController(release=0.05, release_speed=0.0)
     with pytest.raises(ConfigError, match="max_twist must be >= max_steer"):
         PushController(max_steer=math.radians(12.0), max_twist=math.radians(10.0))
+
+
+def test_without_lead_only_the_room_seen_counts():
+    push = PushController(duration=4.0, speed=0.3, min_room=0.15, lead=0.0)
+    push.start((0.0, 0.0, 0.0))
+    for room in (0.47, 0.45, 0.43, 0.41, 0.39, 0.37, 0.33, 0.2, 0.16):
+        push.track(0.0, room=(0.5, room))
+        push.step((0.0, 0.0, 0.0), 0.1)
+    assert push.lost is None
+    push.track(0.0, room=(0.5, 0.14))
+    assert push.lost == "face_end"

@@ -1,0 +1,41 @@
+"""In the MuJoCo world, a robot whose face slides past it stops at the face's end, square to the box, instead
+of turning round its corner, and approaches its location again at the next step."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tasks.box_task import BoxPushingTask
+from tasks.mujoco import Randomization, make_env
+from tasks.mujoco.control.executor import DecisionStepExecutor
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = make_env("realistic", seed=5, definition=BoxPushingTask(obstacle_count_range=(0, 0)), obstacle_slots=1,
+                   randomization=Randomization.nominal())
+    env.reset()
+    return env
+
+
+def test_a_robot_pushed_along_its_face_stops_at_its_end_and_approaches_again(env):
+    task = env.task
+    box = np.array((0.0, 0.0, 0.0))
+    locations = [4, 3, 5]  # the 3-AT and a 3-DX push the long face sideways, past the 3-DX on the short face
+    task.place(env.physics, box=tuple(box), robots=[task.pushing_pose(box, i, loc) for i, loc in enumerate(locations)],
+               obstacles=[("bin", 3.0, 3.0)], goal=(0.0, -3.0))
+    executor = DecisionStepExecutor(env)
+    executor.locations = list(locations)
+    report = executor.execute(locations, box, [(3.0, 3.0, 0.25)])
+    assert not any(report.moved) and all(report.pushed)
+    assert executor.pushes[1].lost == "face_end"
+    assert list(executor.lost_face) == [p.lost is not None for p in executor.pushes]
+    end_box = task.box_pose(env.physics)
+    pose = task.true_poses(env.physics)[1]
+    target = task.pushing_pose(end_box, 1, 3)
+    assert abs(math.remainder(pose[2] - target[2], 2 * math.pi)) < math.radians(10.0)  # square to its face
+    report = executor.execute(locations, end_box, [(3.0, 3.0, 0.25)])
+    assert report.moved[1] and report.docked[1]  # it kept its location, yet went back to its mark
