@@ -51,6 +51,9 @@ METRICS = ("steps", "success", "return", "conflicts", "filter_error")
 """Per-round metrics. filter_error is the mean |r_i - d_i| over the round's steps and robots, where r_i is
 what robot i learned from and d_i its difference reward g(all) - g(all but i)."""
 
+#: What `play_learning_round` hands the learner: the executed joint action (training) or the chosen one.
+LEARN_FROM = ("executed", "chosen")
+
 CHECKPOINT = "checkpoint.npz"
 CONFIG = "config.json"
 
@@ -160,13 +163,23 @@ def init_learner(learner: Any, source: str | Path, spec: Any) -> None:
     learner.load_state_dict(flat(load_checkpoint(ckpt)["learner"]))
 
 
-def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layout: Any, recording: Any = None
+def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layout: Any, recording: Any = None,
+                        learn_from: str = "executed"
                         ) -> tuple[list[float], list[np.ndarray], list[np.ndarray], int, Any]:
     """One learning round from `layout`: (g per step, r_i per step, d_i per step, conflicts, last StepResult).
 
     `recording`: an ``analysis.io.mujoco_recording.MujocoRoundRecorder`` that records the round as it goes
     (decisions, rewards and the learner's filters), or None.
+    `learn_from`: ``executed`` (default, what training does): the learner learns from the joint action the world
+    executed (``info["actions"]``; action noise may replace a chosen location); ``chosen``: from the one it
+    chose (a diagnostic, ``analysis.tools.filter_diagnostics``).
+
+    Raises:
+        ConfigError: `learn_from` is neither ``executed`` nor ``chosen``.
     """
+    if learn_from not in LEARN_FROM:
+        raise ConfigError(f"learn_from must be one of {', '.join(LEARN_FROM)}, got {learn_from!r}")
+    chosen = learn_from == "chosen"
     state = world.reset(rng, layout)
     if recording is not None:
         recording.start(state)
@@ -181,8 +194,10 @@ def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layo
             actions, moved = act(state)
             result = step(actions)
             next_state, g, terminated, truncated, info = result
-            # Learn from what was executed: action noise may replace a chosen location (a failed approach).
-            add_r(learn(state, info.get("actions", actions), g, next_state, terminated).local_rewards)
+            # Learn from what was executed (by default): action noise may replace a chosen location (a failed
+            # approach).
+            add_r(learn(state, actions if chosen else info.get("actions", actions), g, next_state,
+                        terminated).local_rewards)
             add_g(g)
             add_d(info["difference_rewards"])
             conflicts += moved
@@ -193,7 +208,7 @@ def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layo
         decision = learner.act(state)
         recording.decision(len(rewards), state, decision, learner)
         result = world.step(decision.actions)
-        executed = result.info.get("actions", decision.actions)
+        executed = decision.actions if chosen else result.info.get("actions", decision.actions)
         learned = learner.learn(state, executed, result.reward, result.state, result.terminated)
         recording.result(result, learner=learner, local_rewards=learned.local_rewards)
         rewards.append(result.reward)
