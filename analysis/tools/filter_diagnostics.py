@@ -15,6 +15,8 @@ Per seed it prints one row:
 - **success first/last W**: training success over the first and the last W rounds, W = 500, or a third of
   the rounds for runs shorter than 1,500 rounds;
 - **steps/round**: mean decision steps per round, all rounds;
+- **noise moved a robot**: the share of decision steps, all rounds, where the executed joint action differs
+  from the chosen one (action noise put some robot at another location);
 - **state repeats**: the share of decision steps whose state equals the previous step's state in the same round;
 - **max |Δr| on repeats** (filtered learners): the largest change of a robot's r_i = x(key) that the update
   of such a step made, |r_i − r_i,pre| with r_i,pre the filter's x(key) just before it [reward per step];
@@ -85,6 +87,7 @@ class DiagnosticRow:
     success_first: float
     success_last: float
     steps_per_round: float
+    noise_moved: float
     state_repeats: float
     repeat_gain_max: float
     change_gain_median: float
@@ -151,6 +154,22 @@ def filter_observations(learner: Any, spec: Any, state: int, indices: list[int]
             out.append((model.position_filters[pos], [key], [(robot, key)]))
         return out
     raise ConfigError(f"filter_diagnostics does not know the keys of reward model {type(model).__name__}")
+
+
+class _World:
+    """The world as `play_learning_round` sees it, recording whether each step executed the chosen actions."""
+
+    def __init__(self, world: Any) -> None:
+        self.world = world
+        self.moved: list[bool] = []
+
+    def reset(self, rng: np.random.Generator, layout: Any) -> Any:
+        return self.world.reset(rng, layout)
+
+    def step(self, actions: tuple[int, ...]) -> Any:
+        result = self.world.step(actions)
+        self.moved.append(tuple(result.info.get("actions", actions)) != tuple(actions))
+        return result
 
 
 class _Probe:
@@ -230,8 +249,8 @@ def _filter_figures(probe: _Probe, same: np.ndarray, late: np.ndarray) -> dict[s
             "innovation_share": float(np.abs(dr[late]).sum() / total) if total > 0 else math.nan}
 
 
-def _row(config: TrainConfig, condition: str, learn_from: str, probe: _Probe, success: np.ndarray,
-         steps: np.ndarray, ends: np.ndarray) -> DiagnosticRow:
+def _row(config: TrainConfig, condition: str, learn_from: str, probe: _Probe, world: _World,
+         success: np.ndarray, steps: np.ndarray, ends: np.ndarray) -> DiagnosticRow:
     """The figures of one finished run."""
     rounds = config.rounds
     window = SUCCESS_WINDOW if rounds >= 3 * SUCCESS_WINDOW else max(1, rounds // 3)
@@ -247,6 +266,7 @@ def _row(config: TrainConfig, condition: str, learn_from: str, probe: _Probe, su
         variant=config.variant, condition=condition, learn_from=learn_from, tau_min=config.tau_min,
         seed=config.seed, rounds=rounds, window=window, success_first=float(success[:window].mean()),
         success_last=float(success[-window:].mean()), steps_per_round=float(steps.mean()),
+        noise_moved=float(np.mean(world.moved)),
         state_repeats=float(same[late].mean()) if late.any() else math.nan,
         **_filter_figures(probe, same, late), corr_r_g=_corr(r[late].ravel(), g[late].ravel()),
         ends_goal=float((ends == 0).mean()), ends_stall=float((ends == 1).mean()),
@@ -270,10 +290,10 @@ def diagnose(config: TrainConfig, condition: str = "none", learn_from: str = "ex
         raise ConfigError(f"filter_diagnostics trains in the planar world only, got world {config.world!r}")
     if learn_from not in LEARN_FROM:
         raise ConfigError(f"--learn-from must be one of {', '.join(LEARN_FROM)}, got {learn_from!r}")
-    world = build_world(config)
+    world = _World(build_world(config))
     rng = np.random.default_rng(config.seed)
     layouts = LayoutStream(config.task, config.seed)
-    probe = _Probe(build_learner(config, world.spec, rng), world.spec)
+    probe = _Probe(build_learner(config, world.world.spec, rng), world.world.spec)
     success = np.zeros(config.rounds)
     steps = np.zeros(config.rounds, dtype=np.int64)
     ends = np.zeros(config.rounds, dtype=np.int64)  # 0 goal, 1 stall, 2 step limit
@@ -282,7 +302,8 @@ def diagnose(config: TrainConfig, condition: str = "none", learn_from: str = "ex
         rewards, _, _, _, result = play_learning_round(world, probe, rng, layouts.next(), learn_from=learn_from)
         steps[rnd], success[rnd] = len(rewards), float(result.info["success"])
         ends[rnd] = 0 if result.terminated else (1 if result.info["stalled"] else 2)
-    return Diagnosis(_row(config, condition, learn_from, probe, success, steps, ends), config, success, steps)
+    return Diagnosis(_row(config, condition, learn_from, probe, world, success, steps, ends), config, success,
+                     steps)
 
 
 def _share(x: float) -> str:
@@ -298,10 +319,11 @@ def header_lines(row: DiagnosticRow) -> list[str]:
     return [f"{row.variant}, condition {row.condition}, learns from the {row.learn_from} actions, "
             f"tau_min {row.tau_min:g}, {row.rounds} rounds (filter figures: second half of the steps)",
             "",
-            f"| seed | success first/last {row.window} | steps/round | state repeats | max abs(dr) on repeats | "
+            f"| seed | success first/last {row.window} | steps/round | noise moved a robot | state repeats | "
+            "max abs(dr) on repeats | "
             "median gain, state changed | innovation reaching r | corr(r, g) | ends goal/stall/cap | "
             "choice changes on revisits, last third |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
 
 
 def row_line(r: DiagnosticRow) -> str:
@@ -309,7 +331,8 @@ def row_line(r: DiagnosticRow) -> str:
     share = "—" if math.isnan(r.innovation_share) else f"{100 * r.innovation_share:.1f} %"
     corr = "—" if math.isnan(r.corr_r_g) else f"{r.corr_r_g:.2f}"
     return (f"| {r.seed} | {r.success_first:.3f} / {r.success_last:.3f} | {r.steps_per_round:.1f} | "
-            f"{_share(r.state_repeats)} | {_small(r.repeat_gain_max)} | {_small(r.change_gain_median)} | "
+            f"{r.noise_moved:.3f} | {_share(r.state_repeats)} | {_small(r.repeat_gain_max)} | "
+            f"{_small(r.change_gain_median)} | "
             f"{share} | {corr} | {r.ends_goal:.3f} / {r.ends_stall:.3f} / {r.ends_cap:.3f} | "
             f"{_share(r.choice_changes)} |")
 

@@ -89,6 +89,7 @@ def test_a_tiny_run_prints_its_row_and_the_state_key_has_no_gain_on_a_repeated_s
     assert len(out) == 5 and out[4].startswith("| 0 | ")
     row = diagnose(condition_config(TrainConfig(rounds=20, seed=0, eval_every=0), "action_noise"),
                    "action_noise").row
+    assert 0.15 < row.noise_moved < 0.27  # 1 − (1 − 0.075)³ = 0.208; binomial s.e. about 0.01 here
     assert row.state_repeats > 0.2  # many steps repeat the state, so the next figure has samples
     assert row.repeat_gain_max <= 1e-12  # zero but for rounding: b takes the whole innovation
     assert row.change_gain_median > 1e-3  # where the state changed the same filter does move r(s)
@@ -123,6 +124,7 @@ def test_an_unfiltered_learner_has_no_filter_figures_and_r_is_g() -> None:
     row = diagnose(TrainConfig(learner="sequential_q", rounds=10, seed=0, eval_every=0)).row
     assert math.isnan(row.repeat_gain_max) and math.isnan(row.innovation_share) and math.isnan(row.key_error)
     assert row.corr_r_g == pytest.approx(1.0)
+    assert row.noise_moved == 0.0  # no action noise: every step executes the chosen locations
     assert row.ends_goal + row.ends_stall + row.ends_cap == pytest.approx(1.0)
 
 
