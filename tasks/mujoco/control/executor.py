@@ -29,6 +29,9 @@ __all__ = ["ExecutorConfig", "StepReport", "DecisionStepExecutor"]
 _MAX_RELOCALIZATION = 1.5  # a laser fix that moves an estimate farther than this is not trusted [m]
 _OBSTACLE_EVERY = 5  # control steps between looks at the obstacles known now during the approach
 _MAX_SLIDE = 0.5  # a corner that puts a pushing robot farther than this along its face is a misreading [m]
+# A robot whose push lost its face keeps its location only within this offset along the face [m] and heading
+# to its pushing pose [rad]; a push from farther along meets the face's end again at once.
+_LOST_KEEP = (0.1, math.radians(10.0))
 #: At the approach pose, a face fix that moves an estimate farther than this is not trusted: placed along the
 #: face by the corners, and by the face's distance only [m].
 _APPROACH_FIX = 0.4
@@ -170,8 +173,8 @@ class DecisionStepExecutor:
         self.corrections = np.zeros((self.n, 2))
         #: Whether each robot stands at the face of its location (it docked, or it starts there).
         self.at_face = np.ones(self.n, dtype=bool)
-        #: Whether each robot's last push ended early, its face lost (``PushController.lost``): it approaches
-        #: its location again even where it chose to keep it.
+        #: Whether each robot's last push ended early, its face lost (``PushController.lost``): where it keeps
+        #: its location it approaches it again unless it stands square in front of it (``_LOST_KEEP``).
         self.lost_face = np.zeros(self.n, dtype=bool)
 
     # --- observations --------------------------------------------------------------------------------------
@@ -310,9 +313,14 @@ class DecisionStepExecutor:
         pos_tol, yaw_tol = self.config.keep_tolerance
         for i, loc in enumerate(locations):
             target = np.array(task.pushing_pose(box, i, loc), dtype=float)
-            if self.locations is not None and self.locations[i] == loc and not self.lost_face[i]:
+            if self.locations is not None and self.locations[i] == loc:
                 own = views[i, i]
-                if np.hypot(*(own[:2] - target[:2])) <= pos_tol and abs(wrap(own[2] - target[2])) <= yaw_tol:
+                off, turned = own[:2] - target[:2], abs(wrap(own[2] - target[2]))
+                if self.lost_face[i]:  # backed off its face: keeps only where it stands square in front of it
+                    along = abs(float(off @ (-math.sin(target[2]), math.cos(target[2]))))
+                    if along <= _LOST_KEEP[0] and turned <= _LOST_KEEP[1] and np.hypot(*off) <= pos_tol:
+                        continue
+                elif np.hypot(*off) <= pos_tol and turned <= yaw_tol:
                     continue
             targets[i] = target
         return targets

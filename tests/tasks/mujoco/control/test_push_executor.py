@@ -10,7 +10,8 @@ import pytest
 
 from tasks.box_task import BoxPushingTask
 from tasks.mujoco import Randomization, make_env
-from tasks.mujoco.control.executor import DecisionStepExecutor
+from tasks.mujoco.control.executor import DecisionStepExecutor, ExecutorConfig
+from tasks.mujoco.decision_world import KEEP_TOLERANCE
 
 
 @pytest.fixture(scope="module")
@@ -39,3 +40,18 @@ def test_a_robot_pushed_along_its_face_stops_at_its_end_and_approaches_again(env
     assert abs(math.remainder(pose[2] - target[2], 2 * math.pi)) < math.radians(10.0)  # square to its face
     report = executor.execute(locations, end_box, [(3.0, 3.0, 0.25)])
     assert report.moved[1] and report.docked[1]  # it kept its location, yet went back to its mark
+
+
+def test_a_robot_that_lost_its_face_keeps_its_location_only_square_in_front_of_it(env):
+    task = env.task
+    box = np.array((0.0, 0.0, 0.0))
+    executor = DecisionStepExecutor(env, ExecutorConfig(keep_tolerance=KEEP_TOLERANCE))
+    executor.locations = [4, 3, 5]
+    poses = np.array([task.pushing_pose(box, i, loc) for i, loc in enumerate(executor.locations)])
+    poses[0, 1] += 0.15  # backed off 15 cm along its normal (-y): in front of its location
+    poses[1, 1] += 0.2  # 20 cm along the short face: where the face's end stopped it
+    poses[2, 0] += 0.05  # 5 cm along the long face
+    views = np.repeat(poses[None], 3, axis=0)
+    assert executor._movers([4, 3, 5], box, views) == {}  # within the decision world's keep tolerance (0.35 m)
+    executor.lost_face = np.array([True, True, False])
+    assert sorted(executor._movers([4, 3, 5], box, views)) == [1]
