@@ -168,7 +168,6 @@ def summary_lines(records: list[PushRecord]) -> list[str]:
     slide = np.array([r.end_slide for r in records])
     yaw = np.degrees([r.end_yaw for r in records])
     steps = {(r.layout, r.step): r for r in records}
-    later = [key for key in steps if key[1] > 0]
     reapproaches = sum(1 for r in records if r.kept and r.moved)
     lost = {}
     for r in records:
@@ -186,8 +185,8 @@ def summary_lines(records: list[PushRecord]) -> list[str]:
         "|yaw| to the face normal at the end: " + _quantiles(yaw, "deg"),
         f"within 0.1 m and 10 deg: {ok:.1%}; |yaw| > 10 deg: {int(np.sum(np.abs(yaw) > 10.0))}",
         "pushes ended early: " + (", ".join(f"{k} {v}" for k, v in sorted(lost.items())) or "none"),
-        f"re-approaches (kept its location, moved): {reapproaches} in {len(later)} later steps "
-        f"({reapproaches / max(len(later), 1):.3f} per step)",
+        f"re-approaches (kept its location, moved): {reapproaches} ({reapproaches / max(len(steps), 1):.3f} "
+        "per step)",
     ]
     if len(both) > 1:
         corr = np.corrcoef(m_d, p_d)[0, 1] if np.ptp(m_d) > 0 and np.ptp(p_d) > 0 else math.nan
