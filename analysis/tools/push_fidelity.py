@@ -158,8 +158,10 @@ def measure_pushes(layouts: int, steps: int, seed: int, progress: bool = False) 
 
 def _quantiles(values, unit: str, scale: float = 1.0) -> str:
     v = np.abs(np.asarray(values, dtype=float)) * scale
-    q = np.quantile(v, [0.5, 0.75, 0.9]) if len(v) else [math.nan] * 3
-    return f"median {q[0]:.3f}, 75 % {q[1]:.3f}, 90 % {q[2]:.3f}, max {v.max() if len(v) else math.nan:.3f} {unit}"
+    if not len(v):
+        return "none"
+    q = np.quantile(v, [0.5, 0.75, 0.9])
+    return f"median {q[0]:.3f}, 75 % {q[1]:.3f}, 90 % {q[2]:.3f}, max {v.max():.3f} {unit}"
 
 
 def summary_lines(records: list[PushRecord]) -> list[str]:
@@ -185,6 +187,8 @@ def summary_lines(records: list[PushRecord]) -> list[str]:
         "|yaw| to the face normal at the end: " + _quantiles(yaw, "deg"),
         f"within 0.1 m and 10 deg: {ok:.1%}; |yaw| > 10 deg: {int(np.sum(np.abs(yaw) > 10.0))}",
         "pushes ended early: " + (", ".join(f"{k} {v}" for k, v in sorted(lost.items())) or "none"),
+        "pushes to the end, |slide|: " + _quantiles([r.end_slide for r in records if not r.lost], "m"),
+        "pushes to the end, |yaw|: " + _quantiles(np.degrees([r.end_yaw for r in records if not r.lost]), "deg"),
         f"re-approaches (kept its location, moved): {reapproaches} ({reapproaches / max(len(steps), 1):.3f} "
         "per step)",
     ]

@@ -52,3 +52,22 @@ def test_bad_layout_count_is_a_one_line_error(capsys):
     assert push_fidelity.main(["--layouts", "0"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--layouts must be an integer >= 1" in err
+
+
+def _record(step, robot, slide, yaw_deg, lost="", kept=False, moved=False):
+    return push_fidelity.PushRecord(
+        layout=0, step=step, robot=robot, location=robot, kept=kept, moved=moved, lost=lost, start_slide=0.0,
+        start_yaw=0.0, end_slide=slide, end_normal=0.05, end_yaw=math.radians(yaw_deg), box_dx=0.3 * (step + 1),
+        box_dy=0.0, box_rotation=0.0, planar_dx=0.1 * (step + 1), planar_dy=0.0, planar_rotation=0.0)
+
+
+def test_the_summary_counts_early_ends_re_approaches_and_the_pushes_that_kept_their_place():
+    records = [_record(0, 0, 0.02, 1.0), _record(0, 1, -0.3, -15.0, lost="face_end"),
+               _record(1, 0, 0.05, 2.0, kept=True, moved=True), _record(1, 1, 0.2, 3.0)]
+    lines = push_fidelity.summary_lines(records)
+    assert lines[0] == "2 decision steps, 4 pushes"
+    assert "within 0.1 m and 10 deg: 50.0%; |yaw| > 10 deg: 1" in lines
+    assert "pushes ended early: face_end 1" in lines
+    assert "re-approaches (kept its location, moved): 1 (0.500 per step)" in lines
+    assert lines[6].startswith("pushes to the end, |yaw|: median 2.000")
+    assert lines[-2].startswith("box displacement MuJoCo / planar: median 0.450 / 0.150 m, correlation 1.00")
