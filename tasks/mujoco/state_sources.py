@@ -45,7 +45,14 @@ from sqkf.errors import ConfigError
 from tasks.mujoco.control.geometry import footprint_of
 from tasks.mujoco.perception.laser_box import align, alignment, laser_segments, start_estimate, track_box
 from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig
-from tasks.mujoco.perception.obstacle_map import LONGEST_OBSTACLE, MapConfig, ObstacleMap, points_to_world
+from tasks.mujoco.perception.obstacle_map import (
+    LONGEST_OBSTACLE,
+    MapConfig,
+    ObstacleMap,
+    drift_slack,
+    fixed_axes,
+    points_to_world,
+)
 from tasks.mujoco.perception.tracking import TrackingConfig
 from tasks.mujoco.validation import check_number
 
@@ -147,12 +154,21 @@ class SensedState(WorldStateSource):
         #: Each robot's alignment onto the team's box estimate (``laser_box.alignment``; None: none yet).
         self.alignments: list[np.ndarray | None] = [None] * self._n
         self._aligned_corrections = [np.zeros(2) for _ in range(self._n)]
+        #: Each robot's box axes (long, short) that its last alignment fixed (None: none yet), and how far it
+        #: has driven since by its dead reckoning [m] (``obstacle_map.drift_slack``).
+        self.fixed_axes: list[tuple[bool, bool] | None] = [None] * self._n
+        self.travel = np.zeros(self._n)
+        #: Which robots saw a wall or a box face where their aligned pose puts neither (``_misplaced``); such a
+        #: robot's scans stay off the obstacle map until it is aligned onto the box again.
+        self.lost = [False] * self._n
+        self._last_pose: list[np.ndarray | None] = [None] * self._n
 
     def _now(self) -> float:
         return float(self.env.physics.data.time)
 
     def observe(self, observation, corrections=None) -> None:
         self._observation, self._corrections = observation, corrections
+        self._drive(observation)
         now = self._now()
         if self._reset_at is None:
             self._reset_at = now
@@ -162,6 +178,15 @@ class SensedState(WorldStateSource):
             self._look()
         if self._estimate is not None:
             self._map_scans(observation)
+
+    def _drive(self, observation) -> None:
+        """Add each robot's dead-reckoned travel since the last control step to ``travel``."""
+        for i, obs in enumerate(observation):
+            pose = np.asarray(obs["pose_estimate"], dtype=float)
+            last = self._last_pose[i]
+            if last is not None:
+                self.travel[i] += math.hypot(pose[0] - last[0], pose[1] - last[1])
+            self._last_pose[i] = pose[:2].copy()
 
     def _pose(self, i: int) -> np.ndarray:
         """Robot ``i``'s pose estimate, its position shifted by the drive controllers' correction where given."""
@@ -213,6 +238,9 @@ class SensedState(WorldStateSource):
             shift = alignment(self._estimate, own, self.tracking)
             if shift is not None:
                 self.alignments[i] = shift
+                self.fixed_axes[i] = fixed_axes(float(self._estimate[2]), [m.direction for m in own])
+                self.travel[i] = 0.0
+                self.lost[i] = False
                 # The alignment holds for the pose it was found with; a later relocalization would count twice.
                 self._aligned_corrections[i] = (np.zeros(2) if self._corrections is None
                                                 else np.asarray(self._corrections[i], dtype=float).copy())
@@ -228,18 +256,28 @@ class SensedState(WorldStateSource):
             peers = np.asarray(obs["peer_pose_estimates"], dtype=float).reshape(-1, 3)
             peers = np.array([self._aligned(p, j) for p, j in zip(peers, others)]).reshape(-1, 3)
             pose = self._aligned(obs["pose_estimate"], i)
-            self.map.clear_free(self.lasers[i], ranges, pose)
             points, beams = self.lasers[i].points(ranges)
             hits = points_to_world(points, pose)
-            explained = self.map.explained(hits, self._estimate, peers, self._radii[others])
+            slack = self._slack(i)
+            peer_slack = np.array([np.maximum(slack, self._slack(j)) for j in others]).reshape(-1, 2)
+            explained = self.map.explained(hits, self._estimate, peers, self._radii[others], slack, peer_slack)
             # Leaving the straight runs out only removes returns: where the box, the peers and the walls explain
             # every return, the map keeps none either way, and the scan need not be segmented.
             if explained.all():
                 hits, explained = hits[:0], explained[:0]
             else:
                 keep = self._off_structure(ranges, beams, i)
+                if self.fixed_axes[i] is not None and _misplaced(keep, explained):
+                    self.lost[i] = True
                 hits, explained = hits[keep], explained[keep]
+            if self.lost[i]:
+                continue  # its pose is no guide to where its returns lie: they neither add nor clear
+            self.map.clear_free(self.lasers[i], ranges, pose)
             self.map.add(hits, self._estimate, peers, self._radii[others], pose[:2], explained)
+
+    def _slack(self, i: int) -> np.ndarray:
+        """Robot ``i``'s drift slack (2,) along the box's axes [m] (``obstacle_map.drift_slack``)."""
+        return drift_slack(self.fixed_axes[i], float(self.travel[i]), self.map.config)
 
     def _off_structure(self, ranges: np.ndarray, beams: np.ndarray, i: int) -> np.ndarray:
         """Which of the scan's returns (on ``beams``) lie on no straight run longer than any obstacle (a
@@ -284,6 +322,20 @@ class SensedState(WorldStateSource):
 
     def obstacles(self) -> np.ndarray:
         return self.map.discs()
+
+
+#: A scan whose straight runs longer than any obstacle hold at least this many returns that neither the box
+#: (with the robot's slack) nor a wall explains, and at least half of those runs' returns, was taken from a
+#: pose that the robot's alignment does not hold: a wall or box face can only be the box or a wall.
+_MISPLACED_RETURNS = 8
+
+
+def _misplaced(off_structure: np.ndarray, explained: np.ndarray) -> bool:
+    """Whether a scan's long straight runs (the returns not ``off_structure``, (k,)) lie mostly where nothing
+    ``explained`` (k,) them: the robot's pose estimate, aligned, is wrong by more than its slack."""
+    on_runs = ~off_structure
+    unexplained = int(np.count_nonzero(on_runs & ~explained))
+    return unexplained >= _MISPLACED_RETURNS and 2 * unexplained >= int(np.count_nonzero(on_runs))
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:

@@ -1,5 +1,8 @@
 """The perception agreement tool (issue 11, acceptance 3): one round's start compared, and bad input."""
 
+from types import SimpleNamespace
+
+import numpy as np
 import pytest
 
 from analysis.tools import perception_agreement
@@ -26,3 +29,30 @@ def test_bad_input_is_one_line_and_status_2(argv, message, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+class _Source:
+    def __init__(self, box, discs):
+        self.box, self.discs = np.array(box, dtype=float), np.array(discs, dtype=float).reshape(-1, 3)
+
+    def box_pose(self):
+        return self.box.copy()
+
+    def obstacles(self):
+        return self.discs.copy()
+
+
+def test_a_missed_obstacle_is_excused_only_while_no_laser_has_hit_it():
+    """Two true obstacles in range, the source knows neither: one no return has hit ("never sensed", the
+    excused kind), one a return hit ("sensed, not kept", which counts against the map); a phantom disc
+    beside the box is "the box"."""
+    robots = np.array([[3.0, 3.0, 0.0]])
+    world = SimpleNamespace(task=SimpleNamespace(half_extents=(0.6, 0.4), sensing_radius=1.5, arena_size=8.0),
+                            env=SimpleNamespace(task=SimpleNamespace(true_poses=lambda physics: robots),
+                                                physics=None))
+    truth = _Source((0.0, 0.0, 0.0), [(1.5, 0.0, 0.25), (-1.5, 0.0, 0.25)])
+    source = _Source((0.0, 0.0, 0.0), [(0.0, 0.75, 0.25)])
+    causes = perception_agreement._causes(world, source, truth, hit={1})
+    assert causes["missed: never sensed"] == 1 and causes["missed: sensed, not kept"] == 1
+    assert causes["extra: the box"] == 1
+    assert perception_agreement._causes(world, source, truth)["missed: never sensed"] == 2  # no hits known

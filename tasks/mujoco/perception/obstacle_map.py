@@ -9,6 +9,17 @@ explained by
 - a wall when it lies within ``wall_margin`` of the arena's walls (obstacles keep the task's
   ``wall_clearance``, 0.3 m, from them, so the margin can absorb the robots' localization error);
 
+**Drift along an unfixed box axis.** A robot's returns are put into the box's frame by its alignment
+onto the team's box estimate (``laser_box.alignment``), and that alignment fixes only the box axes along
+which the robot's face lines lie: a robot that sees one face (docked, pushing) knows its distance from
+that face, not where along the face it stands, and its wheels slip along the face while it pushes (over
+20 randomized rounds the returns of the box that such robots left unexplained lay 0.3-0.8 m off along
+the unfixed axis). So each robot's returns come with a ``slack`` (2,) per box axis: zero along an axis
+its last alignment fixed, ``drift_margin`` along one it did not, and ``drift_margin`` along both once
+the robot has driven ``stale_travel`` since that alignment. The box's rectangle and each peer's disc
+explain the robot's returns that far farther along those axes (a peer's slack is the larger of its own
+and the scanning robot's); a robot never aligned keeps no slack (its pose is not tied to the box at all).
+
 the rest are kept on a ``cell`` grid, each cell with the place of the robot that saw it last. The kept cells
 are clustered (cells within ``link`` join); a cluster of fewer than ``min_cells`` cells is dropped as noise.
 A kept cell goes again when a later beam passes through it (``clear_free``: what stood there has moved,
@@ -38,8 +49,8 @@ from tasks.layout import OBSTACLE_KINDS, footprint_radius
 from tasks.mujoco.perception.laser_lines import LaserModel
 from tasks.mujoco.validation import check_integer, check_number
 
-__all__ = ["KIND_RADII", "LONGEST_OBSTACLE", "MapConfig", "ObstacleMap", "cluster_discs", "points_to_world",
-           "world_hits"]
+__all__ = ["KIND_RADII", "LONGEST_OBSTACLE", "MapConfig", "ObstacleMap", "cluster_discs", "drift_slack", "fixed_axes",
+           "points_to_world", "world_hits"]
 
 #: The smallest obstacle kind's footprint radius [m].
 MIN_RADIUS = float(OBSTACLES.bin_radius)
@@ -64,6 +75,10 @@ class MapConfig:
         peer_margin: Returns this close to a peer's footprint disc are the peer [m].
         wall_margin: Returns this close to a wall are the wall [m].
         free_margin: A kept cell is cleared by a beam that returned from this far beyond it [m].
+        drift_margin: A robot's returns are explained by the box and its peers this much farther along a
+            box axis that the robot's last alignment onto the box did not fix [m].
+        stale_travel: A robot that has driven this far since its last alignment counts as unaligned along
+            both box axes [m].
     """
 
     cell: float = 0.05
@@ -73,13 +88,38 @@ class MapConfig:
     peer_margin: float = 0.15
     wall_margin: float = 0.25
     free_margin: float = 0.1
+    drift_margin: float = 0.6
+    stale_travel: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("cell", "link"):
+        for name in ("cell", "link", "stale_travel"):
             check_number(name, getattr(self, name), 0.0, low_open=True, unit=" [m]")
-        for name in ("box_margin", "peer_margin", "wall_margin", "free_margin"):
+        for name in ("box_margin", "peer_margin", "wall_margin", "free_margin", "drift_margin"):
             check_number(name, getattr(self, name), 0.0, unit=" [m]")
         check_integer("min_cells", self.min_cells, 1)
+
+
+def fixed_axes(box_yaw: float, directions) -> tuple[bool, bool]:
+    """Which of the box's axes (long, short) a robot's alignment fixes: those along which one of its
+    measurements' unit directions (world frame; face normals, or a whole face's tangent) lies (within
+    45°). The box is at yaw ``box_yaw`` [rad]."""
+    c, s = math.cos(box_yaw), math.sin(box_yaw)
+    long = short = False
+    for d in directions:
+        along = abs(c * float(d[0]) + s * float(d[1]))
+        long |= along >= math.sqrt(0.5)
+        short |= along < math.sqrt(0.5)
+    return long, short
+
+
+def drift_slack(fixed: tuple[bool, bool] | None, travel: float, config: MapConfig = MapConfig()) -> np.ndarray:
+    """A robot's slack (2,) along the box's long and short axes [m] (module docstring): ``fixed``, the axes
+    its last alignment fixed (None: never aligned, no slack), ``travel``, how far it has driven since [m]."""
+    if fixed is None:
+        return np.zeros(2)
+    if travel >= config.stale_travel:
+        return np.full(2, config.drift_margin)
+    return np.array([0.0 if fixed[0] else config.drift_margin, 0.0 if fixed[1] else config.drift_margin])
 
 
 def world_hits(laser: LaserModel, ranges: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -122,17 +162,37 @@ class ObstacleMap:
         self._key_cache = None
         self._fits.clear()
 
-    def explained(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    def explained(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray,
+                  slack: np.ndarray | None = None, peer_slack: np.ndarray | None = None) -> np.ndarray:
         """Whether each point (k, 2) is the box at ``box`` (3,), a peer (m, 3) of footprint ``radii`` (m,) or a
-        wall."""
+        wall.
+
+        Args:
+            points: (k, 2) returns, world frame [m].
+            box: (3,) the box estimate (x [m], y [m], yaw [rad]).
+            peers: (m, 3) the peers' poses [m, m, rad].
+            radii: (m,) the peers' footprint radii [m].
+            slack: (2,) how much farther along the box's long and short axes the box explains the points
+                (the scanning robot's drift along axes its alignment did not fix, module docstring) [m];
+                None: none.
+            peer_slack: (m, 2) the same for each peer's disc, along the box's axes [m]; None: none.
+        """
         cfg = self.config
+        sx, sy = (0.0, 0.0) if slack is None else (float(slack[0]), float(slack[1]))
         c, s = math.cos(box[2]), math.sin(box[2])
         dx, dy = points[:, 0] - box[0], points[:, 1] - box[1]
-        on_box = ((np.abs(c * dx + s * dy) <= self.half_box[0] + cfg.box_margin)
-                  & (np.abs(c * dy - s * dx) <= self.half_box[1] + cfg.box_margin))
+        on_box = ((np.abs(c * dx + s * dy) <= self.half_box[0] + cfg.box_margin + sx)
+                  & (np.abs(c * dy - s * dx) <= self.half_box[1] + cfg.box_margin + sy))
         out = on_box | (np.maximum(np.abs(points[:, 0]), np.abs(points[:, 1])) >= self.half_arena - cfg.wall_margin)
-        for (px, py, _), r in zip(peers, radii):
-            out |= np.hypot(points[:, 0] - px, points[:, 1] - py) <= r + cfg.peer_margin
+        for k, ((px, py, _), r) in enumerate(zip(peers, radii)):
+            if peer_slack is None or not (peer_slack[k][0] or peer_slack[k][1]):
+                out |= np.hypot(points[:, 0] - px, points[:, 1] - py) <= r + cfg.peer_margin
+                continue
+            # The peer's disc swept along the box's axes by its slack: the offset beyond the slack counts.
+            u, v = points[:, 0] - px, points[:, 1] - py
+            along = np.maximum(np.abs(c * u + s * v) - float(peer_slack[k][0]), 0.0)
+            across = np.maximum(np.abs(c * v - s * u) - float(peer_slack[k][1]), 0.0)
+            out |= np.hypot(along, across) <= r + cfg.peer_margin
         return out
 
     def add(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray,
