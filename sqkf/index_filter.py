@@ -78,8 +78,9 @@ d = b_t − b_{t−h} + v_t − v_{t−h} (+ any change of r(k) itself), so:
   back as σ_w², and a larger σ_w² makes m_b follow the next deviation more closely. Measured (2,000 planar
   rounds, seeds 0–2, no reward noise, where b = 0), at the end: σ_w² 3.2–7.4, Σ₂ at its floor and m_b +8.0 to
   +9.5, against σ_w² at its floor, Σ₂ 1.4–2.3 and |m_b| < 0.7 with ``revisits``; after 10,000 rounds (seeds
-  0–9, with the drift taken out of the revisit estimates) ``revisits`` ends with σ_w² at its floor, Σ₂ 0.96–2.02
-  and |m_b| <= 0.55 at every position. A wandering
+  0–9, with the drift taken out of the revisit estimates) ``revisits`` with the paper's start of b ends with
+  σ_w² at its floor, Σ₂ 0.96–2.02 and |m_b| <= 0.55 at every position, with the defaults' start (b known, μ_b
+  held; below) σ_w² at its floor, Σ₂ 1.26–2.26 and |m_b| <= 0.16. A wandering
   m_b is not harmless: r_i = x(key) carries −m_b, a reward offset that changes what the episodic Q-learner
   prefers (a negative offset is a time penalty).
   `tests/sqkf/test_index_filter.py` shows both on synthetic rewards.
@@ -103,6 +104,11 @@ Measured on seeds 100–104 (10,000 planar rounds, no reward noise; the evaluati
 choose): greedy success 0.730 with the paper's start, 0.736 with μ_b held alone, 0.764 with b known at the
 start, 0.784 with both (|m_b| <= 0.13 at the end); threshold-keep 0.702, 0.742, 0.798, 0.786. A vague key
 prior (P_0 = 100) instead collapsed on two of the five seeds (greedy 0.21 and 0.38, |m_b| up to 1.6).
+Confirmed once on the evaluation seeds 0–9 (`sqkf compare --rounds 10000 --seeds 10 --variants 'sqkf[index]'
+'sqkf[state]' sequential_q`, docs/results/index_10k/): greedy 0.777 ± 0.033 (was 0.736 ± 0.038; paired
++0.041 ± 0.044, p = 0.062, 8 of 10 seeds higher), threshold-keep 0.760 ± 0.031 (unchanged, 0.760), training
+0.799 ± 0.013 (0.756); against sequential Q −0.013 ± 0.044 (p = 0.52; was −0.054, p = 0.033). At the end
+r_i − g averages −0.08 to +0.16 per robot (was −0.02 to +0.39).
 
 Each sequence position has its own filter (its own b), as each robot has its own filter in the paper. Without
 reward noise (the planar world's default) b should stay near a constant and the filter reduces to a running,
