@@ -267,13 +267,22 @@ class SensedState(WorldStateSource):
                 hits, explained = hits[:0], explained[:0]
             else:
                 keep = self._off_structure(ranges, beams, i)
-                if self.fixed_axes[i] is not None and _misplaced(keep, explained):
+                if self.fixed_axes[i] is not None and self._misplaced(hits[~keep], slack):
                     self.lost[i] = True
                 hits, explained = hits[keep], explained[keep]
             if self.lost[i]:
                 continue  # its pose is no guide to where its returns lie: they neither add nor clear
             self.map.clear_free(self.lasers[i], ranges, pose)
             self.map.add(hits, self._estimate, peers, self._radii[others], pose[:2], explained)
+
+    def _misplaced(self, runs: np.ndarray, slack: np.ndarray) -> bool:
+        """Whether the returns (k, 2) [m] of a scan's long straight runs, put into the world from the robot's
+        aligned pose, lie where neither the box (with the robot's ``slack`` (2,) [m]) nor a wall explains
+        at least ``_MISPLACED_RETURNS`` of them: the robot's aligned pose is wrong by more than its slack."""
+        if len(runs) < _MISPLACED_RETURNS:
+            return False
+        explained = self.map.explained(runs, self._estimate, np.zeros((0, 3)), np.zeros(0), slack)
+        return int(np.count_nonzero(~explained)) >= _MISPLACED_RETURNS
 
     def _slack(self, i: int) -> np.ndarray:
         """Robot ``i``'s drift slack (2,) along the box's axes [m] (``obstacle_map.drift_slack``)."""
@@ -325,17 +334,10 @@ class SensedState(WorldStateSource):
 
 
 #: A scan whose straight runs longer than any obstacle hold at least this many returns that neither the box
-#: (with the robot's slack) nor a wall explains, and at least half of those runs' returns, was taken from a
-#: pose that the robot's alignment does not hold: a wall or box face can only be the box or a wall.
+#: (with the robot's slack) nor a wall explains was taken from a pose that the robot's alignment does not
+#: hold: a run that long is a wall or a box face, never an obstacle or a robot (a crate's diagonal is
+#: 0.64 m), and it lies where neither is (8 returns: about 8 cm of face at 1 m).
 _MISPLACED_RETURNS = 8
-
-
-def _misplaced(off_structure: np.ndarray, explained: np.ndarray) -> bool:
-    """Whether a scan's long straight runs (the returns not ``off_structure``, (k,)) lie mostly where nothing
-    ``explained`` (k,) them: the robot's pose estimate, aligned, is wrong by more than its slack."""
-    on_runs = ~off_structure
-    unexplained = int(np.count_nonzero(on_runs & ~explained))
-    return unexplained >= _MISPLACED_RETURNS and 2 * unexplained >= int(np.count_nonzero(on_runs))
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
