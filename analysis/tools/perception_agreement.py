@@ -15,7 +15,9 @@ obstacles from the same laser logic, so the difference between the two rows is w
 Neither source reads the simulator's box pose. ``--causes`` also prints what each differing obstacle
 sector came from (``_causes``, from ground truth: this tool is analysis), and how often the obstacle
 sectors agree but for obstacles that no robot's laser has hit yet (which the privileged state knows
-from the start and a robot cannot).
+from the start and a robot cannot). The robots plan their approaches on the perceived obstacles, so the
+tool also prints the steps' approach contacts (robot–robot, robot–box before pushing, robot–obstacle,
+``tasks.mujoco.contacts``): a map that dropped a real obstacle shows there.
 
 **Two numbers, two targets.** The privileged state knows every obstacle within the sensing radius of the
 box from the round's start; the robots know an obstacle only once a laser return has landed on it (the
@@ -178,6 +180,7 @@ def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realisti
     causes = {"perceived": Counter(), "sensed": Counter()}
     unsensed_only = {"perceived": 0, "sensed": 0}  # states that differ by never-sensed obstacles alone
     failed = 0
+    contacts: Counter = Counter()  # approach contacts of the steps (the planner drives on the perceived map)
 
     def compare() -> None:
         pairs.append(_states(world, tee, truth))
@@ -194,6 +197,7 @@ def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realisti
             for _ in range(steps):
                 actions = tuple(int(a) for a in rng.choice(6, size=n, replace=False))
                 result = world.step(actions)
+                contacts.update(result.info.get("approach_contacts", {}))
                 compare()
                 if result.terminated or result.truncated:
                     break
@@ -205,7 +209,8 @@ def run(rounds: int = 20, steps: int = 3, seed: int = 0, preset: str = "realisti
     p = np.array(pairs, dtype=int).reshape(-1, 3)
     goal = p // state_encoding.N_OCCUPANCY
     occ = p % state_encoding.N_OCCUPANCY
-    out = {"comparisons": len(p), "failed_rounds": failed, "rounds": rounds}
+    out = {"comparisons": len(p), "failed_rounds": failed, "rounds": rounds,
+           "approach_contacts": {k: int(contacts[k]) for k in ("robot_robot", "robot_box", "robot_obstacle")}}
     for name, col in (("perceived", 0), ("sensed", 2)):
         missed = np.array([bin(int(t) & ~int(o)).count("1") for o, t in zip(occ[:, col], occ[:, 1])])
         extra = np.array([bin(int(o) & ~int(t)).count("1") for o, t in zip(occ[:, col], occ[:, 1])])
@@ -238,6 +243,8 @@ def main(argv=None) -> None:
     res = run(args.rounds, args.steps, args.seed, args.preset)
     print(f"{res['rounds']} rounds ({res['failed_rounds']} failed: box not found), {res['comparisons']} states "
           f"compared, preset {args.preset}")
+    print("approach contacts (robots driving on the perceived map): "
+          + ", ".join(f"{k.replace('_', '–')} {v}" for k, v in res["approach_contacts"].items()))
     if not res["comparisons"]:
         return
     for name in ("perceived", "sensed"):

@@ -11,6 +11,7 @@ from analysis.tools import perception_agreement
 def test_one_round_start_is_compared():
     res = perception_agreement.run(rounds=1, steps=0, progress=lambda *_: None)
     assert res["comparisons"] == 1 and res["failed_rounds"] == 0
+    assert res["approach_contacts"] == {"robot_robot": 0, "robot_box": 0, "robot_obstacle": 0}  # no step taken
     for name in ("perceived", "sensed"):
         r = res[name]
         assert 0.0 <= r["state"] <= r["obstacle_sectors"] <= 1.0 and 0.0 <= r["goal_sector"] <= 1.0
