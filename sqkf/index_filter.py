@@ -108,7 +108,9 @@ Confirmed once on the evaluation seeds 0–9 (`sqkf compare --rounds 10000 --see
 'sqkf[state]' sequential_q`, docs/results/index_10k/): greedy 0.777 ± 0.033 (was 0.736 ± 0.038; paired
 +0.041 ± 0.044, p = 0.062, 8 of 10 seeds higher), threshold-keep 0.760 ± 0.031 (unchanged, 0.760), training
 0.799 ± 0.013 (0.756); against sequential Q −0.013 ± 0.044 (p = 0.52; was −0.054, p = 0.033). At the end
-r_i − g averages −0.08 to +0.16 per robot (was −0.02 to +0.39).
+r_i − g averages −0.08 to +0.16 per robot (was −0.02 to +0.39). With the eq. (4) random walk (σ_w² = 0.1,
+`--conditions random_walk`, 5 seeds) b is still tracked (σ_w² estimated 0.038–0.112 at the end): greedy
+0.544 ± 0.119 (was 0.506 ± 0.084; paired +0.038 ± 0.159, p = 0.54), sequential Q 0.698 ± 0.092.
 
 Each sequence position has its own filter (its own b), as each robot has its own filter in the paper. Without
 reward noise (the planar world's default) b should stay near a constant and the filter reduces to a running,
