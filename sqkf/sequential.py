@@ -323,7 +323,8 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
     Args:
         key_mode: ``state`` (paper, key = s), ``state_action`` (key = (s, a_i)) or ``index`` (beyond the
             paper, see `index_params`).
-        sigma_w2: σ0², the warm-up (or fixed) noise variance, default 0.1.
+        sigma_w2: σ0², the warm-up (or fixed) noise variance, default 0.1 (the ``index`` key's filters use
+            ``index_params["warmup_sigma_w2"]`` instead, `sqkf.index_filter.INDEX_DEFAULTS`).
         estimate_noise: Online μ_b/σ_w² estimation (paper III.C), default True.
         window: n of the noise estimator, > 200, default 250.
         sigma_w2_min: Floor of the estimated σ_w², default 1e-8.
