@@ -146,7 +146,9 @@ class PushController:
         (right, left) ``room`` [m] seen now and the rate each side shrank at over the last ``_RATE_WINDOW``
         (scan to scan, the corners' places jitter by centimetres). A side's history starts over where its
         room jumps by more than ``_RATE_JUMP`` from the last scan that showed it (another corner, or a
-        misreading)."""
+        misreading), and a side counts once two scans in a row agree on it: two adjacent laser dropouts read
+        as a corner (``face_ends`` takes a missing return as beyond the face), measured a few centimetres
+        beside a robot that stood on its mark."""
         t = self.elapsed
         for k, r in enumerate(room):
             if r is None:
@@ -155,6 +157,8 @@ class PushController:
             if seen and abs(seen[-1][1] - r) > _RATE_JUMP:
                 seen.clear()
             seen[:] = [old for old in seen if t - old[0] <= _RATE_WINDOW + 1e-9] + [(t, float(r))]
+            if len(seen) < 2:  # not yet confirmed by a second scan
+                continue
             t0, r0 = seen[0]
             rate = max(0.0, (r0 - r) / (t - t0)) if t - t0 >= 0.5 * _RATE_WINDOW else 0.0
             if r - rate * self.lead < self.min_room:

@@ -27,7 +27,7 @@ def test_a_robot_at_the_face_end_backs_off_and_stops_for_the_rest_of_the_push():
     push.track(0.0, lateral=-0.2, room=(0.3, 0.06))  # 6 cm of face left of its centre line: still enough
     assert push.lost is None and push.step((0.0, 0.0, 0.0), 0.1)[0] == 0.3
     push.track(0.0, lateral=-0.25, room=(0.35, 0.04))
-    assert push.lost == "face_end"
+    assert push.lost == "face_end"  # confirmed: the scan before showed the same corner 2 cm farther
     # It backs off, facing +x, until its pose estimate stands 3 cm behind the farthest point it reached (the
     # wheels' ramp carries it 1 cm on first).
     xs = [0.01, 0.0, -0.01, -0.019, -0.021, -0.021]
@@ -51,11 +51,15 @@ def test_the_face_end_is_predicted_from_the_rate_the_face_slides_at():
     assert push.lost == "face_end"
 
 
-def test_a_jump_in_the_room_seen_is_no_slide():
+def test_a_jump_in_the_room_seen_is_no_slide_and_a_corner_seen_once_is_no_end():
     push = PushController(duration=4.0, speed=0.3, min_room=0.15, lead=1.0)
     push.start((0.0, 0.0, 0.0))
     for room in (0.9, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4):  # a misread first corner, then a steady face
         push.track(0.0, room=(room, 0.5))
+        push.step((0.0, 0.0, 0.0), 0.1)
+    assert push.lost is None
+    for left in (0.02, 0.5, 0.5, 0.03, None, 0.5):  # two dropouts side by side read as a corner, now and then
+        push.track(0.0, room=(0.4, left))
         push.step((0.0, 0.0, 0.0), 0.1)
     assert push.lost is None
 
@@ -92,6 +96,9 @@ def test_a_robot_that_does_not_see_its_face_for_blind_time_stops():
 def test_a_new_push_forgets_the_lost_face():
     push = _push()
     push.track(0.0, room=(0.0, 0.5))
+    assert push.lost is None  # one scan's corner: not yet confirmed
+    push.step((0.0, 0.0, 0.0), 0.1)
+    push.track(0.0, room=(0.01, 0.5))
     assert push.lost == "face_end"
     push.start((0.0, 0.0, 0.5))
     assert push.lost is None and push.step((0.0, 0.0, 0.5), 0.1)[0] == 0.3
