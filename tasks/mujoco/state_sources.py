@@ -13,7 +13,10 @@ and the obstacles. A *source* supplies them:
                 frame from the robot's own dead-reckoned pose, aligned onto the team's box estimate by
                 the face lines it sees (``laser_box.alignment``), kept on a grid, cleared where later
                 beams pass, and clustered into discs of the obstacle kinds' sizes; straight runs longer
-                than any obstacle, walls and box faces, are never obstacles). A robot's pose
+                than any obstacle, walls and box faces, are never obstacles; the box and the peers
+                explain a robot's returns ``MapConfig.drift_margin`` farther along a box axis its last
+                alignment did not fix, and a robot whose long runs lie where neither the box nor a wall
+                is keeps its scans off the map until it is aligned again). A robot's pose
                 includes the drive controllers' relocalization at its face.
 ``perceived``   the robots' cameras and lasers (``perception.state_source``): camera blobs identify the
                 faces, the lasers place them; obstacles as ``sensed``.
