@@ -30,8 +30,9 @@ what the robots could not know yet, and what perception got wrong. The tool keep
 - **excused** (``obstacle_sectors_but_unsensed``): a state also counts as agreeing when every difference is
   an obstacle that no robot's laser return has hit yet this round (``_Tee.hit``: the returns placed from
   the robots' true poses, within 5 cm of the obstacle's footprint circle). This is the honest target for
-  the perception itself, and the one its 95 % is judged on: a phantom, a misplaced disc, or an obstacle
-  that a laser hit and the map then lost ("sensed, not kept") all still count against it.
+  the perception itself: a perfect perception reaches 100 % on it, and a phantom, a misplaced disc, or an
+  obstacle that a laser hit and the map then lost ("sensed, not kept") all still count against it. The
+  95 % is reported against both; the strict one is the issue's.
 """
 
 from __future__ import annotations
