@@ -96,7 +96,8 @@ def test_search_that_runs_out_fails_the_round(env):
 
 class _PlainMapping(SensedState):
     """The sensed source with a second obstacle map fed the plain way: every new scan segmented, its long
-    runs read as max range, its returns put into the world and explained anew by ``ObstacleMap.add``."""
+    runs read as max range, its returns put into the world and explained anew (with the robots' drift slack),
+    none from a robot the source counts as lost."""
 
     def reset(self):
         super().reset()
@@ -104,11 +105,14 @@ class _PlainMapping(SensedState):
         self._plain_last = [None] * self._n
 
     def _map_scans(self, observation):
+        super()._map_scans(observation)  # first: it decides which robots are lost on this scan
         for i, obs in enumerate(observation):
             ranges = np.asarray(obs["laser"], dtype=float)
             if self._plain_last[i] is not None and np.array_equal(ranges, self._plain_last[i]):
                 continue
             self._plain_last[i] = ranges
+            if self.lost[i]:
+                continue
             others = [j for j in range(self._n) if j != i]
             peers = np.asarray(obs["peer_pose_estimates"], dtype=float).reshape(-1, 3)
             peers = np.array([self._aligned(p, j) for p, j in zip(peers, others)]).reshape(-1, 3)
@@ -118,8 +122,11 @@ class _PlainMapping(SensedState):
             for seg in laser_segments(self.lasers[i], ranges, self.lines):
                 if seg.length > LONGEST_OBSTACLE:
                     off[seg.beams] = self.lasers[i].max_range
-            self.plain.add(world_hits(self.lasers[i], off, pose), self._estimate, peers, self._radii[others], pose[:2])
-        super()._map_scans(observation)
+            hits = world_hits(self.lasers[i], off, pose)
+            slack = self._slack(i)
+            peer_slack = np.array([np.maximum(slack, self._slack(j)) for j in others]).reshape(-1, 2)
+            explained = self.plain.explained(hits, self._estimate, peers, self._radii[others], slack, peer_slack)
+            self.plain.add(hits, self._estimate, peers, self._radii[others], pose[:2], explained)
 
 
 def test_sensed_obstacle_map_is_the_plain_ones_bit_for_bit():
