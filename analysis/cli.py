@@ -245,7 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--policy", default="threshold", help="threshold (keep unless the last reward fell below "
                    "--threshold; the paper's) or greedy (default: threshold)")
     m.add_argument("--state", default="sensed", help="world-state source: sensed (laser, dead reckoning; the "
-                   "obstacle is unknown at the start) or privileged (ground truth) (default: sensed)")
+                   "obstacle is unknown at the start), perceived (camera blobs fused with laser) or privileged "
+                   "(ground truth) (default: sensed)")
     m.add_argument("--preset", default="realistic", help="sensor noise preset: perfect, realistic or noisy")
     m.add_argument("--wheel-friction", type=float, default=0.0,
                    help="fixed wheel-floor friction; 0 keeps the randomized range (default: 0)")
