@@ -395,8 +395,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help=f"video plays this many times faster than simulated time (default: {d.speedup:g})")
     p.add_argument("--camera", default=d.camera, help="video camera: overhead, tracking or both (default: tracking)")
     p.add_argument("--state", default=d.state, help="world-state source of the MuJoCo round: sensed (laser, dead "
-                   "reckoning), perceived (camera blobs fused with laser) or privileged (ground truth) "
-                   "(default: privileged)")
+                   "reckoning) or privileged (ground truth) (default: privileged)")
     p.add_argument("--threshold", type=float, default=d.threshold,
                    help=f"threshold-keep: choose anew when the last reward fell below this (default: {d.threshold:g})")
     p.set_defaults(func=lambda a: main(out=a.out, rounds=a.rounds, seconds=a.seconds, decisions=a.decisions,
