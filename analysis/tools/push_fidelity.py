@@ -1,6 +1,6 @@
 """Pushes in the MuJoCo world against the planar world's: do the robots keep their places on their faces?
 
-    python -m analysis.tools.push_fidelity --layouts 20 --steps 3 --seed 301
+    python -m analysis.tools.push_fidelity --layouts 20 --steps 3 --seed 301 [--guard]
 
 Each layout starts a round of ``MujocoDecisionWorld`` (``realistic`` preset, ``privileged`` state, so the
 robots drive on exact poses) from layout k of the seed's evaluation stream, the one planar seed k gives, and
@@ -12,7 +12,8 @@ and its *yaw* relative to the face's inward normal; whether its push ended early
 (``PushController.lost``), and whether it kept its location and yet moved (a re-approach). For each step it
 records the box's displacement and rotation, and the planar world's for the same start and joint action
 (``PlanarWorld.reset_to``, as ``analysis.transfer``'s reward gap; steps whose start the planar world rejects,
-the box touching an obstacle or a wall, have no planar columns).
+the box touching an obstacle or a wall, have no planar columns). ``--guard`` runs the pushes with
+``ExecutorConfig.push_guard`` (a robot that loses its face stops).
 
 It prints the distributions and writes one CSV row per push with ``--out``.
 """
@@ -119,9 +120,10 @@ def _one_step(world, planar, layout, rng, k: int, j: int, previous) -> tuple[lis
     return records, bool(result.terminated or result.truncated), list(info["pushed_at"])
 
 
-def measure_pushes(layouts: int, steps: int, seed: int, progress: bool = False) -> list[PushRecord]:
-    """Run ``steps`` random decision steps from each of ``layouts`` layouts of seed ``seed``; every push's
-    record (see the module's docs).
+def measure_pushes(layouts: int, steps: int, seed: int, progress: bool = False,
+                   guard: bool = False) -> list[PushRecord]:
+    """Run ``steps`` random decision steps from each of ``layouts`` layouts of seed ``seed`` (with the push
+    guard where ``guard``); every push's record (see the module's docs).
 
     Raises:
         ConfigError: ``layouts`` or ``steps`` below 1, or ``seed`` below 0.
@@ -131,11 +133,13 @@ def measure_pushes(layouts: int, steps: int, seed: int, progress: bool = False) 
             raise ConfigError(f"{name} must be an integer >= {least}, got {value!r}")
     from tasks.box_task import BoxPushingTask
     from tasks.layout import LayoutStream
-    from tasks.mujoco.decision_world import MujocoDecisionWorld
+    from tasks.mujoco.control.executor import ExecutorConfig
+    from tasks.mujoco.decision_world import KEEP_TOLERANCE, MujocoDecisionWorld
     from tasks.planar import PlanarWorld
 
     task = BoxPushingTask()
-    world = MujocoDecisionWorld(task=task, preset="realistic", state="privileged")
+    executor = ExecutorConfig(keep_tolerance=KEEP_TOLERANCE, push_guard=bool(guard))
+    world = MujocoDecisionWorld(task=task, preset="realistic", state="privileged", executor=executor)
     planar = PlanarWorld(task=task)
     rng = np.random.default_rng(seed)
     stream = LayoutStream(task, seed, "evaluation")
@@ -208,10 +212,11 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=3, help="decision steps per layout")
     parser.add_argument("--seed", type=int, default=301, help="seed of the layouts and joint actions")
     parser.add_argument("--out", default=None, help="CSV file with one row per push")
+    parser.add_argument("--guard", action="store_true", help="stop a robot that loses its face (push_guard)")
     parser.add_argument("--progress", action="store_true", help="one line per decision step on stderr")
     args = parser.parse_args(argv)
     try:
-        records = measure_pushes(args.layouts, args.steps, args.seed, progress=args.progress)
+        records = measure_pushes(args.layouts, args.steps, args.seed, progress=args.progress, guard=args.guard)
     except ConfigError as e:
         print(f"push_fidelity: {e}", file=sys.stderr)
         return 2

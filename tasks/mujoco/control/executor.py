@@ -52,6 +52,9 @@ class ExecutorConfig:
             (beyond the approach's own timeout, after which robots that have not docked give up).
         push_duration: How long each robot pushes [s].
         push_speed: Push speed [m/s].
+        push_guard: End the push early for a robot that has lost its face (``PushController``'s guard). Off by
+            default: it keeps the robots square on their faces, but the box moves less and the paper's
+            experiment succeeded less often with it (README).
         keep_tolerance: A robot that keeps its location but stands farther than this from its pushing pose
             (position [m], heading [rad]) drives there like a moving robot.
         substitute: A robot whose chosen location has no room for it (against a wall or a known obstacle)
@@ -65,6 +68,7 @@ class ExecutorConfig:
     sync_timeout: float = 200.0
     push_duration: float = 4.0
     push_speed: float = 0.3
+    push_guard: bool = False
     keep_tolerance: tuple[float, float] = (0.15, math.radians(10.0))
     substitute: bool = True
     wall_relocalization: bool = True
@@ -334,7 +338,8 @@ class DecisionStepExecutor:
         views = self.views(self._timestep.observation)
         targets, substituted, back_to = self._begin(locations, box, obstacles, order, views)
         self.sync.reset()
-        pushes = self.pushes = [PushController(cfg.push_duration, cfg.push_speed) for _ in range(self.n)]
+        pushes = self.pushes = [PushController(cfg.push_duration, cfg.push_speed, guard=cfg.push_guard)
+                                for _ in range(self.n)]
         for w in self.wheels:
             w.reset()
         approach_time = [0.0] * self.n

@@ -9,18 +9,22 @@ slide the robot along its face, off its location and into a peer or round a corn
 4 s push of three robots).
 
 A pusher cannot always keep its place: a differential-drive robot pressed against a face that the others
-shove along it can only follow the face as fast as ``tan(steer)`` times the face's normal speed, and a face
-that slides past a robot pushing it square (the squeezers of a joint action, or a pusher beside one that
-shoves the box along its face) takes the robot to its corner. There the bumper meets the box's edge
-off-centre, the robot turns round the corner (measured before this guard: up to 68° to the face within one
-push) and drives into the peer on the next face. So the push ends early for a robot that has lost its face
-(``lost``): whose laser shows, on one side of its centre line, less face than ``min_room`` plus what the face
-slides in ``lead`` at the rate the last scans show (the robot needs about its speed over the deceleration
-limit, 1 s, to stop), that has turned more than ``max_twist`` from the face's normal, or whose laser has not
-seen the face for ``blind_time``. It backs straight off by ``release`` (measured along its heading from its
-pose estimates) at ``release_speed`` and stands still for the rest of the push; the step's timing is
-unchanged. A robot that only stopped, its bumper still on the box, had the passing box's corner scrape
-across its bumper and turn it (measured: 19° and 0.17 m off the face line within the push's last 1.6 s).
+shove along it can only follow the face as fast as ``tan(steer)`` times the face's normal speed (and its flat
+bumper pressed on the face holds it square whatever it steers), so a face that slides past a robot pushing it
+(the squeezers of a joint action, or a pusher beside one that shoves the box along its face) takes the robot
+to its corner. There the bumper meets the box's edge off-centre, the robot turns round the corner (measured:
+up to 68° to the face within one push) and drives into the peer on the next face.
+
+With ``guard`` (``ExecutorConfig.push_guard``, off by default) the push ends early for a robot that has lost
+its face (``lost``): whose laser shows, on one side of its centre line, less face than ``min_room`` plus what
+the face slides in ``lead`` at the rate the last scans show (the robot needs about its speed over the
+deceleration limit, 1 s, to stop), that has turned more than ``max_twist`` from the face's normal, or whose
+laser has not seen the face for ``blind_time``. It backs straight off by ``release`` (measured along its
+heading from its pose estimates) at ``release_speed`` and stands still for the rest of the push; the step's
+timing is unchanged. A robot that only stopped, its bumper still on the box, had the passing box's corner
+scrape across its bumper and turn it (measured: 19° and 0.17 m off the face line within the push's last
+1.6 s). The guard keeps the robots square on their faces, but the robots it stops no longer push: the box
+moved about half as far per decision and the paper's experiment succeeded less often (README).
 """
 
 from __future__ import annotations
@@ -53,12 +57,14 @@ class PushController:
         blind_time: Longest time the robot pushes without its laser seeing the face [s].
         release: How far a robot that lost its face backs off from it [m].
         release_speed: Its speed backing off [m/s] (> 0 where ``release`` > 0).
+        guard: Whether the push ends early for a robot that has lost its face; False: it drives on for the
+            whole ``duration`` wherever the face goes (``lost`` stays None).
     """
 
     def __init__(self, duration: float = 4.0, speed: float = 0.3, heading_gain: float = 1.0,
                  lateral_gain: float = 1.5, max_steer: float = math.radians(12.0), min_room: float = 0.15,
                  lead: float = 1.0, max_twist: float = math.radians(20.0), blind_time: float = 1.0,
-                 release: float = 0.1, release_speed: float = 0.2):
+                 release: float = 0.1, release_speed: float = 0.2, guard: bool = True):
         for name, value in (("push duration [s]", duration), ("push speed [m/s]", speed),
                             ("push heading_gain [1/s]", heading_gain), ("push lateral_gain [rad/m]", lateral_gain),
                             ("push max_steer [rad]", max_steer), ("push min_room [m]", min_room),
@@ -82,6 +88,7 @@ class PushController:
         self.blind_time = float(blind_time)
         self.release = float(release)
         self.release_speed = float(release_speed)
+        self.guard = bool(guard)
         self.heading: float | None = None
         self.elapsed = 0.0
         #: Why the push ended early ("face_end", "twist", "blind"), or None.
@@ -120,7 +127,7 @@ class PushController:
             return
         self._unseen = 0.0
         self._face = float(face_direction)
-        if room is not None and self._face_ends(room):
+        if self.guard and room is not None and self._face_ends(room):
             self.lost = "face_end"
             return
         steer = 0.0 if lateral is None else max(-self.max_steer, min(self.max_steer, self.lateral_gain * lateral))
@@ -133,10 +140,11 @@ class PushController:
             return 0.0, 0.0
         self.elapsed += dt
         self._unseen += dt
-        if self.lost is None and self._unseen > self.blind_time + 1e-9:
-            self.lost = "blind"
-        if self.lost is None and self._face is not None and abs(wrap(self._face - float(pose[2]))) > self.max_twist:
-            self.lost = "twist"
+        if self.guard and self.lost is None:
+            if self._unseen > self.blind_time + 1e-9:
+                self.lost = "blind"
+            elif self._face is not None and abs(wrap(self._face - float(pose[2]))) > self.max_twist:
+                self.lost = "twist"
         if self.lost is not None:
             return self._release(pose)
         return self.speed, self.heading_gain * wrap(self.heading - float(pose[2]))

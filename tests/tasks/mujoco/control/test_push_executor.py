@@ -1,5 +1,6 @@
-"""In the MuJoCo world, a robot whose face slides past it stops at the face's end, square to the box, instead
-of turning round its corner, and approaches its location again at the next step."""
+"""In the MuJoCo world, with the push guard, a robot whose face slides past it stops at the face's end, square to
+the box, instead of turning round its corner, and approaches its location again at the next step; without it,
+the same push turns it round the corner."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ def test_a_robot_pushed_along_its_face_stops_at_its_end_and_approaches_again(env
     locations = [4, 3, 5]  # the 3-AT and a 3-DX push the long face sideways, past the 3-DX on the short face
     task.place(env.physics, box=tuple(box), robots=[task.pushing_pose(box, i, loc) for i, loc in enumerate(locations)],
                obstacles=[("bin", 3.0, 3.0)], goal=(0.0, -3.0))
-    executor = DecisionStepExecutor(env)
+    executor = DecisionStepExecutor(env, ExecutorConfig(push_guard=True))
     executor.locations = list(locations)
     report = executor.execute(locations, box, [(3.0, 3.0, 0.25)])
     assert not any(report.moved) and all(report.pushed)
@@ -55,3 +56,17 @@ def test_a_robot_that_lost_its_face_keeps_its_location_only_square_in_front_of_i
     assert executor._movers([4, 3, 5], box, views) == {}  # within the decision world's keep tolerance (0.35 m)
     executor.lost_face = np.array([True, True, False])
     assert sorted(executor._movers([4, 3, 5], box, views)) == [1]
+
+
+def test_without_the_guard_the_same_push_turns_the_robot_round_the_corner(env):
+    task = env.task
+    box = np.array((0.0, 0.0, 0.0))
+    locations = [4, 3, 5]
+    task.place(env.physics, box=tuple(box), robots=[task.pushing_pose(box, i, loc) for i, loc in enumerate(locations)],
+               obstacles=[("bin", 3.0, 3.0)], goal=(0.0, -3.0))
+    executor = DecisionStepExecutor(env)  # push_guard off by default
+    executor.locations = list(locations)
+    executor.execute(locations, box, [(3.0, 3.0, 0.25)])
+    assert all(p.lost is None for p in executor.pushes) and not executor.lost_face.any()
+    pose, target = task.true_poses(env.physics)[1], task.pushing_pose(task.box_pose(env.physics), 1, 3)
+    assert abs(math.remainder(pose[2] - target[2], 2 * math.pi)) > math.radians(20.0)

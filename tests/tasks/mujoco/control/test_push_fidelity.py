@@ -37,7 +37,7 @@ def test_slide_normal_and_yaw_are_measured_in_the_face_frame():
 
 
 def test_one_decision_step_records_each_push_from_its_docked_pose():
-    records = push_fidelity.measure_pushes(1, 1, seed=301)
+    records = push_fidelity.measure_pushes(1, 1, seed=301, guard=True)
     assert records, "nobody pushed"
     for r in records:
         assert abs(r.start_slide) < 0.05 and abs(r.start_yaw) < math.radians(5.0)  # docked on its pose

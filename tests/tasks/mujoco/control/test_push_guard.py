@@ -124,3 +124,12 @@ def test_without_lead_only_the_room_seen_counts():
     assert push.lost is None
     push.track(0.0, room=(0.5, 0.14))
     assert push.lost == "face_end"
+
+
+def test_without_the_guard_the_push_drives_on_wherever_the_face_goes():
+    push = PushController(duration=1.0, speed=0.3, guard=False, blind_time=0.1)
+    push.start((0.0, 0.0, 0.0))
+    push.track(0.0, room=(0.0, 0.5))
+    push.track(0.0, room=(0.0, 0.5))
+    twists = _run_out(push, (0.0, 0.0, 1.0))  # turned 57° from the face, never seen again
+    assert push.lost is None and len(twists) == 10 and all(v == 0.3 for v, _ in twists)
