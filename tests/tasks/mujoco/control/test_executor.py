@@ -91,9 +91,13 @@ def test_relocalization_at_the_face_undoes_the_slip_of_an_opposed_push(env):
     locations = (0, 1, 3)  # the 3-AT pushes +x from the rear face, a 3-DX pushes back from the front face
     task.place(env.physics, box=tuple(box), robots=[task.pushing_pose(box, i, loc) for i, loc in enumerate(locations)],
                obstacles=[], goal=(0.0, -3.0))
-    task.sensors.invalidate()  # placed by hand: scan the placed scene before the step relocalizes from it
-    task.sensors.scan(env.physics.data.ptr, laser=True, sonar=True)
-    executor = DecisionStepExecutor(env, ExecutorConfig(push_duration=3.0))
+    # Placed by hand: the observed scans still show the scene before `place` until the lasers' next scan (every
+    # second control step), so stand still for one scan period before the step relocalizes from them.
+    timestep = None
+    for _ in range(2):
+        timestep = env.step([np.zeros(2)] * 3)
+    assert all(_sees_placed_scene(env, timestep, i) for i in range(3))
+    executor = DecisionStepExecutor(env, ExecutorConfig(push_duration=3.0), timestep)
     executor.locations = list(locations)
     report = executor.execute(list(locations), box)
     assert report.moved == [False, False, False] and report.pushed == [True, True, True]
@@ -107,6 +111,12 @@ def test_relocalization_at_the_face_undoes_the_slip_of_an_opposed_push(env):
     after = np.hypot(*(views[own][:, :2] - true[:, :2]).T)
     assert after[0] < 0.03 and np.all(after < 0.05)
     assert views[1, 0, :2] == pytest.approx(views[0, 0, :2])  # the peers get the corrected pose too
+
+
+def _sees_placed_scene(env, timestep, robot: int) -> bool:
+    """Whether robot ``robot``'s observed laser scan is the one the lasers cast of the scene as it stands."""
+    ranges = np.asarray(timestep.observation[robot]["laser"], dtype=float)
+    return bool(np.allclose(ranges, env.task.robots[robot].readings.laser))
 
 
 def _box_contacts(env, robot: int):
