@@ -177,6 +177,10 @@ class BoxPushing(composer.Task):
         """Set a layout by hand (for scripted experiments and tests), then restart the dead reckoning (from
         the surveyed poses), the slip statistics and the messages from it.
 
+        The lasers and sonars are not cast here: the observed scans show the scene before ``place`` until the
+        next scan of each (within one scan period, two control steps by default), which casts the placed
+        scene. Step the environment for one scan period before using them.
+
         Args:
             box: (x, y, yaw) of the box, or None to keep it.
             robots: One (x, y, yaw) or None per robot, or None to keep them all.
