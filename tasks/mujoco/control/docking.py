@@ -125,7 +125,15 @@ def fit_face(ranges, mount: LaserMount, window: float = math.radians(30.0), outl
 
 def face_ends(ranges, mount: LaserMount, fix: FaceFix, outlier: float = 0.025) -> tuple:
     """The face's right and left ends (robot frame points (2,) [m] on the face's line, or None where the end
-    is not a corner or not seen), from the scan ``ranges`` and its face ``fix``."""
+    is not a corner or not seen), from the scan ``ranges`` and its face ``fix``.
+
+    A corner is where the face's beams end and the next two beams lie clearly beyond the face's line: a
+    return behind it, or no return. Two beams without a return are also what two adjacent dropouts inside the
+    face look like (the ``realistic`` preset drops 1 % of the beams, so a scan of 181 beams shows such a pair
+    every few scans): the walk along the face crosses a gap of one beam, or of two beams without a return
+    where the face goes on after them, and where neither of the two beams past the face's last one is a
+    return a third one past them must be beyond the line too (three dropouts in a row: about one scan in 10⁴
+    at 1 %)."""
     r = np.asarray(ranges, dtype=float)
     angles = mount.beam_angles(len(r))
     x, y = mount.x + r * np.cos(angles), mount.y + r * np.sin(angles)
@@ -135,19 +143,24 @@ def face_ends(ranges, mount: LaserMount, fix: FaceFix, outlier: float = 0.025) -
     on = hit & (np.abs(resid) <= outlier)
     beyond = ~hit | (resid > _CORNER_DEPTH)  # clearly behind the face's line: past its corner
     centre = int(np.argmin(np.abs(angles)))
+    n = len(r)
     ends = []
     for step in (-1, 1):  # right (negative angles), then left
         k, last = centre, None
-        while 0 <= k < len(r):
+        while 0 <= k < n:
             if on[k]:
                 last = k
-            elif not (k + step < len(r) and k + step >= 0 and on[k + step]):  # a gap of more than one beam
+            elif not (0 <= k + step < n and on[k + step]) and not (  # a gap of more than one beam, unless
+                    not hit[k] and 0 <= k + 2 * step < n and not hit[k + step] and on[k + 2 * step]):  # 2 dropouts
                 break
             k += step
         if last is None or not (0 <= last + step < len(r) and 0 <= last + 2 * step < len(r)):
             ends.append(None)
             continue
         corner = beyond[last + step] and beyond[last + 2 * step]
+        if corner and not (hit[last + step] or hit[last + 2 * step]):  # two dropouts in a row, or open space
+            third = last + 3 * step
+            corner = 0 <= third < len(r) and bool(beyond[third])
         if not corner:
             ends.append(None)
             continue

@@ -9,7 +9,7 @@ import pytest
 
 from sqkf.errors import ConfigError
 from tasks.mujoco.control.approach import ApproachConfig, TeamApproach, approach_point
-from tasks.mujoco.control.docking import LaserMount, fit_face
+from tasks.mujoco.control.docking import LaserMount, face_ends, fit_face
 from tasks.mujoco.control.geometry import Footprint, Scene, rectangle, rectangle_distance
 from tasks.mujoco.control.maneuvers import Leg, MotionLimits, Turn
 from tasks.mujoco.control.planner import GridPlanner, polyline_distance, segment_clear
@@ -217,3 +217,32 @@ def test_tight_approach_beside_a_docked_peer_with_an_obstacle_behind():
     poses += [(*a, heading + t * math.remainder(target[2] - heading, 2 * math.pi)) for t in np.linspace(0, 1, 30)]
     assert min(scene.rectangle_clearance(rectangle(q, P3DX)) for q in poses) >= team.config.dock_margin - 1e-3
     assert scene.clearance(pre[None])[0] >= P3DX.radius + team.config.min_margin
+
+
+def _face_scan(mount, half_length: float, distance: float = 0.5, beams: int = 181):
+    """A scan of a face square ahead at `distance`, from −`half_length` to +`half_length` across, nothing
+    beyond it (max range)."""
+    angles = mount.beam_angles(beams)
+    ranges = np.full(beams, mount.max_range)
+    for k, a in enumerate(angles):
+        if math.cos(a) > 1e-6:
+            r = (distance - mount.x) / math.cos(a)
+            if abs(mount.y + r * math.sin(a)) <= half_length and r < mount.max_range:
+                ranges[k] = r
+    return ranges
+
+
+def test_face_ends_are_the_corners_and_two_dropouts_inside_the_face_are_none():
+    mount = LaserMount(0.1, 0.0, 0.0, 1.5)
+    ranges = _face_scan(mount, 0.4)
+    fix = fit_face(ranges, mount)
+    right, left = face_ends(ranges, mount, fix)
+    assert right[1] == pytest.approx(-0.4, abs=0.01) and left[1] == pytest.approx(0.4, abs=0.01)
+    angles = mount.beam_angles(len(ranges))
+    inside = [k for k in range(len(ranges)) if 0.15 < (0.5 - mount.x) * math.tan(angles[k]) < 0.3]
+    dropped = ranges.copy()
+    dropped[inside[0]:inside[0] + 2] = mount.max_range  # two adjacent dropouts, 15 cm left of the centre line
+    right2, left2 = face_ends(dropped, mount, fit_face(dropped, mount))
+    assert right2[1] == pytest.approx(right[1]) and left2[1] == pytest.approx(left[1])
+    dropped[inside[0]:inside[0] + 3] = mount.max_range  # three in a row: read as the corner, as before
+    assert face_ends(dropped, mount, fit_face(dropped, mount))[1][1] < 0.16
