@@ -16,6 +16,7 @@ from analysis.factory import build_learner, build_world
 from analysis.train import play_learning_round
 from tasks.layout import LayoutStream
 from tasks.planar import PlanarConfig, PlanarWorld
+from tests.analysis.learner_spy import LearnerSpy as _Spy
 
 
 def test_a_robot_changes_location_with_probability_three_quarters_of_p() -> None:
@@ -37,24 +38,6 @@ def test_a_robot_changes_location_with_probability_three_quarters_of_p() -> None
     rate = changed / steps
     # binomial standard error at 0.3 over 4000 steps: 0.0072; 4 of them either side
     np.testing.assert_allclose(rate, 0.75 * p, atol=0.03)
-
-
-class _Spy:
-    """A learner that records what it chose and what it was told it did."""
-
-    def __init__(self, learner) -> None:
-        self._learner = learner
-        self.chosen: list[tuple[int, ...]] = []
-        self.learned: list[tuple[int, ...]] = []
-
-    def act(self, state):
-        decision = self._learner.act(state)
-        self.chosen.append(tuple(decision.actions))
-        return decision
-
-    def learn(self, state, actions, reward, next_state, terminal):
-        self.learned.append(tuple(actions))
-        return self._learner.learn(state, actions, reward, next_state, terminal)
 
 
 class _WorldSpy:

@@ -17,24 +17,7 @@ from analysis.train import play_learning_round, train
 from sqkf.errors import ConfigError
 from tasks.layout import LayoutStream
 from tasks.planar import PlanarConfig
-
-
-class _Spy:
-    """A learner that records what it chose and what it was told it did."""
-
-    def __init__(self, learner) -> None:
-        self._learner = learner
-        self.chosen: list[tuple[int, ...]] = []
-        self.learned: list[tuple[int, ...]] = []
-
-    def act(self, state):
-        decision = self._learner.act(state)
-        self.chosen.append(tuple(decision.actions))
-        return decision
-
-    def learn(self, state, actions, reward, next_state, terminal):
-        self.learned.append(tuple(actions))
-        return self._learner.learn(state, actions, reward, next_state, terminal)
+from tests.analysis.learner_spy import LearnerSpy as _Spy
 
 
 def _spied_rounds(learn_from: str | None) -> tuple[_Spy, list[tuple[int, ...]]]:

@@ -8,18 +8,8 @@ import numpy as np
 import pytest
 
 from sqkf.errors import ConfigError
-from tasks.box_task import BoxPushingTask
-from tasks.mujoco import Randomization, make_env
 from tasks.mujoco.control.executor import DecisionStepExecutor, ExecutorConfig
 from tasks.mujoco.control.wheel_velocity import drive_geometry
-
-
-@pytest.fixture(scope="module")
-def env():
-    env = make_env("realistic", seed=5, definition=BoxPushingTask(obstacle_count_range=(0, 0)), obstacle_slots=1,
-                   randomization=Randomization.nominal())
-    env.reset()
-    return env
 
 
 def _place(env):

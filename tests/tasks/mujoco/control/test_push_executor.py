@@ -7,20 +7,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
-from tasks.box_task import BoxPushingTask
-from tasks.mujoco import Randomization, make_env
 from tasks.mujoco.control.executor import DecisionStepExecutor, ExecutorConfig
 from tasks.mujoco.decision_world import KEEP_TOLERANCE
-
-
-@pytest.fixture(scope="module")
-def env():
-    env = make_env("realistic", seed=5, definition=BoxPushingTask(obstacle_count_range=(0, 0)), obstacle_slots=1,
-                   randomization=Randomization.nominal())
-    env.reset()
-    return env
 
 
 def test_a_robot_pushed_along_its_face_stops_at_its_end_and_approaches_again(env):
