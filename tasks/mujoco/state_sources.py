@@ -250,6 +250,7 @@ class SensedState(WorldStateSource):
 
     def _map_scans(self, observation) -> None:
         """Put each robot's new scan's unexplained returns on the obstacle map."""
+        slacks = None  # every robot's drift slack, once per control step that brings a new scan
         for i, obs in enumerate(observation):
             ranges = np.asarray(obs["laser"], dtype=float)
             if self._last[i] is not None and _same(ranges, self._last[i]):
@@ -261,8 +262,10 @@ class SensedState(WorldStateSource):
             pose = self._aligned(obs["pose_estimate"], i)
             points, beams = self.lasers[i].points(ranges)
             hits = points_to_world(points, pose)
-            slack = self._slack(i)
-            peer_slack = np.array([np.maximum(slack, self._slack(j)) for j in others]).reshape(-1, 2)
+            if slacks is None:
+                slacks = [self._slack(j) for j in range(self._n)]
+            slack = slacks[i]
+            peer_slack = np.array([np.maximum(slack, slacks[j]) for j in others]).reshape(-1, 2)
             explained = self.map.explained(hits, self._estimate, peers, self._radii[others], slack, peer_slack)
             # Leaving the straight runs out only removes returns: where the box, the peers and the walls explain
             # every return, the map keeps none either way, and the scan need not be segmented.

@@ -154,9 +154,9 @@ class PushController:
         (right, left) ``room`` [m] seen now and the rate each side shrank at over the last ``_RATE_WINDOW``
         (scan to scan, the corners' places jitter by centimetres). A side's history starts over where its
         room jumps by more than ``_RATE_JUMP`` from the last scan that showed it (another corner, or a
-        misreading), and a side counts once two scans in a row agree on it: two adjacent laser dropouts read
-        as a corner (``face_ends`` takes a missing return as beyond the face), measured a few centimetres
-        beside a robot that stood on its mark."""
+        misreading), and a side counts once two scans in a row agree on it: a single scan's corner can be a
+        misreading (before ``face_ends`` crossed two adjacent laser dropouts, such a pair read as a corner a
+        few centimetres beside a robot that stood on its mark)."""
         t = self.elapsed
         for k, r in enumerate(room):
             if r is None:
