@@ -20,14 +20,17 @@ It prints the distributions and writes one CSV row per push with ``--out``.
 
 from __future__ import annotations
 
-import argparse
 import csv
+import io
 import math
 import sys
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
+from analysis.subcommand import OneLineParser
+from sqkf.atomic import atomic_write_text
 from sqkf.errors import ConfigError
 
 __all__ = ["PushRecord", "measure_pushes", "summary_lines", "main"]
@@ -206,8 +209,27 @@ def summary_lines(records: list[PushRecord]) -> list[str]:
     return lines
 
 
+def _check_out(out: str | None) -> None:
+    """Refuse an ``--out`` that cannot be written, before any physics runs (ConfigError)."""
+    if out is None:
+        return
+    path = Path(out)
+    if path.suffix != ".csv" or path.is_dir() or not path.parent.is_dir():
+        raise ConfigError(f"--out must name a .csv file in an existing folder, got {out!r}")
+
+
+def _write_csv(out: str, records: list[PushRecord]) -> None:
+    """The per-push rows as one CSV file, written atomically."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(PushRecord.__dataclass_fields__))
+    writer.writeheader()
+    writer.writerows(asdict(r) for r in records)
+    atomic_write_text(Path(out), buf.getvalue())
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    """Command line entry: prints the summary; returns 0, or 2 after one error line for bad input."""
+    parser = OneLineParser(prog="python -m analysis.tools.push_fidelity", description=__doc__.split("\n\n")[0])
     parser.add_argument("--layouts", type=int, default=20, help="number of layouts (rounds)")
     parser.add_argument("--steps", type=int, default=3, help="decision steps per layout")
     parser.add_argument("--seed", type=int, default=301, help="seed of the layouts and joint actions")
@@ -216,16 +238,14 @@ def main(argv=None) -> int:
     parser.add_argument("--progress", action="store_true", help="one line per decision step on stderr")
     args = parser.parse_args(argv)
     try:
+        _check_out(args.out)
         records = measure_pushes(args.layouts, args.steps, args.seed, progress=args.progress, guard=args.guard)
     except ConfigError as e:
         print(f"push_fidelity: {e}", file=sys.stderr)
         return 2
     print("\n".join(summary_lines(records)))
     if args.out:
-        with open(args.out, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(PushRecord.__dataclass_fields__))
-            writer.writeheader()
-            writer.writerows(asdict(r) for r in records)
+        _write_csv(args.out, records)
     return 0
 
 

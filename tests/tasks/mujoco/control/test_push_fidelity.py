@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from analysis.tools import push_fidelity
 from tasks.box_task import BoxPushingTask
@@ -71,3 +72,33 @@ def test_the_summary_counts_early_ends_re_approaches_and_the_pushes_that_kept_th
     assert "re-approaches (kept its location, moved): 1 (0.500 per step)" in lines
     assert lines[6].startswith("pushes to the end, |yaw|: median 2.000")
     assert lines[-2].startswith("box displacement MuJoCo / planar: median 0.450 / 0.150 m, correlation 1.00")
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--out", "no/such/folder/pushes.csv"], "--out must name a .csv file in an existing folder"),
+    (["--out", "pushes.txt"], "--out must name a .csv file"),
+])
+def test_a_bad_out_is_refused_before_any_physics_and_writes_nothing(argv, needle, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(push_fidelity, "measure_pushes", lambda *a, **k: pytest.fail("physics ran"))
+    assert push_fidelity.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and needle in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_malformed_argument_is_one_line_and_exit_2(capsys):
+    with pytest.raises(SystemExit) as stop:
+        push_fidelity.main(["--layouts", "ten"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--layouts" in err
+
+
+def test_out_receives_one_row_per_push(tmp_path, monkeypatch, capsys):
+    rows = [_record(0, 0, 0.02, 1.0), _record(0, 1, -0.3, -15.0, lost="face_end")]
+    monkeypatch.setattr(push_fidelity, "measure_pushes", lambda *a, **k: rows)
+    out = tmp_path / "pushes.csv"
+    assert push_fidelity.main(["--out", str(out)]) == 0
+    lines = out.read_text().splitlines()
+    assert len(lines) == 3 and lines[0].startswith("layout,step,robot")
