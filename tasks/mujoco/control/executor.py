@@ -394,7 +394,7 @@ class DecisionStepExecutor:
         self.locations = locations
         self.at_face = np.array([i not in targets or self.approach.docked(i) for i in range(self.n)])
         self.lost_face = np.array([p.lost is not None for p in pushes])
-        docked = [bool(r) for r in (i not in targets or self.approach.docked(i) for i in range(self.n))]
+        docked = [bool(r) for r in self.at_face]
         return StepReport(
             moved=[i in targets for i in range(self.n)], docked=docked, approach_time=approach_time,
             path_length=[float(x) for x in path],
