@@ -46,8 +46,8 @@ import numpy as np
 
 from sqkf.errors import ConfigError
 from tasks.mujoco.control.geometry import footprint_of
-from tasks.mujoco.perception.laser_box import align, alignment, laser_segments, start_estimate, track_box
-from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig
+from tasks.mujoco.perception.laser_box import align, alignment, start_estimate, track_box
+from tasks.mujoco.perception.laser_lines import LaserModel, LineConfig, extract_segments
 from tasks.mujoco.perception.obstacle_map import (
     LONGEST_OBSTACLE,
     MapConfig,
@@ -139,12 +139,16 @@ class SensedState(WorldStateSource):
         self.lines = lines or LineConfig()
         self.refresh = float(refresh)
         self._n = len(task.robots)
+        #: Per robot, its peers' indices and their footprint radii (m,) [m], in world robot order.
+        self._others = [[j for j in range(self._n) if j != i] for i in range(self._n)]
+        self._other_radii = [self._radii[others] for others in self._others]
         self.reset()
 
     def reset(self) -> None:
         self.map.clear()
         self._last: list[np.ndarray | None] = [None] * self._n
         self._segment_cache: list[tuple[np.ndarray, list] | None] = [None] * self._n
+        self._points_cache: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * self._n
         self._observation = None
         self._corrections = None
         self._estimate: np.ndarray | None = None
@@ -207,9 +211,22 @@ class SensedState(WorldStateSource):
         cached = self._segment_cache[i]
         if cached is not None and _same(cached[0], ranges):
             return cached[1]
-        segments = laser_segments(self.lasers[i], ranges, self.lines)
+        laser = self.lasers[i]
+        points, beams = self._scan_points(i, ranges)
+        # ``laser_box.laser_segments`` of the scan, with the returns the map already put into the world.
+        segments = extract_segments(points, beams, laser.origin, self.lines, len(laser.directions), laser.max_range)
         self._segment_cache[i] = (ranges.copy(), segments)
         return segments
+
+    def _scan_points(self, i: int, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Robot ``i``'s returns of the scan ``ranges`` (``LaserModel.points``: robot frame (k, 2) [m] and beam
+        indices (k,)), kept for its latest scan: the map and the segmentation read the same returns."""
+        cached = self._points_cache[i]
+        if cached is not None and _same(cached[0], ranges):
+            return cached[1], cached[2]
+        points, beams = self.lasers[i].points(ranges)
+        self._points_cache[i] = (ranges.copy(), points, beams)
+        return points, beams
 
     def _start(self) -> None:
         """The box from the robots' docked start, where their lasers confirm it (``laser_box.start_estimate``)."""
@@ -256,17 +273,17 @@ class SensedState(WorldStateSource):
             if self._last[i] is not None and _same(ranges, self._last[i]):
                 continue  # no new scan this control step
             self._last[i] = ranges
-            others = [j for j in range(self._n) if j != i]
+            others, radii = self._others[i], self._other_radii[i]
             peers = np.asarray(obs["peer_pose_estimates"], dtype=float).reshape(-1, 3)
             peers = np.array([self._aligned(p, j) for p, j in zip(peers, others)]).reshape(-1, 3)
             pose = self._aligned(obs["pose_estimate"], i)
-            points, beams = self.lasers[i].points(ranges)
+            points, beams = self._scan_points(i, ranges)
             hits = points_to_world(points, pose)
             if slacks is None:
                 slacks = [self._slack(j) for j in range(self._n)]
             slack = slacks[i]
             peer_slack = np.array([np.maximum(slack, slacks[j]) for j in others]).reshape(-1, 2)
-            explained = self.map.explained(hits, self._estimate, peers, self._radii[others], slack, peer_slack)
+            explained = self.map.explained(hits, self._estimate, peers, radii, slack, peer_slack)
             # Leaving the straight runs out only removes returns: where the box, the peers and the walls explain
             # every return, the map keeps none either way, and the scan need not be segmented.
             if explained.all():
@@ -279,7 +296,7 @@ class SensedState(WorldStateSource):
             if self.lost[i]:
                 continue  # its pose is no guide to where its returns lie: they neither add nor clear
             self.map.clear_free(self.lasers[i], ranges, pose)
-            self.map.add(hits, self._estimate, peers, self._radii[others], pose[:2], explained)
+            self.map.add(hits, self._estimate, peers, radii, pose[:2], explained)
 
     def _misplaced(self, runs: np.ndarray, slack: np.ndarray) -> bool:
         """Whether the returns (k, 2) [m] of a scan's long straight runs, put into the world from the robot's
