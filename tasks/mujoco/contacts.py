@@ -84,10 +84,15 @@ class ContactClassifier:
         """Add the contacts present now to `contacts`; `pushing` (n,) bool says which robots push already."""
         d = physics.data.ptr
         n = d.ncon
-        touching_box = np.zeros(self.n, dtype=bool)
-        touching_pairs = np.zeros((self.n, self.n), dtype=bool)
         g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
         keep = self._relevant[g1] & self._relevant[g2]
+        if not keep.any():
+            # Nothing touches: every robot is clear of the box and of each peer, and nothing is added.
+            contacts._clear_of_box[:] = True
+            contacts._pair_clear[:] = True
+            return
+        touching_box = np.zeros(self.n, dtype=bool)
+        touching_pairs = np.zeros((self.n, self.n), dtype=bool)
         g1, g2 = g1[keep], g2[keep]
         if len(g1):
             box1, box2 = self.is_box[g1], self.is_box[g2]
