@@ -61,7 +61,7 @@ from tasks.mujoco.control.collision_filter import CollisionFilter
 from tasks.mujoco.control.docking import LaserMount, dock_target, face_ends, fit_face
 from tasks.mujoco.control.geometry import Footprint, Scene, rectangle, rectangles
 from tasks.mujoco.control.maneuvers import Leg, MotionLimits, Turn, wrap
-from tasks.mujoco.control.planner import GridPlanner, points_polyline_distance, polyline_distance, segment_clear
+from tasks.mujoco.control.planner import GridPlanner, points_polyline_distance, polyline_within, segment_clear
 
 __all__ = ["ApproachConfig", "RobotPlan", "TeamApproach", "approach_point"]
 
@@ -255,6 +255,7 @@ class TeamApproach:
         self.box_rect = np.asarray(box_rect, dtype=float)
         self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
         self._refused: set[tuple] = set()
+        self._planned: dict[tuple, RobotPlan] = {}
         if self.filter is not None and len(self.obstacles) > self.filter.config.max_obstacles:
             self.filter = CollisionFilter(self.footprints, self.arena_half, self.dt,
                                           replace(self.filter.config, max_obstacles=len(self.obstacles)))
@@ -394,14 +395,22 @@ class TeamApproach:
         reached on a straight leg (``_tight_plan``; costlier, so only when nothing else moves).
 
         A refusal is remembered until something it depends on changes (the view, the target, the box, the
-        obstacles): a waiting robot asks again every few control steps while it and its peers stand still."""
+        obstacles): a waiting robot asks again every few control steps while it and its peers stand still.
+        A plan found is remembered the same way (a robot whose plan crossed a mover's route asks again with the
+        same view while the peers' shared poses have not changed): the plan is a function of exactly those
+        inputs (the planner's memos only keep values it would compute again), so the copy changes no result."""
         key = (int(i), tuple(sorted(int(k) for k in skip)), bool(tight), np.asarray(view, dtype=float).tobytes(),
                self.targets[i].tobytes(), self.box_rect.tobytes(), self.obstacles.tobytes())
         if key in self._refused:
             return None
+        kept = self._planned.get(key)
+        if kept is not None:
+            return RobotPlan(kept.path.copy(), self.targets[i], kept.approach.copy(), kept.tight)
         plan = self._plan(i, view, skip, tight)
         if plan is None:
             self._refused.add(key)
+        else:
+            self._planned[key] = RobotPlan(plan.path.copy(), plan.target, plan.approach.copy(), plan.tight)
         return plan
 
     def _plan(self, i: int, view, skip, tight: bool) -> RobotPlan | None:
@@ -506,8 +515,8 @@ class TeamApproach:
                 if plan is None:
                     continue
                 r = self.footprints[i].radius
-                if all(polyline_distance(plan.corridor, self._remaining_route(j, views[i]))
-                       >= r + self.footprints[j].radius + cfg.pair_margin for j in moving):
+                if not any(polyline_within(plan.corridor, self._remaining_route(j, views[i]),
+                                           r + self.footprints[j].radius + cfg.pair_margin) for j in moving):
                     self._launch(i, plan)
             if any(self._movers[j].state == "moving" for j in self._order):
                 return
@@ -586,8 +595,8 @@ class TeamApproach:
                 continue
             r = self.footprints[first].radius
             blockers = [k for k in others
-                        if polyline_distance(plan.corridor, views[first][k][:2]) < r + self.footprints[k].radius
-                        + cfg.pair_margin]
+                        if polyline_within(plan.corridor, views[first][k][:2], r + self.footprints[k].radius
+                                           + cfg.pair_margin)]
             for blocker in blockers:
                 if self._send_away(blocker, views[blocker], first, plan, remaining):
                     return True

@@ -24,7 +24,7 @@ from tasks.mujoco.control import geometry_kernels
 from tasks.mujoco.control.geometry import Scene
 from tasks.mujoco.control.grid_search import NO_PREDECESSOR, entry, search, shortcut
 
-__all__ = ["GridPlanner", "points_polyline_distance", "polyline_distance", "segment_clear"]
+__all__ = ["GridPlanner", "points_polyline_distance", "polyline_distance", "polyline_within", "segment_clear"]
 
 _CHECK_STEP = 0.02  # spacing of the exact clearance checks along a segment [m]
 _SHORT_LEG = 0.15  # [m]
@@ -74,6 +74,32 @@ def polyline_distance(a, b) -> float:
     b = b if len(b) > 1 else np.repeat(b, 2, axis=0)
     return min(_segment_distance(a[i], a[i + 1], b[j], b[j + 1])
                for i in range(len(a) - 1) for j in range(len(b) - 1))
+
+
+def polyline_within(a, b, limit: float) -> bool:
+    """Whether ``polyline_distance(a, b) < limit`` [m], from the same pair distances: a pair of segments whose
+    bounding boxes lie ``limit`` (and 1e-9 m for the rounding) or more apart cannot come closer than
+    ``limit`` and is not measured, and the first pair closer than ``limit`` answers. The approach asks this
+    of every waiting robot's route against every mover's at every admission, so most pairs lie far apart."""
+    a, b = np.asarray(a, dtype=float).reshape(-1, 2), np.asarray(b, dtype=float).reshape(-1, 2)
+    a = a if len(a) > 1 else np.repeat(a, 2, axis=0)
+    b = b if len(b) > 1 else np.repeat(b, 2, axis=0)
+    reach = float(limit) + 1e-9
+    boxes_a, boxes_b = _segment_boxes(a), _segment_boxes(b)
+    for i, (ax0, ax1, ay0, ay1) in enumerate(boxes_a):
+        for j, (bx0, bx1, by0, by1) in enumerate(boxes_b):
+            if math.hypot(max(bx0 - ax1, ax0 - bx1, 0.0), max(by0 - ay1, ay0 - by1, 0.0)) >= reach:
+                continue
+            if _segment_distance(a[i], a[i + 1], b[j], b[j + 1]) < limit:
+                return True
+    return False
+
+
+def _segment_boxes(line: np.ndarray) -> list[tuple[float, float, float, float]]:
+    """The bounding box (x_min, x_max, y_min, y_max) [m] of each segment of a polyline (k, 2)."""
+    xs, ys = line[:, 0].tolist(), line[:, 1].tolist()
+    return [(min(xs[k], xs[k + 1]), max(xs[k], xs[k + 1]), min(ys[k], ys[k + 1]), max(ys[k], ys[k + 1]))
+            for k in range(len(xs) - 1)]
 
 
 def points_polyline_distance(points, polyline) -> np.ndarray:

@@ -1,0 +1,87 @@
+"""The decision level's shortcuts give exactly what the work they save would have given."""
+
+import math
+
+import numpy as np
+
+from tasks.mujoco.control.approach import TeamApproach
+from tasks.mujoco.control.geometry import Footprint
+from tasks.mujoco.control.planner import polyline_distance, polyline_within
+
+FOOT = [Footprint(-0.25, 0.25, 0.25), Footprint(-0.24, 0.24, 0.19), Footprint(-0.24, 0.24, 0.19)]
+BOX = np.array([0.0, 0.0, 0.0, 0.6, 0.4])
+
+
+def test_polyline_within_answers_as_the_full_distance_does_at_every_limit():
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(400):
+        a = rng.uniform(-3.0, 3.0, size=(int(rng.integers(1, 6)), 2))
+        b = rng.uniform(-3.0, 3.0, size=(int(rng.integers(1, 6)), 2))
+        d = polyline_distance(a, b)
+        # Limits at the distance itself and one ulp either side, where the bounding-box test must not err,
+        # and a spread of others.
+        for limit in (d, math.nextafter(d, math.inf), math.nextafter(d, -math.inf), *rng.uniform(0.0, 2.0, 4)):
+            assert polyline_within(a, b, limit) == (d < limit), (a, b, limit, d)
+            checked += 1
+    assert checked == 400 * 7
+
+
+def test_polyline_within_of_crossing_touching_and_single_point_lines():
+    cross_a, cross_b = np.array([[-1.0, 0.0], [1.0, 0.0]]), np.array([[0.0, -1.0], [0.0, 1.0]])
+    assert polyline_distance(cross_a, cross_b) == 0.0
+    assert polyline_within(cross_a, cross_b, 1e-12) and not polyline_within(cross_a, cross_b, 0.0)
+    point = np.array([0.5, 2.0])
+    assert polyline_within(cross_a, point, 2.0 + 1e-9) and not polyline_within(cross_a, point, 2.0)
+    far = np.array([[5.0, 5.0], [6.0, 6.0]])
+    assert not polyline_within(cross_a, far, 1.0)
+
+
+def _team():
+    poses = np.array([(-2.0, -2.0, 0.0), (2.5, 2.5, 0.0), (2.5, -2.5, 0.0)])
+    team = TeamApproach(FOOT, 4.0)
+    team.start({0: np.array([-0.89, 0.0, 0.0])}, [0, 1, 2], BOX, np.zeros((0, 3)), np.repeat(poses[None], 3, axis=0))
+    return team, poses
+
+
+def test_a_repeated_plan_is_the_one_planned_first_and_is_not_planned_again():
+    team, view = _team()
+    calls = []
+    inner = team._plan
+    team._plan = lambda *args: calls.append(args) or inner(*args)
+    first = team.plan(0, view)
+    assert first is not None and len(calls) == 1
+    again = team.plan(0, view)
+    assert len(calls) == 1, "the same view, target, box and obstacles: no new search"
+    np.testing.assert_array_equal(again.path, first.path)
+    np.testing.assert_array_equal(again.approach, first.approach)
+    assert again.target is team.targets[0] and again.tight == first.tight
+    again.path[:] = 99.0  # a caller's changes do not reach the kept plan
+    np.testing.assert_array_equal(team.plan(0, view).path, first.path)
+    moved = view.copy()
+    moved[1, 0] += 0.01  # a peer's shared pose changed: planned anew
+    assert team.plan(0, moved) is not None and len(calls) == 2
+
+
+def test_a_kept_plan_equals_a_fresh_team_planning_the_same_view():
+    team, view = _team()
+    team.plan(0, view)
+    kept = team.plan(0, view)
+    fresh = _team()[0].plan(0, view)
+    np.testing.assert_array_equal(kept.path, fresh.path)
+    np.testing.assert_array_equal(kept.approach, fresh.approach)
+
+
+def test_the_kept_beam_fan_is_what_each_scan_computed_before():
+    from tasks.mujoco.control.docking import LaserMount
+
+    rng = np.random.default_rng(5)
+    for yaw in (0.0, 0.013, -0.02):
+        mount = LaserMount(0.1, 0.0, yaw, 8.0)
+        angles, cos, sin = mount.beam_fan(181)
+        np.testing.assert_array_equal(angles, yaw + np.linspace(-math.pi / 2, math.pi / 2, 181))
+        assert mount.beam_fan(181)[1] is cos, "kept, not recomputed"
+        assert not cos.flags.writeable
+        for _ in range(200):  # a subset of the kept cosines is, bit for bit, the cosines of the subset
+            keep = rng.random(181) < rng.uniform(0.05, 1.0)
+            assert np.array_equal(cos[keep], np.cos(angles[keep])) and np.array_equal(sin[keep], np.sin(angles[keep]))
