@@ -44,8 +44,26 @@ class LaserMount(NamedTuple):
     max_range: float
 
     def beam_angles(self, count: int) -> np.ndarray:
-        """The robot-frame bearing of each of a scan's `count` beams, spread over 180° [rad]."""
-        return self.yaw + np.linspace(-math.pi / 2, math.pi / 2, count)
+        """The robot-frame bearing of each of a scan's `count` beams, spread over 180° [rad] (read-only)."""
+        return self.beam_fan(count)[0]
+
+    def beam_fan(self, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``beam_angles(count)`` with their cosines and sines (each (count,), read-only), kept per laser
+        heading and beam count: every fresh scan of every robot reads them (docking, wall fixes), and numpy's
+        cosine and sine give each element the same value whether taken of the whole fan or of a subset."""
+        key = (self.yaw, int(count))
+        fan = _FANS.get(key)
+        if fan is None:
+            angles = self.yaw + np.linspace(-math.pi / 2, math.pi / 2, count)
+            fan = (angles, np.cos(angles), np.sin(angles))
+            for a in fan:
+                a.setflags(write=False)
+            _FANS[key] = fan
+        return fan
+
+
+#: ``LaserMount.beam_fan`` of each (laser heading [rad], beam count).
+_FANS: dict[tuple[float, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
 class FaceFix(NamedTuple):
@@ -93,12 +111,12 @@ def fit_face(ranges, mount: LaserMount, window: float = math.radians(30.0), outl
         The face, or None where too few beams hit it.
     """
     r = np.asarray(ranges, dtype=float)
-    angles = mount.beam_angles(len(r))
+    angles, cos, sin = mount.beam_fan(len(r))
     keep = (np.abs(angles) <= window) & (r < mount.max_range - 1e-3) & np.isfinite(r)
     if keep.sum() < min_points:
         return None
-    x = mount.x + r[keep] * np.cos(angles[keep])
-    y = mount.y + r[keep] * np.sin(angles[keep])
+    x = mount.x + r[keep] * cos[keep]
+    y = mount.y + r[keep] * sin[keep]
     # The face as x = a + b y; the nearest points ahead first, so that a far wall cannot win.
     near = x <= np.median(x) + 0.1
     x, y = x[near], y[near]
@@ -114,8 +132,8 @@ def fit_face(ranges, mount: LaserMount, window: float = math.radians(30.0), outl
     b, a = np.polyfit(y, x, 1)
     # Then every beam of the scan on that line, for a longer baseline (a better direction near the face).
     hit = (r < mount.max_range - 1e-3) & np.isfinite(r)
-    x_all = mount.x + r[hit] * np.cos(angles[hit])
-    y_all = mount.y + r[hit] * np.sin(angles[hit])
+    x_all = mount.x + r[hit] * cos[hit]
+    y_all = mount.y + r[hit] * sin[hit]
     for _ in range(2):
         on = np.abs(x_all - (a + b * y_all)) / math.sqrt(1 + b * b) <= outlier
         if on.sum() >= min_points:
@@ -135,8 +153,8 @@ def face_ends(ranges, mount: LaserMount, fix: FaceFix, outlier: float = 0.025) -
     return a third one past them must be beyond the line too (three dropouts in a row: about one scan in 10⁴
     at 1 %)."""
     r = np.asarray(ranges, dtype=float)
-    angles = mount.beam_angles(len(r))
-    x, y = mount.x + r * np.cos(angles), mount.y + r * np.sin(angles)
+    angles, cos, sin = mount.beam_fan(len(r))
+    x, y = mount.x + r * cos, mount.y + r * sin
     norm = math.sqrt(1 + fix.slope ** 2)
     hit = r < mount.max_range - 1e-3
     resid = (x - (fix.offset + fix.slope * y)) / norm  # > 0: beyond the face's line

@@ -26,9 +26,9 @@ __all__ = ["wall_correction"]
 
 def _world_hits(ranges, mount: LaserMount, pose) -> np.ndarray:
     r = np.asarray(ranges, dtype=float)
-    angles = mount.beam_angles(len(r))
+    _, cos, sin = mount.beam_fan(len(r))
     hit = np.isfinite(r) & (r < mount.max_range - 1e-3)
-    lx, ly = mount.x + r[hit] * np.cos(angles[hit]), mount.y + r[hit] * np.sin(angles[hit])
+    lx, ly = mount.x + r[hit] * cos[hit], mount.y + r[hit] * sin[hit]
     c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
     return np.column_stack([pose[0] + c * lx - s * ly, pose[1] + s * lx + c * ly])
 
