@@ -318,7 +318,10 @@ class SensedState(WorldStateSource):
         long = [seg.beams for seg in self._scan_segments(i, ranges) if seg.length > LONGEST_OBSTACLE]
         if not long:
             return np.ones(len(beams), dtype=bool)
-        return ~np.isin(beams, np.concatenate(long))
+        on_run = np.zeros(len(self.lasers[i].directions), dtype=bool)  # ``np.isin`` by a mask of the beams
+        for run in long:
+            on_run[run] = True
+        return ~on_run[beams]
 
     def _aligned(self, raw_pose, i: int) -> np.ndarray:
         """Robot ``i``'s pose estimate (as it reads or shares it, ``raw_pose``) in the frame of the team's box
