@@ -51,6 +51,10 @@ class PlanarConfig:
             nominal · max(0, 1 + std · N(0, 1)).
         difference_rewards: Compute the difference rewards g(all) − g(all but i) by counterfactual steps;
             False leaves them NaN and saves their cost.
+        robot_room: Let a robot push only where its body fits between the box, the obstacles and the walls;
+            one without room pushes from another location, as the MuJoCo world's executor does
+            (:mod:`tasks.planar.robot_room`; ``info["fell_back"]``). Off (the default) keeps the paper-like
+            world, whose robots are points on the box's faces.
     """
 
     push_force_p3at: float = PUSH.push_force_3at
@@ -67,6 +71,7 @@ class PlanarConfig:
     action_noise_probability: float = 0.0
     push_force_noise_std: float = 0.0
     difference_rewards: bool = True
+    robot_room: bool = False
 
     def __post_init__(self) -> None:
         for name in ("push_force_p3at", "push_force_p3dx", "box_mass", "box_friction", "sliding_speed",
@@ -86,6 +91,8 @@ class PlanarConfig:
             )
         if self.box_support not in SUPPORTS:
             raise ConfigError(f"box_support must be one of {SUPPORTS}, got {self.box_support!r}")
+        if not isinstance(self.robot_room, bool):
+            raise ConfigError(f"robot_room must be true or false, got {self.robot_room!r}")
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
             raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
 

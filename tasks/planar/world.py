@@ -14,6 +14,7 @@ from tasks.interface import DecisionWorld, StepResult
 from tasks.layout import Layout, Obstacle, sample_layout
 from tasks.planar import physics
 from tasks.planar.config import PlanarConfig
+from tasks.planar.robot_room import RobotRoom
 from tasks.reward import global_reward, global_reward_total
 
 # A motion is the box's pose change over one decision step in the start body frame:
@@ -97,7 +98,14 @@ class PlanarWorld(DecisionWorld):
       less than ``task.stall_rotation`` (0.02 rad) (``info["stalled"]``).
 
     **Info.** Besides the interface's keys: ``collision`` (bool), ``actions`` (the executed actions,
-    after action noise), ``step`` (decision steps so far), ``goal_distance`` [m].
+    after action noise), ``pushed_at`` (where each robot pushed: ``actions`` unless ``config.robot_room``
+    moved a robot that had no room, -1 for one that found room nowhere and did not push; as the MuJoCo world's
+    key), ``fell_back`` (per robot, whether it did not push at its ``actions`` location), ``step`` (decision
+    steps so far), ``goal_distance`` [m].
+
+    **Robot room** (``config.robot_room``, off by default): a robot whose body would overlap an obstacle or
+    a wall at its location pushes from another one, by the MuJoCo executor's rule
+    (:mod:`tasks.planar.robot_room`).
 
     Args:
         task: The shared task definition; defaults to :class:`~tasks.box_task.BoxPushingTask` ().
@@ -122,11 +130,17 @@ class PlanarWorld(DecisionWorld):
         self._f_max, self._tau_max = physics.friction_limits(cfg.box_mass, cfg.box_friction, self._half_length,
                                                              self._half_width, cfg.box_support)
         # Box-frame wrench (fx [N], fy [N], τ [N·m]) of robot i at location a: _wrench[i][a].
+        # The last entry of each row is the zero wrench of a robot that does not push (``robot_room``'s
+        # PUSHES_NOT, -1, indexes it).
         self._wrench = tuple(
             tuple((f * loc.normal[0], f * loc.normal[1], f * loc.torque_arm)
-                  for loc in task.pushing_locations)
+                  for loc in task.pushing_locations) + ((0.0, 0.0, 0.0),)
             for f in (cfg.push_force(kind) for kind in task.robot_kinds)
         )
+        self._room = (RobotRoom(task.pushing_locations, task.robot_kinds, task.arena_size / 2, task.box_radius)
+                      if cfg.robot_room else None)
+        self._previous: tuple[int, ...] | None = None
+        self._no_fallback = (False,) * self._n
         self._motions: dict[tuple[int, ...], tuple[_Motion, tuple[_Motion, ...], float]] = {}
         w = self._weights = task.reward_weights
         self._w_progress, self._w_rotation = w.progress, w.rotation
@@ -194,6 +208,7 @@ class PlanarWorld(DecisionWorld):
         self._goal_distance = math.hypot(self._gx - self._x, self._gy - self._y)
         self._steps = 0
         self._stall.reset(layout.box_pose)
+        self._previous = None
         if self.config.reward_noise_reset:
             self._noise_b = 0.0
         self._started = True
@@ -207,12 +222,15 @@ class PlanarWorld(DecisionWorld):
         key = actions if type(actions) is tuple else tuple(actions)
         if self._noisy_actions:
             key = self._perturb_actions(key)
+        pushed_at, fell_back = key, self._no_fallback
+        if self._room is not None:
+            pushed_at, fell_back = self._substituted(key)
         if self._noisy_forces:
-            motion, counterfactuals, sweep = self._noisy_motions(key, self._force_factors())
+            motion, counterfactuals, sweep = self._noisy_motions(pushed_at, self._force_factors())
         else:
-            entry = self._motions.get(key)
+            entry = self._motions.get(pushed_at)
             if entry is None:
-                entry = self._motions[key] = self._build_motions(key)
+                entry = self._motions[pushed_at] = self._build_motions(pushed_at)
             motion, counterfactuals, sweep = entry
 
         x, y, yaw = self._x, self._y, self._yaw
@@ -249,6 +267,8 @@ class PlanarWorld(DecisionWorld):
             "box_pose": np.array((nx, ny, math.remainder(nyaw, 2.0 * math.pi))),
             "collision": collided,
             "actions": key,
+            "fell_back": fell_back,
+            "pushed_at": pushed_at,
             "step": t,
             "goal_distance": d1,
         }
@@ -370,6 +390,21 @@ class PlanarWorld(DecisionWorld):
         if key not in self._motions:
             self._motions[key] = self._build_motions(key)  # validates the actions once
         return self._motions_for(key, factors)
+
+    def _substituted(self, key: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[bool, ...]]:
+        """The locations the robots push at under ``robot_room`` (`tasks.planar.robot_room`), and which differ
+        from `key`; caches the executed key's motions (its robots' locations were checked through `key`)."""
+        self._check_actions(key)
+        x, y, room = self._x, self._y, self._room
+        reach = room.reach
+        discs = [o for o in self._obstacles if (o[0] - x) ** 2 + (o[1] - y) ** 2 <= (reach + o[2]) ** 2]
+        executed, changed = key, self._no_fallback
+        if discs or abs(x) + reach >= self._half_arena or abs(y) + reach >= self._half_arena:
+            executed, changed = room.substitute(key, self._previous, (x, y, self._yaw), discs)
+            if executed not in self._motions:
+                self._motions[executed] = self._motions_for(executed, (1.0,) * self._n)
+        self._previous = executed
+        return executed, changed
 
     def _force_factors(self) -> list[float]:
         std = self.config.push_force_noise_std
