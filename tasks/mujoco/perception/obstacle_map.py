@@ -43,6 +43,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from models.specs import OBSTACLES
 from tasks.layout import OBSTACLE_KINDS, footprint_radius
@@ -97,6 +98,35 @@ class MapConfig:
         for name in ("box_margin", "peer_margin", "wall_margin", "free_margin", "drift_margin"):
             check_number(name, getattr(self, name), 0.0, unit=" [m]")
         check_integer("min_cells", self.min_cells, 1)
+
+
+@njit(cache=True)
+def _explained(points, bx, by, c, s, reach_long, reach_short, wall, peers, limits, swept):
+    """``ObstacleMap.explained`` compiled, each expression as the numpy form wrote it, element by element:
+    the box's rectangle (``reach_long``, ``reach_short``: its half sides plus margin and slack [m]), the walls
+    (``wall``: the arena's half side less the margin [m]), each peer (m, 2) within ``limits`` (m,) [m],
+    swept by its slack (m, 2) [m] along the box's axes (c, s: the box yaw's cosine and sine) where nonzero."""
+    out = np.empty(points.shape[0], dtype=np.bool_)
+    for k in range(points.shape[0]):
+        x, y = points[k, 0], points[k, 1]
+        dx, dy = x - bx, y - by
+        hit = (abs(c * dx + s * dy) <= reach_long) and (abs(c * dy - s * dx) <= reach_short)
+        ax, ay = abs(x), abs(y)
+        hit = hit or (ax == ax and ay == ay and max(ax, ay) >= wall)  # np.maximum: NaN if either is
+        for m in range(peers.shape[0]):
+            if hit:
+                break
+            u, v = x - peers[m, 0], y - peers[m, 1]
+            if swept[m, 0] == 0.0 and swept[m, 1] == 0.0:
+                hit = math.hypot(u, v) <= limits[m]
+            else:
+                along = abs(c * u + s * v) - swept[m, 0]
+                across = abs(c * v - s * u) - swept[m, 1]
+                along = along if along > 0.0 or along != along else 0.0  # np.maximum(·, 0): NaN stays
+                across = across if across > 0.0 or across != across else 0.0
+                hit = math.hypot(along, across) <= limits[m]
+        out[k] = hit
+    return out
 
 
 def fixed_axes(box_yaw: float, directions) -> tuple[bool, bool]:
@@ -180,20 +210,13 @@ class ObstacleMap:
         cfg = self.config
         sx, sy = (0.0, 0.0) if slack is None else (float(slack[0]), float(slack[1]))
         c, s = math.cos(box[2]), math.sin(box[2])
-        dx, dy = points[:, 0] - box[0], points[:, 1] - box[1]
-        on_box = ((np.abs(c * dx + s * dy) <= self.half_box[0] + cfg.box_margin + sx)
-                  & (np.abs(c * dy - s * dx) <= self.half_box[1] + cfg.box_margin + sy))
-        out = on_box | (np.maximum(np.abs(points[:, 0]), np.abs(points[:, 1])) >= self.half_arena - cfg.wall_margin)
-        for k, ((px, py, _), r) in enumerate(zip(peers, radii)):
-            if peer_slack is None or not (peer_slack[k][0] or peer_slack[k][1]):
-                out |= np.hypot(points[:, 0] - px, points[:, 1] - py) <= r + cfg.peer_margin
-                continue
-            # The peer's disc swept along the box's axes by its slack: the offset beyond the slack counts.
-            u, v = points[:, 0] - px, points[:, 1] - py
-            along = np.maximum(np.abs(c * u + s * v) - float(peer_slack[k][0]), 0.0)
-            across = np.maximum(np.abs(c * v - s * u) - float(peer_slack[k][1]), 0.0)
-            out |= np.hypot(along, across) <= r + cfg.peer_margin
-        return out
+        peers = np.asarray(peers, dtype=float).reshape(-1, 3)
+        limits = np.array([float(r) + cfg.peer_margin for r in radii]).reshape(len(peers))
+        swept = np.zeros((len(peers), 2)) if peer_slack is None else np.asarray(peer_slack, dtype=float).reshape(-1, 2)
+        swept = np.ascontiguousarray(swept)
+        return _explained(np.ascontiguousarray(points, dtype=float).reshape(-1, 2), float(box[0]), float(box[1]), c, s,
+                          self.half_box[0] + cfg.box_margin + sx, self.half_box[1] + cfg.box_margin + sy,
+                          self.half_arena - cfg.wall_margin, np.ascontiguousarray(peers[:, :2]), limits, swept)
 
     def add(self, points: np.ndarray, box: np.ndarray, peers: np.ndarray, radii: np.ndarray,
             observer: np.ndarray | None = None, explained: np.ndarray | None = None) -> None:

@@ -85,3 +85,44 @@ def test_the_kept_beam_fan_is_what_each_scan_computed_before():
         for _ in range(200):  # a subset of the kept cosines is, bit for bit, the cosines of the subset
             keep = rng.random(181) < rng.uniform(0.05, 1.0)
             assert np.array_equal(cos[keep], np.cos(angles[keep])) and np.array_equal(sin[keep], np.sin(angles[keep]))
+
+
+def _explained_numpy(m, points, box, peers, radii, slack=None, peer_slack=None):
+    """The obstacle map's ``explained`` as numpy expressions (its form before it was compiled)."""
+    cfg = m.config
+    sx, sy = (0.0, 0.0) if slack is None else (float(slack[0]), float(slack[1]))
+    c, s = math.cos(box[2]), math.sin(box[2])
+    dx, dy = points[:, 0] - box[0], points[:, 1] - box[1]
+    on_box = ((np.abs(c * dx + s * dy) <= m.half_box[0] + cfg.box_margin + sx)
+              & (np.abs(c * dy - s * dx) <= m.half_box[1] + cfg.box_margin + sy))
+    out = on_box | (np.maximum(np.abs(points[:, 0]), np.abs(points[:, 1])) >= m.half_arena - cfg.wall_margin)
+    for k, ((px, py, _), r) in enumerate(zip(peers, radii)):
+        if peer_slack is None or not (peer_slack[k][0] or peer_slack[k][1]):
+            out |= np.hypot(points[:, 0] - px, points[:, 1] - py) <= r + cfg.peer_margin
+            continue
+        u, v = points[:, 0] - px, points[:, 1] - py
+        along = np.maximum(np.abs(c * u + s * v) - float(peer_slack[k][0]), 0.0)
+        across = np.maximum(np.abs(c * v - s * u) - float(peer_slack[k][1]), 0.0)
+        out |= np.hypot(along, across) <= r + cfg.peer_margin
+    return out
+
+
+def test_the_compiled_explained_is_the_numpy_form_on_every_point():
+    from tasks.mujoco.perception.obstacle_map import ObstacleMap
+
+    m = ObstacleMap(4.0, (0.6, 0.4))
+    rng = np.random.default_rng(3)
+    for trial in range(300):
+        box = np.array([*rng.uniform(-2.0, 2.0, 2), rng.uniform(-math.pi, math.pi)])
+        peers = np.column_stack([rng.uniform(-3.5, 3.5, (2, 2)), rng.uniform(-3.0, 3.0, 2)])
+        radii = rng.uniform(0.2, 0.35, 2)
+        points = np.vstack([rng.uniform(-4.0, 4.0, (150, 2)),  # and points on the box's and peers' margins
+                            box[:2] + (0.6 + 0.2) * np.array([math.cos(box[2]), math.sin(box[2])]),
+                            peers[:, :2] + np.column_stack([radii + 0.15, np.zeros(2)])])
+        slack = None if trial % 3 == 0 else np.array([0.0, 0.6]) if trial % 3 == 1 else np.full(2, 0.6)
+        peer_slack = None if trial % 2 else np.array([[0.0, 0.0], [0.6, 0.0]])
+        got = m.explained(points, box, peers, radii, slack, peer_slack)
+        want = _explained_numpy(m, points, box, peers, radii, slack, peer_slack)
+        assert got.dtype == bool and np.array_equal(got, want), trial
+    assert not m.explained(np.array([[np.nan, 0.0]]), np.zeros(3), np.zeros((0, 3)), np.zeros(0))[0]
+    assert m.explained(np.zeros((0, 2)), np.zeros(3), np.zeros((0, 3)), np.zeros(0)).shape == (0,)
