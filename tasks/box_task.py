@@ -99,7 +99,8 @@ class BoxPushingTask:
         reward_weights: Weights of the global reward's terms.
         state_encoding: Name of the state encoding both worlds hand to the learners, one of
             ``tasks.state_encoding.ENCODINGS``: goal8_obstacle8_near1 (default, |S| = 4096: the paper-like
-            goal8_obstacle8 plus a bit for an obstacle within 0.4 m of the box) or goal8_obstacle8 (|S| = 2048).
+            goal8_obstacle8 plus a bit for an obstacle within 0.4 m of the box), goal8_obstacle8 (|S| = 2048)
+            or goal8_obstacle8_near1_walls (|S| = 4096: the default with the arena's walls as obstacles).
     """
 
     arena_size: float = ARENA.size
@@ -192,7 +193,7 @@ class BoxPushingTask:
     @property
     def encoding(self) -> encodings.StateEncoding:
         """The selected state encoding (name, version, |S|, per-step encoder)."""
-        return encodings.get_encoding(self.state_encoding)
+        return encodings.get_encoding(self.state_encoding, self.arena_size / 2)
 
     @property
     def round_rules(self) -> RoundRules:

@@ -9,7 +9,16 @@ name                        version  |S|     s
 ``goal8_obstacle8``         1        2048    256 · goal_sector + occupancy_bits (the paper-like encoding)
 ``goal8_obstacle8_near1``   1        4096    the above + 2048 · near, near = 1 when an obstacle's disc lies
                                              within :data:`NEAR_RADIUS` (0.4 m) of the box (the default)
+``goal8_obstacle8_near1_``  1        4096    ``goal8_obstacle8_near1`` where the arena's walls count as
+``walls``                                    obstacles too (below)
 ==========================  =======  ======  ================================================================
+
+Why walls (beyond the paper, for robots that need room). Where a robot can push only where its body fits
+(``PlanarConfig.robot_room``, and always in the MuJoCo world), a box next to a wall cannot be pushed away from
+it, yet the first two encodings do not see the walls. ``goal8_obstacle8_near1_walls`` adds each wall as an
+obstacle at its point nearest the box centre (a disc of radius 0, :func:`wall_discs`): it sets the sector bit
+and the near bit as an obstacle there would. The walls are the task's known arena
+(``BoxPushingTask.arena_size``), so every state source of both worlds adds them the same way.
 
 Why the near bit (beyond the paper). With ``goal8_obstacle8`` the state cannot tell an obstacle 1.5 m away
 from one touching the box, so the same push sometimes pays and sometimes collides, and sequential Q locks
@@ -36,11 +45,12 @@ Everything here is plain Python on floats: the planar world calls it on every de
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
-from models.specs import BOX
+from models.specs import ARENA, BOX
 from sqkf.errors import ConfigError
 
 #: Name of the paper-like encoding (version 1), recorded in Q-table files.
@@ -260,6 +270,24 @@ def _near(x: float, y: float, c: float, s: float, obstacles: Sequence[Sequence[f
     return False
 
 
+#: Name of the encoding that also sees the arena's walls.
+WALLS_NAME = "goal8_obstacle8_near1_walls"
+
+
+def wall_discs(x: float, y: float, arena_half: float) -> tuple[tuple[float, float, float], ...]:
+    """The four walls x, y = ±arena_half as obstacles: zero-radius discs at their points nearest (x, y)."""
+    return ((arena_half, y, 0.0), (-arena_half, y, 0.0), (x, arena_half, 0.0), (x, -arena_half, 0.0))
+
+
+def encode_pose_near_walls(x: float, y: float, yaw: float, goal_x: float, goal_y: float,
+                           obstacles: Sequence[Sequence[float]], half_length: float = HALF_EXTENTS[0],
+                           half_width: float = HALF_EXTENTS[1], sensing_radius: float = SENSING_RADIUS,
+                           arena_half: float = ARENA.size / 2) -> int:
+    """:func:`encode_pose_near` with the walls of an arena of half side `arena_half` [m] among the obstacles."""
+    return encode_pose_near(x, y, yaw, goal_x, goal_y, (*obstacles, *wall_discs(x, y, arena_half)), half_length,
+                            half_width, sensing_radius)
+
+
 #: The encodings a task may select, by name.
 ENCODINGS: dict[str, StateEncoding] = {
     e.name: e for e in (
@@ -267,17 +295,23 @@ ENCODINGS: dict[str, StateEncoding] = {
                       "goal sector (8) x obstacle occupancy of 8 sectors within the sensing radius"),
         StateEncoding(NEAR_NAME, 1, NEAR_N_STATES, encode_pose_near,
                       f"goal8_obstacle8 x one bit: an obstacle within {NEAR_RADIUS} m of the box"),
+        StateEncoding(WALLS_NAME, 1, NEAR_N_STATES, encode_pose_near_walls,
+                      "goal8_obstacle8_near1 with the arena's walls counted as obstacles"),
     )
 }
 
 
-def get_encoding(name: str) -> StateEncoding:
-    """The encoding registered under `name`.
+def get_encoding(name: str, arena_half: float | None = None) -> StateEncoding:
+    """The encoding registered under `name`; for :data:`WALLS_NAME` with `arena_half` given, one whose
+    ``encode_pose`` sees the walls of that arena (half side [m]; default: ``models.specs.ARENA``'s).
 
     Raises:
         ConfigError: `name` is not in :data:`ENCODINGS`.
     """
     try:
-        return ENCODINGS[name]
+        encoding = ENCODINGS[name]
     except (KeyError, TypeError):
         raise ConfigError(f"unknown state_encoding {name!r}; accepted: {', '.join(ENCODINGS)}") from None
+    if name == WALLS_NAME and arena_half is not None and arena_half != ARENA.size / 2:
+        encoding = encoding._replace(encode_pose=functools.partial(encode_pose_near_walls, arena_half=arena_half))
+    return encoding

@@ -15,15 +15,16 @@ from tasks.planar import PlanarWorld
 POSE = (0.0, 0.0, 0.0)  # box at the origin, long axis along world x: half extents 0.6 m × 0.4 m
 
 
-def test_registry_lists_both_encodings_with_name_version_and_size():
-    assert set(se.ENCODINGS) == {"goal8_obstacle8", "goal8_obstacle8_near1"}
+def test_registry_lists_the_encodings_with_name_version_and_size():
+    assert set(se.ENCODINGS) == {"goal8_obstacle8", "goal8_obstacle8_near1", "goal8_obstacle8_near1_walls"}
     v1, near = se.ENCODINGS["goal8_obstacle8"], se.ENCODINGS["goal8_obstacle8_near1"]
     assert (v1.name, v1.version, v1.n_states) == ("goal8_obstacle8", 1, 2048)
     assert (near.name, near.version, near.n_states) == ("goal8_obstacle8_near1", 1, 4096)
     assert se.DEFAULT == "goal8_obstacle8_near1"
 
 
-@pytest.mark.parametrize(("name", "n_states"), [("goal8_obstacle8", 2048), ("goal8_obstacle8_near1", 4096)])
+@pytest.mark.parametrize(("name", "n_states"), [("goal8_obstacle8", 2048), ("goal8_obstacle8_near1", 4096),
+                                                ("goal8_obstacle8_near1_walls", 4096)])
 def test_task_spec_reports_the_selected_encoding(name, n_states):
     spec = BoxPushingTask(state_encoding=name).spec
     assert (spec.state_encoding, spec.state_encoding_version, spec.n_states) == (name, 1, n_states)
@@ -36,7 +37,7 @@ def test_default_task_uses_the_near_encoding():
 
 def test_unknown_encoding_is_one_config_error():
     with pytest.raises(ConfigError, match=r"^unknown state_encoding 'rings'; accepted: goal8_obstacle8, "
-                                          r"goal8_obstacle8_near1$"):
+                                          r"goal8_obstacle8_near1, goal8_obstacle8_near1_walls$"):
         BoxPushingTask(state_encoding="rings")
 
 
@@ -97,7 +98,8 @@ def test_near_state_is_the_v1_state_plus_the_bit_on_random_layouts():
 
 def test_planar_world_hands_out_the_selected_encoding():
     rng = np.random.default_rng(0)
-    for name, n_states in (("goal8_obstacle8", 2048), ("goal8_obstacle8_near1", 4096)):
+    for name, n_states in (("goal8_obstacle8", 2048), ("goal8_obstacle8_near1", 4096),
+                           ("goal8_obstacle8_near1_walls", 4096)):
         world = PlanarWorld(BoxPushingTask(state_encoding=name, obstacle_count_range=(4, 4)))
         assert world.spec.n_states == n_states
         layout = LayoutStream(world.task, 1).next()

@@ -44,7 +44,7 @@ def test_reset_uses_the_shared_layout(world):
         [(o.kind, round(o.x, 6), round(o.y, 6)) for o in layout.obstacles]
 
 
-@pytest.mark.parametrize("encoding", ["goal8_obstacle8_near1", "goal8_obstacle8"])
+@pytest.mark.parametrize("encoding", ["goal8_obstacle8_near1", "goal8_obstacle8", "goal8_obstacle8_near1_walls"])
 def test_start_state_equals_the_planar_worlds_in_the_selected_encoding(encoding):
     # Same layouts, ground-truth state: both worlds encode the start with the task's selected encoding.
     import dataclasses
@@ -66,7 +66,7 @@ def test_start_state_equals_the_planar_worlds_in_the_selected_encoding(encoding)
         assert 0 <= s_mujoco < task.encoding.n_states
         assert s_mujoco == planar.reset(np.random.default_rng(0), layout)
         states.append(s_mujoco)
-    assert (states[-1] >= 2048) == (encoding == "goal8_obstacle8_near1")  # the near bit, where encoded
+    assert (states[-1] >= 2048) == (encoding != "goal8_obstacle8")  # the near bit, where encoded
 
 
 @pytest.mark.parametrize("actions, needle", [
