@@ -160,9 +160,46 @@ def world_hits(laser: LaserModel, ranges: np.ndarray, pose: np.ndarray) -> np.nd
 def points_to_world(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Points (k, 2) in the robot frame [m] in the world frame [m], from the robot's pose (x, y, θ)."""
     c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
-    out = np.empty((len(points), 2))
-    out[:, 0] = pose[0] + c * points[:, 0] - s * points[:, 1]
-    out[:, 1] = pose[1] + s * points[:, 0] + c * points[:, 1]
+    return _to_world(np.ascontiguousarray(points, dtype=float).reshape(-1, 2), float(pose[0]), float(pose[1]), c, s)
+
+
+@njit(cache=True)
+def _to_world(points, x, y, c, s):
+    """``points_to_world`` compiled: x + c·px − s·py and y + s·px + c·py, evaluated left to right as numpy did."""
+    out = np.empty((points.shape[0], 2))
+    for k in range(points.shape[0]):
+        px, py = points[k, 0], points[k, 1]
+        out[k, 0] = x + c * px - s * py
+        out[k, 1] = y + s * px + c * py
+    return out
+
+
+@njit(cache=True)
+def _to_laser(centres, x, y, c, s, ox, oy):
+    """Cell centres (k, 2) [m] in the frame of a laser at (ox, oy) on a robot at (x, y) with heading cosine c and
+    sine s, and their distances (k,) from it [m] (``ObstacleMap.clear_free``'s numpy form, element by element)."""
+    local = np.empty((centres.shape[0], 2))
+    dist = np.empty(centres.shape[0])
+    for k in range(centres.shape[0]):
+        dx, dy = centres[k, 0] - x, centres[k, 1] - y
+        local[k, 0] = c * dx + s * dy - ox
+        local[k, 1] = -s * dx + c * dy - oy
+        dist[k] = math.hypot(local[k, 0], local[k, 1])
+    return local, dist
+
+
+@njit(cache=True)
+def _seen_through(dist, bearing, first, step, n, ranges, returned_below, margin):
+    """Which cells (distances (k,) [m], bearings (k,) [rad] from the laser) a beam of the scan ``ranges`` passed:
+    the beam nearest the bearing (a fan of ``n`` beams from ``first`` by ``step`` [rad]) returned (below
+    ``returned_below``) from farther than the cell by more than ``margin`` [m]."""
+    out = np.zeros(dist.shape[0], dtype=np.bool_)
+    for k in range(dist.shape[0]):
+        beam = int(np.rint((bearing[k] - first) / step))
+        if beam < 0 or beam >= n:
+            continue
+        measured = ranges[beam]
+        out[k] = measured < returned_below and dist[k] + margin < measured
     return out
 
 
@@ -269,19 +306,17 @@ class ObstacleMap:
             return
         keys, centres = self._keys()
         c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
-        dx, dy = centres[:, 0] - pose[0], centres[:, 1] - pose[1]
-        local = np.empty((len(keys), 2))  # the robot frame, from the laser
-        local[:, 0] = c * dx + s * dy
-        local[:, 1] = -s * dx + c * dy
-        local -= laser.origin
-        dist = np.hypot(local[:, 0], local[:, 1])
+        # The robot frame, from the laser (compiled; numpy's arctan2 rounds by the arrays' layout, so it stays
+        # numpy's on the same (k, 2) columns).
+        local, dist = _to_laser(centres, float(pose[0]), float(pose[1]), c, s, float(laser.origin[0]),
+                                float(laser.origin[1]))
         bearing = np.arctan2(local[:, 1], local[:, 0])
         beam_angles, step = self._beam_angles(laser)
-        beam = np.rint((bearing - beam_angles[0]) / step).astype(int)
-        inside = (beam >= 0) & (beam < len(beam_angles))
-        measured = np.asarray(ranges, dtype=float)[np.minimum(np.maximum(beam, 0), len(beam_angles) - 1)]
-        returned = measured < laser.max_range * (1.0 - 1e-6)
-        self._drop(keys, inside & returned & (dist + self.config.free_margin < measured))
+        ranges = np.ascontiguousarray(ranges, dtype=float)
+        if len(ranges) < len(beam_angles):
+            raise IndexError(f"a scan of {len(ranges)} ranges for a laser of {len(beam_angles)} beams")
+        self._drop(keys, _seen_through(dist, bearing, float(beam_angles[0]), float(step), len(beam_angles), ranges,
+                                       laser.max_range * (1.0 - 1e-6), self.config.free_margin))
 
     def _beam_angles(self, laser: LaserModel) -> tuple[np.ndarray, float]:
         """The laser's beam bearings (n_beams,) [rad] and the step between them, kept per laser."""

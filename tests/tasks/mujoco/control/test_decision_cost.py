@@ -126,3 +126,50 @@ def test_the_compiled_explained_is_the_numpy_form_on_every_point():
         assert got.dtype == bool and np.array_equal(got, want), trial
     assert not m.explained(np.array([[np.nan, 0.0]]), np.zeros(3), np.zeros((0, 3)), np.zeros(0))[0]
     assert m.explained(np.zeros((0, 2)), np.zeros(3), np.zeros((0, 3)), np.zeros(0)).shape == (0,)
+
+
+def _clear_free_numpy(m, laser, ranges, pose):
+    """The cells ``clear_free`` drops, by its numpy form (before it was compiled)."""
+    keys, centres = m._keys()
+    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+    dx, dy = centres[:, 0] - pose[0], centres[:, 1] - pose[1]
+    local = np.empty((len(keys), 2))
+    local[:, 0] = c * dx + s * dy
+    local[:, 1] = -s * dx + c * dy
+    local -= laser.origin
+    dist = np.hypot(local[:, 0], local[:, 1])
+    bearing = np.arctan2(local[:, 1], local[:, 0])
+    beam_angles, step = m._beam_angles(laser)
+    beam = np.rint((bearing - beam_angles[0]) / step).astype(int)
+    inside = (beam >= 0) & (beam < len(beam_angles))
+    measured = np.asarray(ranges, dtype=float)[np.minimum(np.maximum(beam, 0), len(beam_angles) - 1)]
+    returned = measured < laser.max_range * (1.0 - 1e-6)
+    gone = inside & returned & (dist + m.config.free_margin < measured)
+    return {keys[k] for k in np.flatnonzero(gone)}
+
+
+def test_the_compiled_frames_and_free_space_clearing_are_the_numpy_forms():
+    from tasks.mujoco.perception.laser_lines import LaserModel
+    from tasks.mujoco.perception.obstacle_map import ObstacleMap, points_to_world
+    from tasks.mujoco.sensors.ranging import LASER_FOV, fan_directions
+
+    dirs = fan_directions(181, LASER_FOV)[:, :2]
+    laser = LaserModel(np.array([0.13, 0.01]), dirs / np.linalg.norm(dirs, axis=1, keepdims=True), 4.0)
+    rng = np.random.default_rng(8)
+    dropped = 0
+    for trial in range(150):
+        pose = np.array([*rng.uniform(-3.0, 3.0, 2), rng.uniform(-math.pi, math.pi)])
+        points = rng.uniform(-3.0, 3.0, (60, 2))
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        want = np.column_stack([pose[0] + c * points[:, 0] - s * points[:, 1],
+                                pose[1] + s * points[:, 0] + c * points[:, 1]])
+        assert np.array_equal(points_to_world(points, pose), want)
+        m = ObstacleMap(4.0, (0.6, 0.4))
+        m._cells = {(int(i), int(j)): (0.0, 0.0) for i, j in rng.integers(-70, 70, (80, 2))}
+        ranges = np.where(rng.random(181) < 0.2, 4.0, rng.uniform(0.1, 4.0, 181))
+        gone = _clear_free_numpy(m, laser, ranges, pose)
+        before = set(m._cells)
+        m.clear_free(laser, ranges, pose)
+        assert before - set(m._cells) == gone, trial
+        dropped += len(gone)
+    assert dropped > 100, "the scans saw through many cells"
