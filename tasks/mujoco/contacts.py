@@ -13,6 +13,7 @@ robot–obstacle) are for analysis only.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 __all__ = ["ContactClassifier", "StepContacts"]
 
@@ -84,39 +85,45 @@ class ContactClassifier:
         """Add the contacts present now to `contacts`; `pushing` (n,) bool says which robots push already."""
         d = physics.data.ptr
         n = d.ncon
-        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
-        keep = self._relevant[g1] & self._relevant[g2]
-        if not keep.any():
-            # Nothing touches: every robot is clear of the box and of each peer, and nothing is added.
-            contacts._clear_of_box[:] = True
-            contacts._pair_clear[:] = True
-            return
-        touching_box = np.zeros(self.n, dtype=bool)
-        touching_pairs = np.zeros((self.n, self.n), dtype=bool)
-        g1, g2 = g1[keep], g2[keep]
-        if len(g1):
-            box1, box2 = self.is_box[g1], self.is_box[g2]
-            obs1, obs2 = self.is_obstacle[g1], self.is_obstacle[g2]
-            wall1, wall2 = self.is_wall[g1], self.is_wall[g2]
-            contacts.box_obstacle |= bool(np.any((box1 & obs2) | (box2 & obs1)))
-            contacts.box_wall |= bool(np.any((box1 & wall2) | (box2 & wall1)))
-            o1, o2 = self.owner[g1], self.owner[g2]
-            pushing = np.asarray(pushing, dtype=bool)
-            both = (o1 >= 0) & (o2 >= 0) & (o1 != o2)
-            pushed = both.copy()
-            pushed[both] = pushing[o1[both]] & pushing[o2[both]]
-            approach = both & ~pushed
-            touching_pairs[o1[both], o2[both]] = True
-            touching_pairs[o2[both], o1[both]] = True
-            approach[approach] = contacts._pair_clear[o1[approach], o2[approach]]
-            for kind, mask in ((contacts.robot_robot, approach), (contacts.push_robot_robot, pushed)):
-                kind[o1[mask]] = True
-                kind[o2[mask]] = True
-            for own, other_box, other_obs in ((o1, box2, obs2), (o2, box1, obs1)):  # robot–box, robot–obstacle
-                mine = own >= 0
-                touching_box[own[mine & other_box]] = True
-                contacts.robot_obstacle[own[mine & other_obs]] = True
-        newly = touching_box & contacts._clear_of_box & ~np.asarray(pushing, dtype=bool)
-        contacts.robot_box |= newly
-        contacts._clear_of_box |= ~touching_box
-        contacts._pair_clear |= ~touching_pairs
+        box_obstacle, box_wall = _classify(
+            np.ascontiguousarray(d.contact.geom1[:n]), np.ascontiguousarray(d.contact.geom2[:n]), self._relevant,
+            self.owner, self.is_box, self.is_obstacle, self.is_wall, np.asarray(pushing, dtype=bool).reshape(self.n),
+            contacts.robot_robot, contacts.push_robot_robot, contacts.robot_box, contacts.robot_obstacle,
+            contacts._clear_of_box, contacts._pair_clear)
+        contacts.box_obstacle |= box_obstacle
+        contacts.box_wall |= box_wall
+
+
+@njit(cache=True)
+def _classify(g1, g2, relevant, owner, is_box, is_obstacle, is_wall, pushing, robot_robot, push_robot_robot,
+              robot_box, robot_obstacle, clear_of_box, pair_clear):
+    """One control step's contacts (geom pairs ``g1``, ``g2``) into the flags of ``StepContacts`` (changed in
+    place; the pair and box clearances read as they stood before this step). Returns (box touched an obstacle,
+    box touched a wall)."""
+    n = robot_robot.shape[0]
+    touching_box = np.zeros(n, dtype=np.bool_)
+    touching_pairs = np.zeros((n, n), dtype=np.bool_)
+    box_obstacle = box_wall = False
+    for k in range(g1.shape[0]):
+        a, b = g1[k], g2[k]
+        if not (relevant[a] and relevant[b]):
+            continue  # a wheel on the floor and the like
+        box_obstacle |= (is_box[a] and is_obstacle[b]) or (is_box[b] and is_obstacle[a])
+        box_wall |= (is_box[a] and is_wall[b]) or (is_box[b] and is_wall[a])
+        oa, ob = owner[a], owner[b]
+        if oa >= 0 and ob >= 0 and oa != ob:
+            touching_pairs[oa, ob] = touching_pairs[ob, oa] = True
+            if pushing[oa] and pushing[ob]:
+                push_robot_robot[oa] = push_robot_robot[ob] = True
+            elif pair_clear[oa, ob]:
+                robot_robot[oa] = robot_robot[ob] = True
+        for own, other in ((oa, b), (ob, a)):  # robot–box, robot–obstacle
+            if own >= 0:
+                touching_box[own] |= is_box[other]
+                robot_obstacle[own] |= is_obstacle[other]
+    for i in range(n):
+        robot_box[i] |= touching_box[i] and clear_of_box[i] and not pushing[i]
+        clear_of_box[i] |= not touching_box[i]
+        for j in range(n):
+            pair_clear[i, j] |= not touching_pairs[i, j]
+    return box_obstacle, box_wall
