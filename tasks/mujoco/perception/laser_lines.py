@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from tasks.mujoco.sensors.ranging import LASER_FOV, fan_directions
 from tasks.mujoco.validation import check_integer, check_number
@@ -67,9 +68,24 @@ class LaserModel(NamedTuple):
 
     def points(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The returns of a scan: points (k, 2) in the robot frame [m] and their beam indices (k,)."""
-        ranges = np.asarray(ranges, dtype=float)
-        beams = np.nonzero(ranges < self.max_range * (1.0 - 1e-6))[0]
-        return self.origin + ranges[beams, None] * self.directions[beams], beams
+        ranges = np.ascontiguousarray(ranges, dtype=float)
+        if ranges.ndim != 1 or len(ranges) > len(self.directions):
+            raise IndexError(f"a scan of shape {ranges.shape} for a laser of {len(self.directions)} beams")
+        return _points(ranges, self.max_range * (1.0 - 1e-6), np.ascontiguousarray(self.origin, dtype=float),
+                       np.ascontiguousarray(self.directions, dtype=float))
+
+
+@njit(cache=True)
+def _points(ranges, below, origin, directions):
+    """``LaserModel.points`` compiled: the beams reading less than ``below`` [m] and origin + range · direction
+    of each, element by element as numpy computed them."""
+    beams = np.flatnonzero(ranges < below)
+    points = np.empty((beams.shape[0], 2))
+    for k in range(beams.shape[0]):
+        b = beams[k]
+        points[k, 0] = origin[0] + ranges[b] * directions[b, 0]
+        points[k, 1] = origin[1] + ranges[b] * directions[b, 1]
+    return points, beams
 
 
 @dataclass(frozen=True)

@@ -173,3 +173,86 @@ def test_the_compiled_frames_and_free_space_clearing_are_the_numpy_forms():
         assert before - set(m._cells) == gone, trial
         dropped += len(gone)
     assert dropped > 100, "the scans saw through many cells"
+
+
+def _observe_numpy(cc, g1, g2, contacts, pushing):
+    """``ContactClassifier.observe`` as numpy expressions (its form before it was compiled)."""
+    touching_box = np.zeros(cc.n, dtype=bool)
+    touching_pairs = np.zeros((cc.n, cc.n), dtype=bool)
+    keep = cc._relevant[g1] & cc._relevant[g2]
+    g1, g2 = g1[keep], g2[keep]
+    if len(g1):
+        box1, box2 = cc.is_box[g1], cc.is_box[g2]
+        obs1, obs2 = cc.is_obstacle[g1], cc.is_obstacle[g2]
+        wall1, wall2 = cc.is_wall[g1], cc.is_wall[g2]
+        contacts.box_obstacle |= bool(np.any((box1 & obs2) | (box2 & obs1)))
+        contacts.box_wall |= bool(np.any((box1 & wall2) | (box2 & wall1)))
+        o1, o2 = cc.owner[g1], cc.owner[g2]
+        pushing = np.asarray(pushing, dtype=bool)
+        both = (o1 >= 0) & (o2 >= 0) & (o1 != o2)
+        pushed = both.copy()
+        pushed[both] = pushing[o1[both]] & pushing[o2[both]]
+        approach = both & ~pushed
+        touching_pairs[o1[both], o2[both]] = True
+        touching_pairs[o2[both], o1[both]] = True
+        approach[approach] = contacts._pair_clear[o1[approach], o2[approach]]
+        for kind, mask in ((contacts.robot_robot, approach), (contacts.push_robot_robot, pushed)):
+            kind[o1[mask]] = True
+            kind[o2[mask]] = True
+        for own, other_box, other_obs in ((o1, box2, obs2), (o2, box1, obs1)):
+            mine = own >= 0
+            touching_box[own[mine & other_box]] = True
+            contacts.robot_obstacle[own[mine & other_obs]] = True
+    newly = touching_box & contacts._clear_of_box & ~np.asarray(pushing, dtype=bool)
+    contacts.robot_box |= newly
+    contacts._clear_of_box |= ~touching_box
+    contacts._pair_clear |= ~touching_pairs
+
+
+def _flags(c):
+    return (c.box_obstacle, c.box_wall, *(a.tobytes() for a in (c.robot_robot, c.push_robot_robot, c.robot_box,
+                                                                 c.robot_obstacle, c._clear_of_box, c._pair_clear)))
+
+
+def test_the_compiled_contact_classification_is_the_numpy_form():
+    from types import SimpleNamespace
+
+    from tasks.mujoco.contacts import ContactClassifier, StepContacts
+
+    cc = object.__new__(ContactClassifier)  # geoms: 0 floor, 1-6 robots 0..2 (two each), 7 box, 8-9 obstacles, 10 wall
+    cc.n = 3
+    cc.owner = np.array([-1, 0, 0, 1, 1, 2, 2, -1, -1, -1, -1], dtype=np.int64)
+    cc.is_box = np.arange(11) == 7
+    cc.is_obstacle = np.isin(np.arange(11), (8, 9))
+    cc.is_wall = np.arange(11) == 10
+    cc._relevant = (cc.owner >= 0) | cc.is_box | cc.is_obstacle | cc.is_wall
+    rng = np.random.default_rng(2)
+    for trial in range(60):
+        got, want = StepContacts(3), StepContacts(3)
+        for _ in range(12):  # a decision step's control steps, the flags carried from one to the next
+            k = int(rng.integers(0, 8))
+            g1 = rng.integers(0, 11, k).astype(np.int32)
+            g2 = rng.integers(0, 11, k).astype(np.int32)
+            pushing = rng.random(3) < 0.4
+            contact = SimpleNamespace(geom1=np.concatenate([g1, [0, 0]]).astype(np.int32),
+                                      geom2=np.concatenate([g2, [0, 0]]).astype(np.int32))
+            physics = SimpleNamespace(data=SimpleNamespace(ptr=SimpleNamespace(ncon=k, contact=contact)))
+            cc.observe(physics, got, list(pushing))
+            _observe_numpy(cc, g1, g2, want, list(pushing))
+            assert _flags(got) == _flags(want), trial
+    assert got.robot_robot.dtype == bool and isinstance(got.box_obstacle, bool)
+
+
+def test_the_compiled_scan_points_are_the_numpy_form():
+    from tasks.mujoco.perception.laser_lines import LaserModel
+
+    rng = np.random.default_rng(4)
+    angles = np.linspace(-math.pi / 2, math.pi / 2, 181) + 0.01
+    laser = LaserModel(np.array([0.131, -0.004]), np.column_stack([np.cos(angles), np.sin(angles)]), 4.0)
+    for _ in range(100):
+        ranges = np.where(rng.random(181) < 0.3, 4.0, rng.uniform(0.05, 4.0, 181))
+        beams = np.nonzero(ranges < laser.max_range * (1.0 - 1e-6))[0]
+        want = laser.origin + ranges[beams, None] * laser.directions[beams]
+        points, got_beams = laser.points(ranges)
+        assert np.array_equal(points, want) and np.array_equal(got_beams, beams) and got_beams.dtype == beams.dtype
+    assert laser.points(np.full(181, 4.0))[0].shape == (0, 2)
