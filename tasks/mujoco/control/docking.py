@@ -19,11 +19,12 @@ from a corner where one is seen.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["FaceFix", "LaserMount", "dock_target", "face_ends", "fit_face", "laser_mount"]
+__all__ = ["FaceFix", "LaserMount", "dock_target", "face_ends", "fit_face", "laser_mount", "line_fit"]
 
 _CORNER_DEPTH = 0.1  # beams past a corner read at least this far behind the face's line, or nothing [m]
 
@@ -60,6 +61,34 @@ class LaserMount(NamedTuple):
                 a.setflags(write=False)
             _FANS[key] = fan
         return fan
+
+
+def line_fit(u: np.ndarray, v: np.ndarray) -> tuple[float, float]:
+    """``np.polyfit(u, v, 1)``: (slope, intercept) of the least-squares line v = intercept + slope · u, by
+    polyfit's own steps (the Vandermonde columns scaled to unit norm, LAPACK's least squares, the scale undone)
+    without its argument checks, so each value is polyfit's to the last bit. Warns as polyfit does where the
+    fit is rank-deficient."""
+    u, v = np.asarray(u) + 0.0, np.asarray(v) + 0.0
+    if u.ndim != 1 or v.shape != u.shape or not len(u):
+        raise ValueError(f"line_fit needs two 1-D arrays of the same non-zero length, got {u.shape} and {v.shape}")
+    lhs = np.empty((len(u), 2))  # np.vander(u, 2)
+    lhs[:, 0] = u
+    lhs[:, 1] = 1.0
+    scale = np.sqrt((lhs * lhs).sum(axis=0))
+    lhs /= scale
+    c, _, rank, _ = np.linalg.lstsq(lhs, v, len(u) * np.finfo(float).eps)
+    c = (c.T / scale).T
+    if rank != 2:
+        warnings.warn("Polyfit may be poorly conditioned", np.exceptions.RankWarning, stacklevel=2)
+    return c[0], c[1]
+
+
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a 1-D array without NaN: the middle order statistic, or the mean of the two middle ones
+    (their sum halved, as numpy's mean of two computes it)."""
+    n = len(x)
+    s = np.partition(x, [(n - 1) // 2, n // 2])
+    return s[n // 2] if n % 2 else (s[n // 2 - 1] + s[n // 2]) / 2.0
 
 
 #: ``LaserMount.beam_fan`` of each (laser heading [rad], beam count).
@@ -118,18 +147,18 @@ def fit_face(ranges, mount: LaserMount, window: float = math.radians(30.0), outl
     x = mount.x + r[keep] * cos[keep]
     y = mount.y + r[keep] * sin[keep]
     # The face as x = a + b y; the nearest points ahead first, so that a far wall cannot win.
-    near = x <= np.median(x) + 0.1
+    near = x <= _median(x) + 0.1  # x holds no NaN: its beams are finite
     x, y = x[near], y[near]
     for _ in range(2):
         if len(x) < min_points:
             return None
-        b, a = np.polyfit(y, x, 1)
+        b, a = line_fit(y, x)
         resid = np.abs(x - (a + b * y)) / math.sqrt(1 + b * b)
         good = resid <= outlier
         x, y = x[good], y[good]
     if len(x) < min_points:
         return None
-    b, a = np.polyfit(y, x, 1)
+    b, a = line_fit(y, x)
     # Then every beam of the scan on that line, for a longer baseline (a better direction near the face).
     hit = (r < mount.max_range - 1e-3) & np.isfinite(r)
     x_all = mount.x + r[hit] * cos[hit]
@@ -137,7 +166,7 @@ def fit_face(ranges, mount: LaserMount, window: float = math.radians(30.0), outl
     for _ in range(2):
         on = np.abs(x_all - (a + b * y_all)) / math.sqrt(1 + b * b) <= outlier
         if on.sum() >= min_points:
-            b, a = np.polyfit(y_all[on], x_all[on], 1)
+            b, a = line_fit(y_all[on], x_all[on])
     return FaceFix(float(a / math.sqrt(1 + b * b)), float(-math.atan(b)), int(len(x)), float(a), float(b))
 
 

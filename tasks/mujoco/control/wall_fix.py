@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from tasks.mujoco.control.docking import LaserMount
+from tasks.mujoco.control.docking import LaserMount, line_fit
 from tasks.mujoco.control.geometry import Scene
 
 __all__ = ["wall_correction"]
@@ -84,14 +84,14 @@ def wall_correction(ranges, mount: LaserMount, pose, arena_half: float, box_rect
                 continue
             a, u = across[near], along[near]
             for _ in range(2):  # the line across = c0 + c1·along, refitted without the outliers
-                c1, c0 = np.polyfit(u, a, 1)
+                c1, c0 = line_fit(u, a)
                 good = np.abs(a - (c0 + c1 * u)) <= outlier
                 a, u = a[good], u[good]
                 if len(a) < min_points:
                     break
             if len(a) < min_points or np.ptp(u) < min_span:
                 continue
-            c1, c0 = np.polyfit(u, a, 1)
+            c1, c0 = line_fit(u, a)
             if abs(math.atan(c1)) > max_tilt:
                 continue
             shift[axis] = wall - (c0 + c1 * float(pose[1 - axis]))

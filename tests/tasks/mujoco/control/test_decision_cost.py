@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from tasks.mujoco.control.approach import TeamApproach
 from tasks.mujoco.control.geometry import Footprint
@@ -256,3 +257,21 @@ def test_the_compiled_scan_points_are_the_numpy_form():
         points, got_beams = laser.points(ranges)
         assert np.array_equal(points, want) and np.array_equal(got_beams, beams) and got_beams.dtype == beams.dtype
     assert laser.points(np.full(181, 4.0))[0].shape == (0, 2)
+
+
+def test_line_fit_and_median_are_numpys_to_the_last_bit():
+    from tasks.mujoco.control.docking import _median, line_fit
+
+    rng = np.random.default_rng(6)
+    for n in (2, 3, 8, 9, 30, 181):
+        for _ in range(50):
+            u = rng.uniform(-0.5, 0.5, n) * rng.choice([1e-3, 1.0, 5.0])
+            v = 0.7 + 0.05 * u + rng.normal(0.0, 0.01, n)
+            slope, intercept = line_fit(u, v)
+            want = np.polyfit(u, v, 1)
+            assert slope == want[0] and intercept == want[1] and isinstance(slope, np.float64)
+            assert _median(v) == np.median(v)
+    with pytest.warns(np.exceptions.RankWarning):
+        line_fit(np.ones(5), np.arange(5.0))
+    with pytest.raises(ValueError, match="same non-zero length"):
+        line_fit(np.ones(3), np.ones(4))
