@@ -157,6 +157,7 @@ class CollisionFilter:
         self._qpos = {name: int(m.jnt_qposadr[m.joint(name).id]) for name in dof}
         self._mocap = {name: int(m.body_mocapid[m.body(name).id])
                        for name in ["box"] + [f"obstacle{k}" for k in range(self.config.max_obstacles)]}
+        self._geom = {name: int(m.geom(name).id) for name in self._mocap}  # the box's and the obstacle slots' geoms
         #: The shapes by name (what ``exempt`` accepts), each with its geoms in the planning model.
         self.groups = {name: [name] for name in ["box"] + [f"obstacle{k}" for k in range(self.config.max_obstacles)]
                        + [f"wall{k}" for k in range(4)]}
@@ -246,14 +247,14 @@ class CollisionFilter:
         q = np.zeros(m.nq)
         for i, (x, y, yaw) in enumerate(poses):
             q[self._qpos[f"x{i}"]], q[self._qpos[f"y{i}"]], q[self._qpos[f"yaw{i}"]] = x, y, yaw
-        g = m.geom("box").id
+        g = self._geom["box"]
         m.geom_size[g, :2] = box[3:]
         m.geom_rbound[g] = math.sqrt(box[3] ** 2 + box[4] ** 2 + _HEIGHT ** 2)
         k = self._mocap["box"]
         d.mocap_pos[k] = (box[0], box[1], _Z)
         d.mocap_quat[k] = (math.cos(box[2] / 2), 0.0, 0.0, math.sin(box[2] / 2))
         for slot in range(self.config.max_obstacles):
-            g, k = m.geom(f"obstacle{slot}").id, self._mocap[f"obstacle{slot}"]
+            g, k = self._geom[f"obstacle{slot}"], self._mocap[f"obstacle{slot}"]
             if slot < len(obs):
                 x, y, r = obs[slot]
                 m.geom_size[g, 0] = r
