@@ -59,6 +59,8 @@ class LaserMount(NamedTuple):
             fan = (angles, np.cos(angles), np.sin(angles))
             for a in fan:
                 a.setflags(write=False)
+            if len(_FANS) >= _MAX_FANS:
+                _FANS.clear()  # mounts whose headings vary from episode to episode: the memo stays small
             _FANS[key] = fan
         return fan
 
@@ -91,6 +93,8 @@ def _median(x: np.ndarray) -> float:
     return s[n // 2] if n % 2 else (s[n // 2 - 1] + s[n // 2]) / 2.0
 
 
+#: Most (heading, beam count) fans kept at once.
+_MAX_FANS = 64
 #: ``LaserMount.beam_fan`` of each (laser heading [rad], beam count).
 _FANS: dict[tuple[float, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 

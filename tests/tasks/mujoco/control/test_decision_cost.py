@@ -275,3 +275,12 @@ def test_line_fit_and_median_are_numpys_to_the_last_bit():
         line_fit(np.ones(5), np.arange(5.0))
     with pytest.raises(ValueError, match="same non-zero length"):
         line_fit(np.ones(3), np.ones(4))
+
+
+def test_the_beam_fan_memo_stays_small_and_right():
+    from tasks.mujoco.control import docking
+
+    for k in range(3 * docking._MAX_FANS):
+        mount = docking.LaserMount(0.1, 0.0, 1e-3 * k, 8.0)
+        np.testing.assert_array_equal(mount.beam_angles(181), 1e-3 * k + np.linspace(-math.pi / 2, math.pi / 2, 181))
+        assert len(docking._FANS) <= docking._MAX_FANS
