@@ -447,7 +447,7 @@ class DecisionStepExecutor:
         for i in range(self.n):
             if not fresh[i]:
                 continue
-            peers = np.delete(views[i][:, :2], i, axis=0)
+            peers = views[i][[j for j in range(self.n) if j != i], :2]
             shift = wall_correction(lasers[i], self.lasers[i], views[i][i], self.arena_half, self._box_rect, peers)
             if np.linalg.norm(shift) <= _MAX_RELOCALIZATION:
                 self.corrections[i] += shift
