@@ -96,18 +96,19 @@ def test_a_rejected_step_leaves_no_trace(noise):
 
 def test_a_new_round_forgets_the_last_rounds_locations():
     """The first step of a round substitutes by the chosen location, whatever the robots pushed at before."""
-    wall = Layout((0.0, -3.35, 0.0), (0.0, 2.0), ())
+    wall = Layout((0.0, -3.35, 0.0), (0.0, 2.0), ())  # locations 1 and 2 against the wall
     used, fresh = PlanarWorld(TASK, PlanarConfig(robot_room=True)), PlanarWorld(TASK, PlanarConfig(robot_room=True))
     used.reset_to(wall, np.random.default_rng(0))
-    used.step((3, 0, 5))  # robot 0 last pushed at 3
+    used.step((4, 0, 3))  # robot 0 last pushed at 4
     used.reset_to(wall, np.random.default_rng(0))
     fresh.reset_to(wall, np.random.default_rng(0))
-    a, b = used.step((1, 0, 4)), fresh.step((1, 0, 4))
-    assert a.info["pushed_at"] == b.info["pushed_at"] == (5, 0, 4) and a.reward == b.reward
-    # Within a round the previous location counts: after pushing at 3 the blocked 1 falls back to 3.
+    a, b = used.step((1, 0, 3)), fresh.step((1, 0, 3))
+    # Free with room: 4 and 5; 5 lies nearer the blocked 1 (the same side of the box).
+    assert a.info["pushed_at"] == b.info["pushed_at"] == (5, 0, 3) and a.reward == b.reward
+    # Within a round the previous location comes first: after pushing at 4 the blocked 1 falls back to 4.
     used.reset_to(wall, np.random.default_rng(0))
-    used.step((3, 0, 5))
-    assert used.step((1, 0, 4)).info["pushed_at"] == (3, 0, 4)
+    used.step((4, 0, 3))
+    assert used.step((1, 0, 3)).info["pushed_at"] == (4, 0, 3)
 
 
 def test_same_seed_same_rounds_with_room_and_every_noise():
