@@ -15,10 +15,11 @@ name                        version  |S|     s
 
 Why walls (beyond the paper, for robots that need room). Where a robot can push only where its body fits
 (``PlanarConfig.robot_room``, and always in the MuJoCo world), a box next to a wall cannot be pushed away from
-it, yet the first two encodings do not see the walls. ``goal8_obstacle8_near1_walls`` adds each wall as an
-obstacle at its point nearest the box centre (a disc of radius 0, :func:`wall_discs`): it sets the sector bit
-and the near bit as an obstacle there would. The walls are the task's known arena
-(``BoxPushingTask.arena_size``), so every state source of both worlds adds them the same way.
+it, yet the first two encodings do not see the walls. ``goal8_obstacle8_near1_walls`` counts each wall as an
+obstacle: a wall whose line lies within the sensing radius of the box's rectangle sets the bit of the sector
+of the direction from the box to the wall, and one within :data:`NEAR_RADIUS` the near bit. The
+walls are the task's known arena (``BoxPushingTask.arena_size``), so every state source of both worlds adds them
+the same way.
 
 Why the near bit (beyond the paper). With ``goal8_obstacle8`` the state cannot tell an obstacle 1.5 m away
 from one touching the box, so the same push sometimes pays and sometimes collides, and sequential Q locks
@@ -274,18 +275,24 @@ def _near(x: float, y: float, c: float, s: float, obstacles: Sequence[Sequence[f
 WALLS_NAME = "goal8_obstacle8_near1_walls"
 
 
-def wall_discs(x: float, y: float, arena_half: float) -> tuple[tuple[float, float, float], ...]:
-    """The four walls x, y = ±arena_half as obstacles: zero-radius discs at their points nearest (x, y)."""
-    return ((arena_half, y, 0.0), (-arena_half, y, 0.0), (x, arena_half, 0.0), (x, -arena_half, 0.0))
-
-
 def encode_pose_near_walls(x: float, y: float, yaw: float, goal_x: float, goal_y: float,
                            obstacles: Sequence[Sequence[float]], half_length: float = HALF_EXTENTS[0],
                            half_width: float = HALF_EXTENTS[1], sensing_radius: float = SENSING_RADIUS,
                            arena_half: float = ARENA.size / 2) -> int:
-    """:func:`encode_pose_near` with the walls of an arena of half side `arena_half` [m] among the obstacles."""
-    return encode_pose_near(x, y, yaw, goal_x, goal_y, (*obstacles, *wall_discs(x, y, arena_half)), half_length,
-                            half_width, sensing_radius)
+    """:func:`encode_pose_near` with the walls of an arena of half side `arena_half` [m] among the obstacles:
+    a wall within `sensing_radius` of the box's rectangle sets the bit of the sector it faces, one within
+    :data:`NEAR_RADIUS` the near bit."""
+    state = encode_pose_near(x, y, yaw, goal_x, goal_y, obstacles, half_length, half_width, sensing_radius)
+    c, s = math.cos(yaw), math.sin(yaw)
+    ex = half_length * abs(c) + half_width * abs(s)  # the box's half extents on world x and y [m]
+    ey = half_length * abs(s) + half_width * abs(c)
+    for gap, dx, dy in ((arena_half - x - ex, 1.0, 0.0), (arena_half + x - ex, -1.0, 0.0),
+                        (arena_half - y - ey, 0.0, 1.0), (arena_half + y - ey, 0.0, -1.0)):
+        if gap <= sensing_radius:
+            state |= 1 << sector(c * dx + s * dy, c * dy - s * dx)
+            if gap <= NEAR_RADIUS:
+                state |= N_STATES
+    return state
 
 
 #: The encodings a task may select, by name.

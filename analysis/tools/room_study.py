@@ -28,7 +28,7 @@ import numpy as np
 
 from analysis.subcommand import OneLineParser
 from sqkf.atomic import atomic_write_text
-from sqkf.errors import ConfigError
+from sqkf.errors import ConfigError, QTableFileError
 
 __all__ = ["CONFIGURATIONS", "study", "table_lines", "main"]
 
@@ -52,13 +52,20 @@ def _train(out: Path, name: str, seed: int, rounds: int, progress: bool) -> Path
     from analysis.train import train
 
     run = _run_dir(out, name, seed)
-    if (run / "qtables.npz").is_file():
-        return run
     planar, task = CONFIGURATIONS[name]
     base = TrainConfig()
     config = dataclasses.replace(base, learner="sequential_q", rounds=rounds, seed=seed,
                                  planar=dataclasses.replace(base.planar, **planar),
                                  task=dataclasses.replace(base.task, **task))
+    if (run / "qtables.npz").is_file():
+        from sqkf import load_q_tables
+
+        saved = load_q_tables(run / "qtables.npz").header.get("metadata", {}).get("config")
+        if saved != json.loads(json.dumps(config.to_dict())):
+            rounds_then = saved.get("rounds") if isinstance(saved, dict) else None
+            raise ConfigError(f"{str(run)!r} holds tables of another configuration (trained {rounds_then} rounds, "
+                              f"--rounds {rounds}); resume with the study's own arguments or use a new --out")
+        return run
     if run.exists():  # a run killed before its tables: start it again
         import shutil
 
@@ -147,7 +154,7 @@ def main(argv=None) -> int:
     try:
         _check(args)
         rows = study(args.out, args.seeds, args.rounds, args.eval_rounds, progress=not args.no_progress)
-    except ConfigError as e:
+    except (ConfigError, QTableFileError) as e:
         print(f"room_study: {e}", file=sys.stderr)
         return 2
     lines = table_lines(rows)

@@ -18,10 +18,12 @@ footprint at its pushing pose and ``ROOM_DEPTH`` back from it with the same marg
 **Substitution** (as ``substitute_locations``): in robot order, a robot whose location has no room takes
 
 1. the location it pushed at in the previous step, where no robot chose it and it has room;
-2. else the free location (chosen by nobody) with room whose contact point lies nearest that previous one
-   (nearest the chosen one in a round's first step, where the planar world has no previous location);
+2. else the free location (chosen by nobody) with room whose pushing pose (where the robot stands to push
+   there) lies nearest its pushing pose at that previous one (at the chosen one in a round's first step,
+   where the planar world has no previous location);
 
-and where no location has room it does not push (``PUSHES_NOT``).
+and where no location has room it does not push (``PUSHES_NOT``), its chosen location staying taken (the
+MuJoCo executor keeps such a robot's choice).
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ MARGIN = 0.03
 PUSHES_NOT = -1
 
 _SIZES = {"p3at": (PIONEER3AT.length, PIONEER3AT.width), "p3dx": (PIONEER3DX.length, PIONEER3DX.width)}
+#: Robot-frame x of each kind's bumper [m]: its pushing pose stands this plus ``STANDOFF`` off the face.
+_FRONTS = {"p3at": PIONEER3AT.front_x, "p3dx": PIONEER3DX.front_x}
 
 
 class RobotRoom:
@@ -67,6 +71,12 @@ class RobotRoom:
             length, width = _SIZES[kind]
             half = (length + ROOM_DEPTH) / 2
             self._rects.append((STANDOFF + half, half, width / 2))
+        # Per robot, per location: the robot's position at its pushing pose, box frame [m] (the executor ranks
+        # the free locations by the distance between pushing poses).
+        self._stands = tuple(
+            tuple((px + ux * (STANDOFF + _FRONTS[kind]), py + uy * (STANDOFF + _FRONTS[kind]))
+                  for (px, py), (ux, uy) in self._locations)
+            for kind in robot_kinds)
         #: Farthest any robot's rectangle reaches from the box centre, with the margin [m].
         self.reach = box_radius + max(STANDOFF + 2 * r[1] for r in self._rects) + MARGIN
 
@@ -103,12 +113,12 @@ class RobotRoom:
         for i, a in enumerate(chosen):
             if self.has_room(i, a, pose, discs):
                 continue
-            taken = set(out)
+            taken = set(out) | {chosen[j] for j in range(i) if out[j] == PUSHES_NOT}
             free = [loc for loc in range(self._n_locations) if loc not in taken]
             here = previous[i] if previous is not None else a
-            ref = self._locations[here][0] if 0 <= here < self._n_locations else self._locations[a][0]
-            free.sort(key=lambda loc: (loc != here, math.hypot(self._locations[loc][0][0] - ref[0],
-                                                               self._locations[loc][0][1] - ref[1])))
+            stands = self._stands[i]
+            ref = stands[here] if 0 <= here < self._n_locations else stands[a]
+            free.sort(key=lambda loc: (loc != here, math.hypot(stands[loc][0] - ref[0], stands[loc][1] - ref[1])))
             out[i], changed[i] = PUSHES_NOT, True
             for loc in free:
                 if self.has_room(i, loc, pose, discs):

@@ -153,3 +153,48 @@ def test_bad_actions_are_rejected_with_room_on_before_anything_moves():
 def test_the_option_is_checked():
     with pytest.raises(ConfigError, match="robot_room must be true or false"):
         PlanarConfig(robot_room=1)
+
+
+def test_substitution_agrees_with_the_mujoco_executors_on_random_scenes():
+    """Same box, obstacles, choices and previous locations (each robot standing at its previous location's
+    pushing pose): the planar rule and the executor's ``substitute_locations`` push from the same locations,
+    except where a robot has room nowhere (the executor keeps its choice, the planar robot does not push) and
+    where two free locations stand exactly equally far (a tie the executor's noisy pose estimate breaks)."""
+    from tasks.mujoco.control.substitution import substitute_locations
+
+    kinds = {"p3at": PIONEER3AT, "p3dx": PIONEER3DX}
+    specs = [kinds[k] for k in TASK.robot_kinds]
+    feet = [Footprint(sp.front_x - sp.length, sp.front_x, sp.width / 2) for sp in specs]
+    rng = np.random.default_rng(23)
+    compared = substituted = ties = 0
+    for _ in range(600):
+        box = (float(rng.uniform(-3.3, 3.3)), float(rng.uniform(-3.3, 3.3)), float(rng.uniform(-math.pi, math.pi)))
+        discs = [(box[0] + float(rng.uniform(-1.6, 1.6)), box[1] + float(rng.uniform(-1.6, 1.6)),
+                  float(rng.choice([0.25, 0.32]))) for _ in range(int(rng.integers(0, 3)))]
+        chosen = tuple(int(a) for a in rng.choice(6, 3, replace=False))
+        previous = tuple(int(a) for a in rng.choice(6, 3, replace=False))
+
+        def pose(i, loc, box=box):
+            p = TASK.pushing_locations[loc]
+            c, s = math.cos(box[2]), math.sin(box[2])
+            nx, ny = c * p.normal[0] - s * p.normal[1], s * p.normal[0] + c * p.normal[1]
+            back = feet[i].front + STANDOFF
+            return (box[0] + c * p.contact[0] - s * p.contact[1] - nx * back,
+                    box[1] + s * p.contact[0] + c * p.contact[1] - ny * back, math.atan2(ny, nx))
+
+        planar, _ = ROOM.substitute(chosen, previous, box, discs)
+        if PUSHES_NOT in planar:
+            continue
+        poses = np.array([pose(i, previous[i]) for i in range(3)])
+        executor, _ = substitute_locations(list(chosen), list(previous), poses, pose, feet,
+                                           Scene(TASK.arena_size / 2, discs), 6, MARGIN)
+        first = next((i for i in range(3) if planar[i] != executor[i]), None)
+        if first is not None:  # only where two candidates stand equally far (the rear face's neighbours)
+            ref = np.array(pose(first, previous[first])[:2])
+            d = [float(np.hypot(*(np.array(pose(first, loc)[:2]) - ref))) for loc in (planar[first], executor[first])]
+            assert abs(d[0] - d[1]) < 1e-9, (box, discs, chosen, previous)
+            ties += 1
+            continue
+        compared += 1
+        substituted += planar != chosen
+    assert compared > 500 and substituted > 50 and ties < 0.1 * compared

@@ -57,3 +57,27 @@ def test_the_task_binds_its_own_arena():
     assert bits == 1 and near
     _, bits, near = se.decode_near(BoxPushingTask(state_encoding=se.WALLS_NAME).encoding.encode_world(pose, GOAL, []))
     assert bits == 1 and not near
+
+
+def test_the_walls_are_judged_by_the_box_rectangles_true_distance_at_any_yaw():
+    """Against the box's corners: a wall counts when the nearest corner lies within the sensing radius of it,
+    and sets the near bit within 0.4 m, whatever the box's yaw (a tilted box's corner comes nearest)."""
+    rng = np.random.default_rng(8)
+    a, b = se.HALF_EXTENTS
+    checked = near_seen = 0
+    for _ in range(3000):
+        pose = (float(rng.uniform(-3.2, 3.2)), float(rng.uniform(-3.2, 3.2)), float(rng.uniform(-math.pi, math.pi)))
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        corners = [(pose[0] + c * u - s * v, pose[1] + s * u + c * v) for u in (-a, a) for v in (-b, b)]
+        gaps = {(1, 0): 4.0 - max(p[0] for p in corners), (-1, 0): 4.0 + min(p[0] for p in corners),
+                (0, 1): 4.0 - max(p[1] for p in corners), (0, -1): 4.0 + min(p[1] for p in corners)}
+        bits, near = 0, False
+        for (dx, dy), gap in gaps.items():
+            if gap <= se.SENSING_RADIUS:
+                bits |= 1 << se.sector(c * dx + s * dy, c * dy - s * dx)
+                near = near or gap <= se.NEAR_RADIUS
+        _, got_bits, got_near = se.decode_near(WALLS.encode_world(pose, GOAL, []))
+        assert (got_bits, got_near) == (bits, near), pose
+        checked += 1
+        near_seen += near
+    assert near_seen > 100
