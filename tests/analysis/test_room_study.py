@@ -62,3 +62,12 @@ def test_an_out_that_is_a_file_is_refused(tmp_path, capsys):
     path.write_text("x")
     assert _exit_code(["--out", str(path)]) == 2
     assert "must be a directory" in capsys.readouterr().err and path.read_text() == "x"
+
+
+def test_a_study_resumed_with_other_arguments_is_refused(small, capsys):
+    before = (small / "room_study.json").read_text()
+    assert _exit_code(["--out", str(small), "--seeds", "3", "--rounds", "41", "--eval-rounds", "8",
+                       "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "another configuration" in err[0]
+    assert (small / "room_study.json").read_text() == before
