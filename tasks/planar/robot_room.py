@@ -4,7 +4,7 @@ The paper-like planar world treats the robots as points on the box's faces: a ro
 location even where its body would overlap an obstacle or a wall. Real robots (and the MuJoCo world's) cannot
 stand there, and the MuJoCo executor pushes from another location instead
 (``tasks.mujoco.control.substitution``). Tables trained without this rule choose such locations: in the paper's
-experiment under ``privileged`` state, 795 of the 1,012 decisions of planar-trained sequential Q tables had a
+experiment under ``privileged`` state, 802 of the 1,019 decisions of planar-trained sequential Q tables had a
 robot pushed from a location it had not chosen, often from the opposite face, which pressed the box onto the
 obstacle it was meant to leave. With ``PlanarConfig(robot_room=True)`` the planar world applies the MuJoCo
 executor's rule, so that a learner trained in it meets the blocked locations the robots meet.
