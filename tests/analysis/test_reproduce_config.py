@@ -42,6 +42,7 @@ OLD_VALUES = {
     "planar.reward_noise_drift": 0.0, "planar.reward_noise_std": 0.0, "planar.reward_noise_reset": True,
     "planar.action_noise_probability": 0.0, "planar.push_force_noise_std": 0.0,
     "planar.difference_rewards": True,
+    "planar.robot_room": False,  # the option came in 0.6.0; 0.1.1's robots pushed wherever they chose
 }
 
 
