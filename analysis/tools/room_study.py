@@ -77,25 +77,17 @@ def _train(out: Path, name: str, seed: int, rounds: int, progress: bool) -> Path
 def _success(run: Path, rounds: int) -> dict[str, float]:
     """Greedy and threshold-keep success of `run`'s tables on the task's and the experiment's layouts."""
     from analysis.config import config_from_dict
-    from analysis.evaluate import evaluate, experiment_task, play_round
-    from analysis.factory import build_world
-    from sqkf import GreedyPolicy, ThresholdKeepPolicy, load_q_tables
-    from tasks.layout import LayoutStream
+    from analysis.evaluate import evaluate, experiment_task
+    from sqkf import load_q_tables
 
     path = run / "qtables.npz"
-    standard = evaluate(path, rounds=rounds)
     config = config_from_dict(load_q_tables(path).header["metadata"]["config"], source=str(path))
-    task = experiment_task(config.task)
-    world = build_world(dataclasses.replace(config, task=task))
-    greedy = GreedyPolicy.from_file(str(path), world.spec)
-    layouts = LayoutStream(task, 10_000, "evaluation").take(rounds)
-    out = {"greedy": standard["greedy"]["success_rate"],
-           "threshold_keep": standard["threshold_keep"]["success_rate"]}
-    for name, policy in (("greedy", greedy), ("threshold_keep", ThresholdKeepPolicy(greedy, 0.0))):
-        rng = np.random.default_rng(10_000)
-        out["experiment_" + name] = float(np.mean([play_round(world, policy, rng, layout).success
-                                                   for layout in layouts]))
-    return out
+    standard = evaluate(path, rounds=rounds, config=config)
+    experiment = evaluate(path, rounds=rounds, config=dataclasses.replace(config, task=experiment_task(config.task)))
+    return {"greedy": standard["greedy"]["success_rate"],
+            "threshold_keep": standard["threshold_keep"]["success_rate"],
+            "experiment_greedy": experiment["greedy"]["success_rate"],
+            "experiment_threshold_keep": experiment["threshold_keep"]["success_rate"]}
 
 
 def study(out: str | Path, seeds=(7, 8, 9), rounds: int = 10_000, eval_rounds: int = 200,

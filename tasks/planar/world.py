@@ -395,12 +395,10 @@ class PlanarWorld(DecisionWorld):
         """The locations the robots push at under ``robot_room`` (`tasks.planar.robot_room`), and which differ
         from `key`; caches the executed key's motions (its robots' locations were checked through `key`)."""
         self._check_actions(key)
-        x, y, room = self._x, self._y, self._room
-        reach = room.reach
-        discs = [o for o in self._obstacles if (o[0] - x) ** 2 + (o[1] - y) ** 2 <= (reach + o[2]) ** 2]
+        near = self._near(self._x, self._y, self._room.reach - self._box_radius)
         executed, changed = key, self._no_fallback
-        if discs or abs(x) + reach >= self._half_arena or abs(y) + reach >= self._half_arena:
-            executed, changed = room.substitute(key, self._previous, (x, y, self._yaw), discs)
+        if near is not None:
+            executed, changed = self._room.substitute(key, self._previous, (self._x, self._y, self._yaw), near[0])
             if executed not in self._motions:
                 self._motions[executed] = self._motions_for(executed, (1.0,) * self._n)
         self._previous = executed
