@@ -43,12 +43,15 @@ class LookaheadRecord(NamedTuple):
             where no start within :data:`MAX_NUDGE` was free and the oracle kept its last joint action).
         kept_last: Whether no lookahead was possible and the last joint action was kept (the lowest-index
             admissible one at a round's first decision).
+        start: The box pose the lookahead started from (x [m], y [m], yaw [rad]): the world's true pose, moved
+            by `nudge`; None where the last joint action was kept.
     """
 
     actions: tuple[int, ...]
     reward: float
     nudge: float
     kept_last: bool
+    start: tuple[float, float, float] | None
 
 
 class PlanarLookaheadPolicy:
@@ -132,10 +135,10 @@ class PlanarLookaheadPolicy:
         start, nudge = self._free_start(pose, goal, obstacles)
         if start is None:
             actions = self._last if self._last is not None else self.joint_actions[0]
-            record = LookaheadRecord(actions, math.nan, math.nan, True)
+            record = LookaheadRecord(actions, math.nan, math.nan, True, None)
         else:
             actions, reward = self.best(Layout(start, goal, obstacles))
-            record = LookaheadRecord(actions, reward, nudge, False)
+            record = LookaheadRecord(actions, reward, nudge, False, start)
         self.records.append(record)
         self._last = actions
         return Decision(actions, 0)
