@@ -261,9 +261,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("transfer", help="sim-to-real study: planar tables in MuJoCo, fine-tuned tables, reward gap",
                        description="Evaluate a planar run's tables in the MuJoCo world under two presets, two "
                        "wheel frictions and two state sources, against tables fine-tuned in physics, and measure "
-                       "the reward gap; writes transfer.csv/.md, reward_gap.csv/.md and transfer.png.")
+                       "the reward gap; writes transfer.csv/.md, reward_gap.csv/.md and transfer.png. Run it "
+                       "again with the same arguments on a killed study's --out to resume it: the fine-tuning "
+                       "run continues from its checkpoint, finished cells are reused, an unfinished cell reruns, "
+                       "the reward gap continues from its last finished episode.")
     p.add_argument("run_dir", help="a finished planar run directory of `sqkf train`")
-    p.add_argument("--out", default="runs/transfer", help="output directory (default: runs/transfer)")
+    p.add_argument("--out", default="runs/transfer",
+                   help="output directory: new, empty, or a study of the same arguments to resume "
+                   "(default: runs/transfer)")
     p.add_argument("--trials", type=int, default=1, help="trials per cell (default: 1; full study: 15)")
     p.add_argument("--max-steps", type=int, default=1, help="decisions per trial (default: 1; 0: the task's cap)")
     p.add_argument("--finetune-rounds", type=int, default=1, help="fine-tuning rounds in MuJoCo (default: 1)")
