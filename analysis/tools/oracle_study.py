@@ -1,7 +1,7 @@
 """The paper's experiment played by the privileged planar oracle: the policy's share of the MuJoCo gap.
 
     python -m analysis.tools.oracle_study --out DIR [--trials 15] [--state privileged] [--model paper-like]
-        [--run RUN] [--seed 10000] [--preset realistic] [--max-steps 0]
+        [--run RUN] [--seed 10000] [--preset realistic] [--max-steps 0] [--resume]
 
 The layouts are exactly those of ``sqkf evaluate RUN --world mujoco``: ``experiment_task`` of the run's task
 (one obstacle on the box's path), ``LayoutStream(task, seed, "evaluation")``, the world's own generator
@@ -14,7 +14,8 @@ unless ``--state privileged``). ``DIR`` receives evaluate's ``trials.csv``, ``de
 start out of contact, whether it kept its last joint action) and ``summary.json`` (evaluate's keys, plus the
 oracle's counts and its success on the same layouts in the planar world of its model, played with
 ``analysis.evaluate.play_round``). The task and the planar physics come from ``--run`` (a planar run directory's
-``config.json``; default: the default ``TrainConfig``).
+``config.json``; default: the default ``TrainConfig``). ``--resume`` goes on with a killed study in ``DIR``
+(its ``study.json`` must hold the same arguments); the result is that of an uninterrupted run.
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ from sqkf.errors import ConfigError
 
 __all__ = ["MODELS", "ORACLE_FIELDS", "check_arguments", "study", "main"]
 
+#: The file of a study's arguments, which ``--resume`` checks.
+STUDY = "study.json"
+
 #: The oracle's planar models: name -> ``PlanarConfig.robot_room``.
 MODELS = {"paper-like": False, "robot-room": True}
 
@@ -44,11 +48,12 @@ box's start was moved out of contact for the lookahead [m] and whether no lookah
 
 
 def check_arguments(out: str | Path, trials: int, state: str, model: str, run: str | Path | None, seed: int,
-                    preset: str, max_steps: int) -> Any:
+                    preset: str, max_steps: int, resume: bool = False) -> Any:
     """The run's TrainConfig (the default one where `run` is None), after every argument has been checked.
 
     Raises:
-        ConfigError: a bad argument (one line: what was wrong, what is accepted); nothing is written.
+        ConfigError: a bad argument (one line: what was wrong, what is accepted), a used `out` without `resume`,
+            or with `resume` an `out` that holds no study of the same arguments; nothing is written.
     """
     from analysis.config import NOISE_PRESETS, STATE_SOURCES, TrainConfig
     from analysis.train import load_run_config
@@ -66,14 +71,66 @@ def check_arguments(out: str | Path, trials: int, state: str, model: str, run: s
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
         raise ConfigError(f"--max-steps must be an integer >= 0 (0: the task's cap), got {max_steps!r}")
     out = Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise ConfigError(f"output directory {str(out)!r} already exists and is not empty; choose another --out")
+    if not resume and out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ConfigError(f"output directory {str(out)!r} already exists and is not empty; choose another --out "
+                          f"or --resume it")
     if not out.parent.is_dir():
         raise ConfigError(f"--out's folder {str(out.parent)!r} does not exist")
     config = TrainConfig() if run is None else load_run_config(run, action="read the run")
     if config.world != "planar":
         raise ConfigError(f"--run must be a planar run directory, got one of world {config.world!r}")
+    if resume:
+        saved = out / STUDY
+        if not saved.is_file():
+            raise ConfigError(f"cannot resume {str(out)!r}: it holds no {STUDY}, so no oracle study started there")
+        try:
+            then = json.loads(saved.read_text())
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"cannot resume {str(out)!r}: {STUDY} is invalid ({exc})") from None
+        now = _arguments(trials, state, model, run, seed, preset, max_steps, config)
+        if then != now:
+            changed = sorted(k for k in set(then) | set(now) if then.get(k) != now.get(k))
+            raise ConfigError(f"cannot resume {str(out)!r}: it holds a study of other arguments "
+                              f"({', '.join(changed)}); resume with its own arguments or use a new --out")
     return config
+
+
+def _arguments(trials, state, model, run, seed, preset, max_steps, config) -> dict[str, Any]:
+    """What ``study.json`` records: the arguments and the run's whole config, as JSON reads them back."""
+    return json.loads(json.dumps({"trials": trials, "state": state, "model": model,
+                                  "run": None if run is None else str(run), "seed": seed, "preset": preset,
+                                  "max_steps": max_steps, "config": config.to_dict()}))
+
+
+def _number(text: str) -> Any:
+    """A CSV cell as the number it was written from (int, then float), or the text itself."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _completed(out: Path) -> tuple[list, list, list, list]:
+    """The rows of the trials that every table of `out` holds (0..k−1, the longest run from 0): those of a
+    trial whose writing a kill cut short are dropped."""
+    tables = {}
+    for name in ("trials.csv", "decisions.csv", "box_path.csv", "oracle.csv"):
+        path = out / name
+        with open(path, newline="") if path.is_file() else io.StringIO("") as f:
+            tables[name] = list(csv.DictReader(f))
+    done = 0
+    while all(any(r["trial"] == str(done) for r in rows) for rows in tables.values()):
+        done += 1
+
+    def kept(name):
+        return [r for r in tables[name] if int(r["trial"]) < done]
+
+    rows = [{k: (v if k == "failure" else _number(v)) for k, v in r.items()} for r in kept("trials.csv")]
+    paths = [(int(r["trial"]), r["time_s"], r["box_x"], r["box_y"], r["box_yaw"]) for r in kept("box_path.csv")]
+    oracle = [{**r, "nudge_m": float(r["nudge_m"]), "kept_last": int(r["kept_last"])} for r in kept("oracle.csv")]
+    return rows, kept("decisions.csv"), paths, oracle
 
 
 def _oracle_rows(trial: int, records: list) -> list[dict]:
@@ -105,8 +162,12 @@ def planar_success(task: Any, config: Any, model: str, layouts: list, seed: int)
 
 def study(out: str | Path, trials: int = 15, state: str = "privileged", model: str = "paper-like",
           run: str | Path | None = None, seed: int = 10_000, preset: str = "realistic", max_steps: int = 0,
-          progress: bool = False) -> dict[str, Any]:
+          progress: bool = False, resume: bool = False) -> dict[str, Any]:
     """Play the experiment's layouts with the oracle in MuJoCo and in the planar world; returns ``summary.json``.
+
+    `resume`: go on with the study in `out` (same arguments, checked against its ``study.json``): the trials its
+    tables hold are kept, the world's generator is advanced past them by resetting the world to their layouts
+    (the only draws a trial takes from it), and the remaining trials are played as a whole run would play them.
 
     Raises:
         ConfigError: a bad argument (see :func:`check_arguments`); nothing is written.
@@ -117,8 +178,12 @@ def study(out: str | Path, trials: int = 15, state: str = "privileged", model: s
     from sqkf.atomic import atomic_write_text
     from tasks.layout import LayoutStream
 
-    config = check_arguments(out, trials, state, model, run, seed, preset, max_steps)
+    config = check_arguments(out, trials, state, model, run, seed, preset, max_steps, resume)
     out = Path(out)
+    rows, decisions, paths, oracle = _completed(out) if resume else ([], [], [], [])
+    out.mkdir(exist_ok=True)
+    atomic_write_text(out / STUDY, json.dumps(_arguments(trials, state, model, run, seed, preset, max_steps,
+                                                         config), indent=2) + "\n")
     task = experiment_task(config.task)
     if max_steps:
         task = dataclasses.replace(task, max_decision_steps=max_steps)
@@ -128,15 +193,17 @@ def study(out: str | Path, trials: int = 15, state: str = "privileged", model: s
     world = build_mujoco_world(task, settings)
     policy = PlanarLookaheadPolicy(world, robot_room=MODELS[model], planar=config.planar)
     rng = np.random.default_rng(seed)
-    rows, decisions, paths, oracle = [], [], [], []
     for k, layout in enumerate(layouts):
+        if k < len(rows):
+            world.reset(rng, layout)  # a trial of the tables: its draws from the generator, nothing played
+            continue
         row, steps, box_path = mujoco_trial(world, policy, rng, layout, k, False)
         rows.append(row)
         decisions += steps
         paths += box_path
         oracle += _oracle_rows(k, policy.records)
-        _write_tables(out, rows, decisions, paths)  # after every trial: a killed run keeps its trials
         _write_oracle(out, oracle)
+        _write_tables(out, rows, decisions, paths)  # after every trial: a killed run keeps its trials
         if progress:
             print(f"trial {k}: planar {int(planar[k])}, " + ", ".join(
                 f"{n} {row[n]:.3g}" if isinstance(row[n], float) else f"{n} {row[n]}" for n in TRIAL_FIELDS[1:]),
@@ -178,11 +245,12 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=10_000, help="evaluation seed (default: 10000, as evaluate)")
     parser.add_argument("--preset", default="realistic", help="sensor noise preset (default: realistic)")
     parser.add_argument("--max-steps", type=int, default=0, help="decision cap per trial (0: the task's own)")
+    parser.add_argument("--resume", action="store_true", help="go on with the study in --out (same arguments)")
     parser.add_argument("--no-progress", action="store_true", help="no per-trial lines")
     args = parser.parse_args(argv)
     try:
         summary = study(args.out, args.trials, args.state, args.model, args.run, args.seed, args.preset,
-                        args.max_steps, progress=not args.no_progress)
+                        args.max_steps, progress=not args.no_progress, resume=args.resume)
     except ConfigError as e:
         print(f"oracle_study: error: {e}", file=sys.stderr)
         return 2

@@ -225,3 +225,46 @@ def test_a_tiny_study_writes_evaluate_tables_and_the_planar_success(tmp_path, ca
     assert summary["planar"]["success_by_trial"] == [int(planar.success)]
     assert summary["model"] == "robot-room" and summary["decisions"] == 1
     assert f"MuJoCo {summary['successes']} of 1, planar {int(planar.success)} of 1" in printed
+
+
+def _table(path, drop=()):
+    import csv
+
+    with open(path, newline="") as f:
+        return [{k: v for k, v in r.items() if k not in drop} for r in csv.DictReader(f)]
+
+
+def test_a_killed_study_resumes_to_the_tables_of_a_whole_run(tmp_path, capsys):
+    import json
+    import shutil
+
+    args = ["--trials", "2", "--max-steps", "1", "--preset", "perfect", "--no-progress"]
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert oracle_study.main(["--out", str(whole), *args]) == 0
+    shutil.copytree(whole, cut)
+    # Killed while writing trial 1: trials.csv lost it, the other tables hold it, no summary yet.
+    lines = (cut / "trials.csv").read_text().splitlines(keepends=True)
+    (cut / "trials.csv").write_text("".join(lines[:2]))
+    (cut / "summary.json").unlink()
+    assert oracle_study.main(["--out", str(cut), *args, "--resume"]) == 0
+    for name in ("decisions.csv", "box_path.csv", "oracle.csv"):
+        assert (cut / name).read_text() == (whole / name).read_text(), name
+    assert _table(cut / "trials.csv", {"wall_time_s"}) == _table(whole / "trials.csv", {"wall_time_s"})
+    assert len(_table(cut / "trials.csv")) == 2
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (whole, cut))
+    a.pop("wall_time_s"), b.pop("wall_time_s")
+    assert a == b
+    capsys.readouterr()
+    before = {p.name: p.read_text() for p in cut.iterdir()}
+    assert oracle_study.main(["--out", str(cut), *args, "--resume", "--model", "robot-room"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds a study of other arguments (model)" in err[0]
+    assert {p.name: p.read_text() for p in cut.iterdir()} == before
+
+
+def test_resuming_a_folder_without_a_study_is_refused(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert oracle_study.main(["--out", str(empty), "--resume"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds no study.json" in err[0] and list(empty.iterdir()) == []
