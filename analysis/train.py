@@ -187,15 +187,35 @@ def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layo
     rewards: list[float] = []
     local: list[np.ndarray] = []  # the round's r_i and d_i, reduced once per round (cheaper than per step)
     diff: list[np.ndarray] = []
-    if recording is None:  # the same loop with its lookups hoisted (the planar world's per-step cost matters)
+    learn_act = getattr(learner, "learn_act", None)
+    if recording is None and learn_act is not None:
+        # The same loop with its lookups hoisted (the planar world's per-step cost matters), and while the round
+        # goes on the learning step and the next choice in one call (`sqkf.learner.Learner.learn_act`).
+        step, learn = world.step, learner.learn
+        add_g, add_r, add_d = rewards.append, local.append, diff.append
+        actions, moved = learner.act(state)
+        while True:
+            result = step(actions)
+            next_state, g, terminated, truncated, info = result
+            # Learn from what was executed (by default): action noise may replace a chosen location (a failed
+            # approach).
+            executed = actions if chosen else info.get("actions", actions)
+            add_g(g)
+            add_d(info["difference_rewards"])
+            conflicts += moved
+            if terminated or truncated:
+                add_r(learn(state, executed, g, next_state, terminated).local_rewards)
+                return rewards, local, diff, conflicts, result
+            r, (actions, moved) = learn_act(state, executed, g, next_state)
+            add_r(r)
+            state = next_state
+    if recording is None:  # a learner without `learn_act` (a probe or a stand-in): one call each
         act, step, learn = learner.act, world.step, learner.learn
         add_g, add_r, add_d = rewards.append, local.append, diff.append
         while True:
             actions, moved = act(state)
             result = step(actions)
             next_state, g, terminated, truncated, info = result
-            # Learn from what was executed (by default): action noise may replace a chosen location (a failed
-            # approach).
             add_r(learn(state, actions if chosen else info.get("actions", actions), g, next_state,
                         terminated).local_rewards)
             add_g(g)

@@ -6,6 +6,9 @@ A run drives a learner like this::
     result = world.step(decision.actions)
     info = learner.learn(state, decision.actions, result.reward, result.state, result.terminated)
 
+or, while the round goes on, ``local, decision = learner.learn_act(state, actions, reward, next_state)`` for
+the pair of calls (`Learner.learn_act`).
+
 `learn` receives only the global reward g. Learners never see the world's difference rewards.
 """
 
@@ -71,6 +74,15 @@ class Learner(ABC):
             terminal: True when the round ended at the goal; the bootstrap term μ·max Q(s') is dropped.
                 A round cut by the step cap or a stall is not terminal.
         """
+
+    def learn_act(self, state: int, actions: tuple[int, ...], reward: float, next_state: int
+                  ) -> tuple[np.ndarray, Decision]:
+        """`learn` from a transition that did not end the round (not terminal), then `act` at `next_state`: the
+        step of a round that goes on. Returns (the local rewards r_i that `learn` returned, the decision at
+        `next_state`). Learners with a faster path for the pair override it; the results are those of the two
+        calls, in this order."""
+        local = self.learn(state, actions, reward, next_state, False).local_rewards
+        return local, self.act(next_state)
 
     @abstractmethod
     def q_tables(self) -> list[np.ndarray]:

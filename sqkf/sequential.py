@@ -15,7 +15,13 @@ from sqkf.index_filter import INDEX_KEY, index_reward_model
 from sqkf.learner import Decision, LearnInfo
 from sqkf.local_reward import KEY_MODES, KalmanLocalReward, LocalRewardModel
 from sqkf.order import RobotOrder
-from sqkf.sequential_kernels import choose_sequential, layout, learn_state_key, update_sequential
+from sqkf.sequential_kernels import (
+    choose_sequential,
+    layout,
+    learn_choose_state_key,
+    learn_state_key,
+    update_sequential,
+)
 from sqkf.spec import TaskSpec
 from sqkf.tabular import DEFAULT_EPSILON, DEFAULT_MU, KalmanMixin, TabularQLearner
 
@@ -385,6 +391,47 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
         if self.order.kind != "fixed":
             self.order.observe(local.tolist())
         return LearnInfo(local)
+
+    def learn_act(self, state: int, actions: tuple[int, ...], reward: float, next_state: int
+                  ) -> tuple[np.ndarray, Decision]:
+        f = self._state_filter
+        if f is None or self.order.kind != "fixed":  # an adaptive order may re-sort the robots after learning
+            return super().learn_act(state, actions, reward, next_state)
+        # `learn` (not terminal) and `act(next_state)` in one kernel call (`learn_choose_state_key`): the same
+        # checks, float operations, draws and order, so the same bits. τ steps before the choice, as it does
+        # between the two calls.
+        key = actions if type(actions) is tuple else tuple(actions)
+        ai = self._ai_arrays.get(key)
+        if ai is None:
+            ai = self._ai_arrays[key] = np.asarray(self._indices(key), dtype=np.int64)
+        if not (0 <= state < self._n_states and 0 <= next_state < self._n_states):
+            self._check_state("state", state)
+            self._check_state("next_state", next_state)
+        if self._dirty or self.order.sequence is not self._fast_seq:
+            self._sync()
+        rng = self.rng
+        if rng is not self._draw_rng:
+            self._draw = generator_draw(rng)
+            self._draw_rng = rng
+        fn, st = self._draw
+        j, n = f.prepare_step(state)
+        r = self._r
+        out = self._out
+        temperature = self.temperature
+        tau = temperature.step()
+        flags, code = learn_choose_state_key(state, next_state, ai, float(reward), self.epsilon, self.mu, self._q,
+                                             self._mx_flat, self._lay, r, *f.kernel_arrays, j, n, tau, fn, st,
+                                             self._weights, out)
+        if flags:
+            f.finish_step(flags)
+        self.steps += 1
+        decision = self._decisions.get(code)
+        if decision is None:
+            if code < 0:
+                bad = -1 - code
+                raise self._no_action(bad, self.order.sequence[bad], out.tolist())
+            decision = self._decisions[code] = Decision(tuple(out.tolist()), 0)
+        return r.copy(), decision
 
     def _build_reward_model(self) -> LocalRewardModel:
         if self._kalman["key_mode"] not in (*KEY_MODES, INDEX_KEY):

@@ -176,6 +176,30 @@ def learn_state_key(state: int, next_state: int, terminal: int, ai: np.ndarray, 
 
 
 @njit(cache=True)
+def learn_choose_state_key(state: int, next_state: int, ai: np.ndarray, g: float, eps: float, mu: float,
+                           q: np.ndarray, mx_flat: np.ndarray, lay: np.ndarray, r: np.ndarray, P_flat: np.ndarray,
+                           W_flat: np.ndarray, x: np.ndarray, work: np.ndarray, fs: np.ndarray,
+                           noise_buf: np.ndarray, ns: np.ndarray, j: int, n: int, tau: float, draw_fn: int,
+                           draw_state: int, weights: np.ndarray, out: np.ndarray) -> tuple[int, int]:
+    """`learn_state_key` on a non-terminal transition, then `choose_sequential` at s': the learning step and
+    the next decision step's choice in one call (a training round that goes on), the same operations in the
+    same order as the two calls they replace.
+
+    Args:
+        state, next_state, ai, g, eps, mu, q, mx_flat, lay, r, P_flat, W_flat, x, work, fs, noise_buf, ns, j,
+            n: See `learn_state_key` (terminal is 0).
+        tau: τ of the choice at s' (the temperature after this learning step).
+        draw_fn, draw_state, weights, out: See `choose_sequential`.
+
+    Returns:
+        (the flags of `filter_step`, the code `choose_sequential` returns).
+    """
+    flags = learn_state_key(state, next_state, 0, ai, g, eps, mu, q, mx_flat, lay, r, P_flat, W_flat, x, work, fs,
+                            noise_buf, ns, j, n)
+    return flags, choose_sequential(next_state, tau, draw_fn, draw_state, q, lay, weights, out)
+
+
+@njit(cache=True)
 def row_max(q: np.ndarray, start: int, row: int, lay: np.ndarray, reach: int) -> float:
     """Max of q[start + code] over the codes with lay[reach + code] set (0.0 when there is none)."""
     best = 0.0
