@@ -80,6 +80,12 @@ class TrainResult:
     session_steps: int = 0
 
 
+def _rows(rows: list[np.ndarray], steps: int) -> np.ndarray:
+    """The round's per-step vectors as one float (steps, n_robots) array (what ``np.array(rows, dtype=float)``
+    gives, joined in one copy)."""
+    return np.concatenate(rows).astype(float, copy=False).reshape(steps, -1)
+
+
 class _Trace:
     """Ring buffer of the last `size` decision steps."""
 
@@ -95,10 +101,12 @@ class _Trace:
         if not self.size:
             return
         keep = min(len(g), self.size)
-        idx = np.arange(self.count + len(g) - keep, self.count + len(g)) % self.size
-        self.global_reward[idx] = g[-keep:]
-        self.estimated[idx] = estimated[-keep:]
-        self.difference[idx] = difference[-keep:]
+        start = (self.count + len(g) - keep) % self.size
+        first = min(keep, self.size - start)  # up to the buffer's end, the rest from its start
+        for buf, new in ((self.global_reward, g), (self.estimated, estimated), (self.difference, difference)):
+            new = new[len(g) - keep:]
+            buf[start:start + first] = new[:first]
+            buf[:keep - first] = new[first:]
         self.count += len(g)
 
     def ordered(self) -> dict[str, np.ndarray]:
@@ -365,8 +373,8 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
                                                                       config, rnd)
         else:
             rewards, local, diff, conflicts, result = play_learning_round(world, learner, rng, layouts.next())
-        g, r_hat, d = np.array(rewards), np.array(local, dtype=float), np.array(diff, dtype=float)
         steps = len(rewards)
+        g, r_hat, d = np.array(rewards), _rows(local, steps), _rows(diff, steps)
         steps_m[rnd], success_m[rnd], return_m[rnd] = steps, result.info["success"], g.sum()
         conflicts_m[rnd], error_m[rnd] = conflicts, np.abs(r_hat - d).mean()
         trace.extend(g, r_hat, d)

@@ -90,3 +90,23 @@ def test_round_with_learn_act_matches_plain_loop(learner: str, key_mode: str, le
         assert a[4].state == b[4].state and a[4].info["success"] == b[4].info["success"]
     assert rng_f.bit_generator.state == rng_p.bit_generator.state
     _same_state(fused, plain)
+
+
+@pytest.mark.parametrize("size", [1, 7, 50])
+def test_trace_ring_buffer_keeps_the_last_steps(size: int) -> None:
+    """`_Trace.extend` (slices) holds what the index-array ring buffer held: the last `size` steps, in order."""
+    from analysis.train import _Trace
+
+    trace = _Trace(size, 3)
+    data = np.random.default_rng(2)
+    g_all, e_all = [], []
+    for _ in range(30):
+        steps = int(data.integers(1, 2 * size + 3))  # shorter and longer than the buffer, wrapping its end
+        g, e, d = data.normal(size=steps), data.normal(size=(steps, 3)), data.normal(size=(steps, 3))
+        trace.extend(g, e, d)
+        g_all.append(g)
+        e_all.append(e)
+        out = trace.ordered()
+        assert np.array_equal(out["global_reward"], np.concatenate(g_all)[-size:])
+        assert np.array_equal(out["estimated"], np.concatenate(e_all)[-size:])
+        assert int(out["first_step"]) == max(0, trace.count - size)
