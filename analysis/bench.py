@@ -5,7 +5,7 @@
   the world stepped alone with random actions (the learner's share is the ratio; world and training runs
   alternate and the best of each is kept, so a machine shared with other work slows both alike; each rate is
   also given per second of CPU time, which such a machine inflates less than the wall clock); where a
-  ``state``-key training step's time goes (world step, act, learn, resets and loop; one more run, timed per
+  ``state``-key training step's time goes (world step, learner, resets and loop; one more run, timed per
   call); then each learner alone per step, compiled and reference (`analysis.benchmarks.learners`);
 - train: the wall time of a 10,000-round SQKF training (goal: at most 30 s);
 - kalman: the fast Kalman reward filter against filterpy at |S| + 1 = 2049 (goal: at least 200x);
@@ -76,9 +76,10 @@ def _training(config: Any) -> tuple[float, int, float]:
 
 def training_split(config: Any) -> dict[str, float]:
     """Where a training step's time goes [s per decision step], from one more run of the training loop
-    (`analysis.train.play_learning_round`) with a timer around each call: ``step`` (the world), ``act`` and
-    ``learn`` (the learner), ``rest`` (resets, layouts and the loop itself) and ``total``. The timers add about
-    0.1 µs a call, so this run is not the one whose rate is reported."""
+    (`analysis.train.play_learning_round`) with a timer around each call: ``step`` (the world), ``learner``
+    (its ``act`` at a round's start, ``learn_act`` while the round goes on: the learning step and the next
+    choice in one call, and ``learn`` at its end), ``rest`` (resets, layouts and the loop itself) and
+    ``total``. The timers add about 0.1 µs a call, so this run is not the one whose rate is reported."""
     from types import SimpleNamespace
 
     from analysis.factory import build_learner, build_world
@@ -89,7 +90,7 @@ def training_split(config: Any) -> dict[str, float]:
     rng = np.random.default_rng(config.seed)
     layouts = LayoutStream(config.task, config.seed)
     learner = build_learner(config, world.spec, rng)
-    clock = {"step": 0.0, "act": 0.0, "learn": 0.0}
+    clock = {"step": 0.0, "learner": 0.0}
     now = time.perf_counter
 
     def timed(name: str, fn: Any) -> Any:
@@ -101,7 +102,8 @@ def training_split(config: Any) -> dict[str, float]:
         return call
 
     timed_world = SimpleNamespace(reset=world.reset, step=timed("step", world.step))
-    timed_learner = SimpleNamespace(act=timed("act", learner.act), learn=timed("learn", learner.learn))
+    timed_learner = SimpleNamespace(act=timed("learner", learner.act), learn=timed("learner", learner.learn),
+                                    learn_act=timed("learner", learner.learn_act))
     steps, t0 = 0, now()
     for _ in range(config.rounds):
         steps += len(play_learning_round(timed_world, timed_learner, rng, layouts.next())[0])
@@ -148,7 +150,7 @@ def _print_planar(r: dict[str, float], key_mode: str, goal: float) -> None:
 def _print_split(split: dict[str, float]) -> None:
     us = {k: v * 1e6 for k, v in split.items()}
     print(f"  where a training step goes (one more run, a timer around each call): world step {us['step']:.1f}, "
-          f"act {us['act']:.1f}, learn {us['learn']:.1f}, resets and loop {us['rest']:.1f} "
+          f"learner (choice and learning) {us['learner']:.1f}, resets and loop {us['rest']:.1f} "
           f"(total {us['total']:.1f} us/step)")
 
 
