@@ -9,6 +9,9 @@ from models.specs import BOX, PUSH
 from sqkf.errors import ConfigError
 from tasks.planar.physics import SUPPORTS
 
+#: What the box does when a sub-step would overlap an obstacle or a wall (``PlanarConfig.obstacle_contact``).
+OBSTACLE_CONTACTS = ("stop", "slide")
+
 
 @dataclass(frozen=True)
 class PlanarConfig:
@@ -55,6 +58,11 @@ class PlanarConfig:
             one without room pushes from another location, as the MuJoCo world's executor does
             (:mod:`tasks.planar.robot_room`; ``info["fell_back"]``). Off (the default) keeps the paper-like
             world, whose robots are points on the box's faces.
+        obstacle_contact: What the box does at a sub-step that would overlap an obstacle or a wall:
+            "stop" (the default) keeps it at its last free pose for the rest of the step; "slide" lets it
+            slide along what it touches, the translation's part into the contact removed and the rotation
+            dropped (:mod:`tasks.planar.contact`), as the MuJoCo box gets round an obstacle. Either way the
+            step counts as a collision.
     """
 
     push_force_p3at: float = PUSH.push_force_3at
@@ -72,6 +80,7 @@ class PlanarConfig:
     push_force_noise_std: float = 0.0
     difference_rewards: bool = True
     robot_room: bool = False
+    obstacle_contact: str = "stop"
 
     def __post_init__(self) -> None:
         for name in ("push_force_p3at", "push_force_p3dx", "box_mass", "box_friction", "sliding_speed",
@@ -93,6 +102,8 @@ class PlanarConfig:
             raise ConfigError(f"box_support must be one of {SUPPORTS}, got {self.box_support!r}")
         if not isinstance(self.robot_room, bool):
             raise ConfigError(f"robot_room must be true or false, got {self.robot_room!r}")
+        if self.obstacle_contact not in OBSTACLE_CONTACTS:
+            raise ConfigError(f"obstacle_contact must be one of {OBSTACLE_CONTACTS}, got {self.obstacle_contact!r}")
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
             raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
 

@@ -12,7 +12,7 @@ from sqkf.spec import TaskSpec
 from tasks.box_task import N_PUSHING_LOCATIONS, BoxPushingTask
 from tasks.interface import DecisionWorld, StepResult
 from tasks.layout import Layout, Obstacle, sample_layout
-from tasks.planar import physics
+from tasks.planar import contact, physics
 from tasks.planar.config import PlanarConfig
 from tasks.planar.robot_room import RobotRoom
 from tasks.reward import global_reward, global_reward_total
@@ -436,7 +436,11 @@ class PlanarWorld(DecisionWorld):
 
     def _move(self, motion: _Motion, x: float, y: float, yaw: float, c: float, s: float,
               near) -> tuple[float, float, float, bool]:
-        """Pose after `motion` from (x, y, yaw), stopping before contact; and whether contact stopped it."""
+        """Pose after `motion` from (x, y, yaw), and whether it met an obstacle or a wall.
+
+        At a sub-step that would overlap, ``config.obstacle_contact`` "stop" keeps the box at its last free
+        pose; "slide" lets it slide along what it touches (:func:`tasks.planar.contact.slide_move`).
+        """
         if motion is None:
             return x, y, yaw, False
         if near is None:
@@ -445,6 +449,8 @@ class PlanarWorld(DecisionWorld):
         obstacles, walls = near
         sx, sy, spsi = motion[3], motion[4], motion[5]
         a, b, half = self._half_length, self._half_width, self._half_arena
+        if self.config.obstacle_contact == "slide":
+            return contact.slide_move((sx, sy, spsi), self._substeps, (x, y, yaw), (a, b, half, obstacles, walls))
         for _ in range(self._substeps):
             nx, ny, nyaw = x + c * sx - s * sy, y + s * sx + c * sy, yaw + spsi
             nc, ns = math.cos(nyaw), math.sin(nyaw)

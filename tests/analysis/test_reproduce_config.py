@@ -43,6 +43,7 @@ OLD_VALUES = {
     "planar.action_noise_probability": 0.0, "planar.push_force_noise_std": 0.0,
     "planar.difference_rewards": True,
     "planar.robot_room": False,  # the option came in 0.6.0; 0.1.1's robots pushed wherever they chose
+    "planar.obstacle_contact": "stop",  # the sliding contact came later; 0.1.1's box stopped at contact
 }
 
 
