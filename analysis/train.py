@@ -339,6 +339,8 @@ def train(config: TrainConfig, run_dir: str | Path, *, resume: bool = False, pro
             trace.load(ckpt["trace"])
             if evaluation is not None and "evaluation" in ckpt:
                 evaluation.load(ckpt["evaluation"])
+        elif config.init_qtables:  # killed before its first checkpoint: start from the given tables again
+            init_learner(learner, config.init_qtables, world.spec)
         if record_round is not None and record_round < start_round:
             raise ConfigError(f"--record-round {record_round}: {str(run_dir)!r} resumes at round {start_round}, "
                               "so that round was already played; accepted: a round still to play")
