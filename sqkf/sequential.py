@@ -362,6 +362,10 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
         self._state_filter = (model.filters[0] if self.compiled and type(model) is KalmanLocalReward
                               and model.key_mode == "state" else None)
         self._ai_arrays: dict[tuple[int, ...], np.ndarray] = {}  # joint action → its indices, validated once
+        # `learn_act`'s one kernel call is `learn` then `act` of this class: a subclass that overrides either
+        # gets the two calls (its own methods) instead.
+        cls = type(self)
+        self._fused_learn_act = cls.learn is SQKFLearner.learn and cls.act is SequentialQLearner.act
 
     def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
               terminal: bool) -> LearnInfo:
@@ -395,7 +399,8 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
     def learn_act(self, state: int, actions: tuple[int, ...], reward: float, next_state: int
                   ) -> tuple[np.ndarray, Decision]:
         f = self._state_filter
-        if f is None or self.order.kind != "fixed":  # an adaptive order may re-sort the robots after learning
+        # An adaptive order may re-sort the robots after learning; a subclass may override `learn` or `act`.
+        if f is None or self.order.kind != "fixed" or not self._fused_learn_act:
             return super().learn_act(state, actions, reward, next_state)
         # `learn` (not terminal) and `act(next_state)` in one kernel call (`learn_choose_state_key`): the same
         # checks, float operations, draws and order, so the same bits. τ steps before the choice, as it does

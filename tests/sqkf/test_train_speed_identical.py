@@ -110,3 +110,68 @@ def test_trace_ring_buffer_keeps_the_last_steps(size: int) -> None:
         assert np.array_equal(out["global_reward"], np.concatenate(g_all)[-size:])
         assert np.array_equal(out["estimated"], np.concatenate(e_all)[-size:])
         assert int(out["first_step"]) == max(0, trace.count - size)
+
+
+def _transitions(fused, plain, steps: int = 400) -> None:
+    """`steps` random transitions through ``fused.learn_act`` and ``plain.learn`` + ``plain.act``: same bits."""
+    data = np.random.default_rng(7)
+    state = int(data.integers(fused.spec.n_states))
+    df, dp = fused.act(state), plain.act(state)
+    assert df == dp
+    for _ in range(steps):
+        next_state = int(data.integers(40))
+        g = float(data.normal(0.0, 3.0))
+        local_f, df = fused.learn_act(state, df.actions, g, next_state)
+        local_p = plain.learn(state, dp.actions, g, next_state, False).local_rewards
+        dp = plain.act(next_state)
+        assert df == dp
+        assert np.array_equal(local_f, local_p)
+        state = next_state
+    assert fused.rng.bit_generator.state == plain.rng.bit_generator.state
+    _same_state(fused, plain)
+
+
+@pytest.mark.parametrize("learner", ["independent_q_chang", "sqkf_credit"])
+def test_learn_act_of_the_other_registered_learners(learner: str) -> None:
+    """The learners the list above leaves out take the default `Learner.learn_act`: learn then act."""
+    config = TrainConfig(learner=learner, rounds=1, seed=11, checkpoint_every=0, eval_every=0, tau_decay=0.995)
+    _, fused, _, _ = _setup(config)
+    _, plain, _, _ = _setup(config)
+    _transitions(fused, plain)
+
+
+@pytest.mark.parametrize("params", [{"order": "adaptive", "reorder_every": 25}, {"compiled": False}])
+def test_learn_act_with_an_adaptive_order_or_the_reference_path(params) -> None:
+    """SQKF's state key with an adaptive robot order (re-sorted while it learns) and with ``compiled=False``."""
+    from sqkf.registry import make_learner
+
+    config = _config("sqkf", "state")
+    world = build_world(config)
+    fused = make_learner("sqkf", world.spec, np.random.default_rng(3), tau_decay=0.995, **params)
+    plain = make_learner("sqkf", world.spec, np.random.default_rng(3), tau_decay=0.995, **params)
+    _transitions(fused, plain)
+
+
+def test_a_subclass_that_overrides_learn_or_act_is_called_by_learn_act() -> None:
+    """A subclass of SQKF that changes `learn` or `act` but not `learn_act` gets its own methods called: the
+    training loop's `learn_act` does what learn then act of that subclass does."""
+    from sqkf.sequential import SQKFLearner
+
+    class Clipped(SQKFLearner):  # learns from a clipped reward
+        def learn(self, state, actions, reward, next_state, terminal):
+            return super().learn(state, actions, max(-1.0, min(1.0, reward)), next_state, terminal)
+
+    class Counted(SQKFLearner):  # counts its choices
+        chosen = 0
+
+        def act(self, state):
+            self.chosen += 1
+            return super().act(state)
+
+    world = build_world(_config("sqkf", "state"))
+    for cls in (Clipped, Counted):
+        fused = cls(world.spec, np.random.default_rng(3), tau_decay=0.995)
+        plain = cls(world.spec, np.random.default_rng(3), tau_decay=0.995)
+        _transitions(fused, plain)
+        if cls is Counted:
+            assert fused.chosen == plain.chosen == 401
