@@ -71,7 +71,9 @@ def check_arguments(out: str | Path, trials: int, state: str, model: str, run: s
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
         raise ConfigError(f"--max-steps must be an integer >= 0 (0: the task's cap), got {max_steps!r}")
     out = Path(out)
-    if not resume and out.exists() and (not out.is_dir() or any(out.iterdir())):
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} is a file; choose a new or empty directory")
+    if not resume and out.exists() and any(out.iterdir()):
         raise ConfigError(f"output directory {str(out)!r} already exists and is not empty; choose another --out "
                           f"or --resume it")
     if not out.parent.is_dir():
@@ -181,9 +183,6 @@ def study(out: str | Path, trials: int = 15, state: str = "privileged", model: s
     config = check_arguments(out, trials, state, model, run, seed, preset, max_steps, resume)
     out = Path(out)
     rows, decisions, paths, oracle = _completed(out) if resume else ([], [], [], [])
-    out.mkdir(exist_ok=True)
-    atomic_write_text(out / STUDY, json.dumps(_arguments(trials, state, model, run, seed, preset, max_steps,
-                                                         config), indent=2) + "\n")
     task = experiment_task(config.task)
     if max_steps:
         task = dataclasses.replace(task, max_decision_steps=max_steps)
@@ -192,6 +191,10 @@ def study(out: str | Path, trials: int = 15, state: str = "privileged", model: s
     settings = dataclasses.replace(config.mujoco, state=state, preset=preset, wheel_friction=0.0)
     world = build_mujoco_world(task, settings)
     policy = PlanarLookaheadPolicy(world, robot_room=MODELS[model], planar=config.planar)
+    # Written once the world and the oracle are built: a setting they refuse leaves `out` as it was.
+    out.mkdir(exist_ok=True)
+    atomic_write_text(out / STUDY, json.dumps(_arguments(trials, state, model, run, seed, preset, max_steps,
+                                                         config), indent=2) + "\n")
     rng = np.random.default_rng(seed)
     for k, layout in enumerate(layouts):
         if k < len(rows):

@@ -268,3 +268,28 @@ def test_resuming_a_folder_without_a_study_is_refused(tmp_path, capsys):
     assert oracle_study.main(["--out", str(empty), "--resume"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "holds no study.json" in err[0] and list(empty.iterdir()) == []
+
+
+def test_a_setting_the_world_refuses_writes_nothing(tmp_path, capsys, monkeypatch):
+    """A ConfigError from building the MuJoCo world (after the arguments' checks) leaves --out unwritten."""
+    import analysis.factory
+
+    def refuse(task, settings):
+        raise ConfigError("the world refuses these settings")
+
+    monkeypatch.setattr(analysis.factory, "build_mujoco_world", refuse)
+    out = tmp_path / "out"
+    assert oracle_study.main(["--out", str(out), "--trials", "1", "--max-steps", "1", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["oracle_study: error: the world refuses these settings"]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("resume", [False, True])
+def test_an_out_that_is_a_file_is_refused_as_a_file(tmp_path, capsys, resume):
+    out = tmp_path / "out"
+    out.write_text("kept\n")
+    assert oracle_study.main(["--out", str(out), "--no-progress"] + (["--resume"] if resume else [])) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is a file; choose a new or empty directory" in err[0], err
+    assert out.read_text() == "kept\n"
