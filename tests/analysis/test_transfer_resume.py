@@ -196,3 +196,21 @@ def test_study_record_changes_with_the_planar_run_files(planar_run, tmp_path):
     b = study_record(copy, **BUDGET)
     assert a["planar_run_sha256"] != b["planar_run_sha256"]
     assert {k for k in a if a[k] != b[k]} == {"planar_run_sha256"}
+
+
+def test_a_planar_run_changed_since_the_study_started_is_refused(planar_run, tmp_path):
+    """The study's planar run trained on (its files changed): resuming is a one-line error that writes nothing."""
+    from sqkf.errors import ConfigError
+
+    copy = tmp_path / "run"
+    shutil.copytree(planar_run, copy)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / STUDY).write_text(json.dumps(study_record(copy.resolve(), **BUDGET)) + "\n")
+    before = tree(out)
+    with (copy / "checkpoint.npz").open("ab") as f:
+        f.write(b"\0")
+    with pytest.raises(ConfigError, match="holds a transfer study with other arguments: planar_run_sha256") as e:
+        transfer(copy, out, **BUDGET)
+    assert "\n" not in str(e.value)
+    assert tree(out) == before
