@@ -175,3 +175,29 @@ def test_a_subclass_that_overrides_learn_or_act_is_called_by_learn_act() -> None
         _transitions(fused, plain)
         if cls is Counted:
             assert fused.chosen == plain.chosen == 401
+
+
+@pytest.mark.parametrize(("learner", "key_mode"), [("sqkf", "state"), ("sqkf", "index")])
+def test_learn_act_after_a_checkpoint_continues_the_uninterrupted_run(learner: str, key_mode: str) -> None:
+    """A learner rebuilt from `state_dict` and the generator's state mid-run (as `sqkf train --resume` does) goes
+    on through `learn_act` with the bits of the uninterrupted learn-then-act run."""
+    config = _config(learner, key_mode, tau_decay=0.995)
+    _, whole, rng_w, _ = _setup(config)
+    _, first, rng_1, _ = _setup(config)
+    data = np.random.default_rng(9)
+    transitions = [(int(data.integers(40)), float(data.normal(0.0, 3.0))) for _ in range(600)]
+    state = 0
+    dw, d1 = whole.act(state), first.act(state)
+    for k, (next_state, g) in enumerate(transitions):
+        if k == 300:  # the checkpoint: a fresh learner and generator take over the saved states
+            saved, rng_state = first.state_dict(), rng_1.bit_generator.state
+            _, first, rng_1, _ = _setup(config)
+            first.load_state_dict(saved)
+            rng_1.bit_generator.state = rng_state
+        local_w = whole.learn(state, dw.actions, g, next_state, False).local_rewards
+        dw = whole.act(next_state)
+        local_1, d1 = first.learn_act(state, d1.actions, g, next_state)
+        assert d1 == dw and np.array_equal(local_1, local_w)
+        state = next_state
+    assert rng_1.bit_generator.state == rng_w.bit_generator.state
+    _same_state(first, whole)
