@@ -154,9 +154,9 @@ def test_one_short_mujoco_trial_carries_out_the_oracle_choices():
     # The second lookahead started from the box's true pose after the first step (moved by at most its nudge).
     second = policy.records[1]
     after = (decisions[0]["box_x"], decisions[0]["box_y"])
-    if not second.kept_last:
-        assert math.hypot(second.start[0] - after[0], second.start[1] - after[1]) <= second.nudge + 1e-9
-        assert second.nudge <= MAX_NUDGE
+    assert not second.kept_last  # this layout's second start has a lookahead: the check below is not skipped
+    assert math.hypot(second.start[0] - after[0], second.start[1] - after[1]) <= second.nudge + 1e-9
+    assert second.nudge <= MAX_NUDGE
 
 
 @pytest.mark.parametrize("argv, needle", [
