@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from sqkf.atomic import atomic_write_text
+from sqkf.atomic import atomic_open, atomic_write_text
 from sqkf.errors import ConfigError
 
 PRESETS = ("perfect", "realistic")
@@ -337,7 +337,6 @@ def _write(out: Path, cells: list[dict], gap_rows: list[dict], gap: list[dict]) 
     atomic_write_text(out / "transfer.md", _markdown(cells))
     atomic_write_text(out / "reward_gap.csv", _csv(gap_rows))
     atomic_write_text(out / "reward_gap.md", _markdown(gap))
-    atomic_write_text(out / "summary.json", json.dumps({"cells": cells, "reward_gap": gap}, indent=2) + "\n")
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
     labels = [f"{c['tables'][:5]} {c['preset'][:4]} mu{c['wheel_friction']} {c['state'][:4]}" for c in cells]
     ax1.barh(range(len(cells)), [c["mean_progress_m"] for c in cells],
@@ -354,5 +353,10 @@ def _write(out: Path, cells: list[dict], gap_rows: list[dict], gap: list[dict]) 
     ax2.set_ylabel("MuJoCo reward g")
     ax2.set_title("reward gap: same start, same joint action")
     fig.tight_layout()
-    fig.savefig(out / "transfer.png", dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_open(out / "transfer.png") as f:  # a kill while saving leaves no truncated figure
+            fig.savefig(f, format="png", dpi=110)
+    finally:
+        plt.close(fig)
+    # Last: the mark of a finished study.
+    atomic_write_text(out / "summary.json", json.dumps({"cells": cells, "reward_gap": gap}, indent=2) + "\n")

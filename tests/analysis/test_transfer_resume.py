@@ -214,3 +214,44 @@ def test_a_planar_run_changed_since_the_study_started_is_refused(planar_run, tmp
         transfer(copy, out, **BUDGET)
     assert "\n" not in str(e.value)
     assert tree(out) == before
+
+
+def test_a_kill_while_the_figure_is_written_leaves_no_half_figure_and_no_summary(planar_run, study, tmp_path,
+                                                                                monkeypatch):
+    """The figure is written atomically and ``summary.json`` last: a kill while saving the figure leaves neither
+    a truncated ``transfer.png`` nor a ``summary.json`` that reads as a finished study; a rerun completes it."""
+    import matplotlib.figure
+
+    full, _ = study
+    out = tmp_path / "killed"
+    shutil.copytree(full, out)
+    for name in TABLES:
+        (out / name).unlink()
+
+    def killed(self, fname, *args, **kwargs):
+        with open(fname, "wb") if isinstance(fname, (str, type(out))) else _Null(fname) as f:
+            f.write(b"\x89PNG half")
+        raise _Stop
+
+    with monkeypatch.context() as m:
+        m.setattr(matplotlib.figure.Figure, "savefig", killed)
+        with pytest.raises(_Stop):
+            transfer(planar_run, out, **BUDGET)
+    assert not (out / "transfer.png").exists() and not (out / "summary.json").exists()
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no temporary file left
+    transfer(planar_run, out, **BUDGET)
+    for name in TABLES:
+        assert (out / name).read_bytes() == (full / name).read_bytes(), name
+
+
+class _Null:
+    """A file object passed to savefig, used as a context manager that leaves it open."""
+
+    def __init__(self, f):
+        self.f = f
+
+    def __enter__(self):
+        return self.f
+
+    def __exit__(self, *exc):
+        return False
