@@ -255,3 +255,11 @@ class _Null:
 
     def __exit__(self, *exc):
         return False
+
+
+def test_an_out_that_is_a_file_is_a_one_line_error(planar_run, tmp_path):
+    out = tmp_path / "out"
+    out.write_text("kept\n")
+    proc = sqkf("transfer", str(planar_run), "--out", str(out), cwd=tmp_path)
+    _assert_one_line_error(proc, "sqkf transfer: error:", "is a file; choose another --out")
+    assert out.read_text() == "kept\n"
