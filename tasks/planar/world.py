@@ -58,7 +58,9 @@ class PlanarWorld(DecisionWorld):
     slides with a speed proportional to the excess load (see :mod:`tasks.planar.physics`). The motion over
     a step is a circular arc in closed form. When the box may come near an obstacle or a wall in the
     step, the arc is followed in ``config.substeps`` sub-steps and the box stops at the last sub-step
-    that does not overlap anything: it never penetrates, and the step is flagged as a collision.
+    that does not overlap anything (``config.obstacle_contact = "stop"``, the default; ``"slide"`` lets it
+    slide along what it touches, :mod:`tasks.planar.contact`): it never penetrates, and the step is flagged
+    as a collision.
 
     **State.** The encoding that ``task.state_encoding`` selects, from :mod:`tasks.state_encoding`: by default
     ``goal8_obstacle8_near1`` (|S| = 4096), the goal's direction in the box frame in 8 sectors of 45°, which
