@@ -367,13 +367,8 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
         cls = type(self)
         self._fused_learn_act = cls.learn is SQKFLearner.learn and cls.act is SequentialQLearner.act
 
-    def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
-              terminal: bool) -> LearnInfo:
-        f = self._state_filter
-        if f is None:
-            return super().learn(state, actions, reward, next_state, terminal)
-        # `SequentialQLearner.learn` with `KalmanLocalReward.local_rewards` in one kernel call
-        # (`learn_state_key`): the same checks, float operations and order, so the same bits.
+    def _kernel_step_args(self, state: int, actions: tuple[int, ...], next_state: int) -> np.ndarray:
+        """The action-index array of `actions` for the compiled step, after the checks `learn` makes."""
         key = actions if type(actions) is tuple else tuple(actions)
         ai = self._ai_arrays.get(key)
         if ai is None:
@@ -383,6 +378,16 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
             self._check_state("next_state", next_state)
         if self._dirty or self.order.sequence is not self._fast_seq:
             self._sync()
+        return ai
+
+    def learn(self, state: int, actions: tuple[int, ...], reward: float, next_state: int,
+              terminal: bool) -> LearnInfo:
+        f = self._state_filter
+        if f is None:
+            return super().learn(state, actions, reward, next_state, terminal)
+        # `SequentialQLearner.learn` with `KalmanLocalReward.local_rewards` in one kernel call
+        # (`learn_state_key`): the same checks, float operations and order, so the same bits.
+        ai = self._kernel_step_args(state, actions, next_state)
         j, n = f.prepare_step(state)
         r = self._r
         flags = learn_state_key(state, next_state, 1 if terminal else 0, ai, float(reward), self.epsilon, self.mu,
@@ -405,15 +410,7 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
         # `learn` (not terminal) and `act(next_state)` in one kernel call (`learn_choose_state_key`): the same
         # checks, float operations, draws and order, so the same bits. τ steps before the choice, as it does
         # between the two calls.
-        key = actions if type(actions) is tuple else tuple(actions)
-        ai = self._ai_arrays.get(key)
-        if ai is None:
-            ai = self._ai_arrays[key] = np.asarray(self._indices(key), dtype=np.int64)
-        if not (0 <= state < self._n_states and 0 <= next_state < self._n_states):
-            self._check_state("state", state)
-            self._check_state("next_state", next_state)
-        if self._dirty or self.order.sequence is not self._fast_seq:
-            self._sync()
+        ai = self._kernel_step_args(state, actions, next_state)
         rng = self.rng
         if rng is not self._draw_rng:
             self._draw = generator_draw(rng)
