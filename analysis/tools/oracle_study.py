@@ -100,8 +100,8 @@ def check_arguments(out: str | Path, trials: int, state: str, model: str, run: s
 def _arguments(trials, state, model, run, seed, preset, max_steps, config) -> dict[str, Any]:
     """What ``study.json`` records: the arguments and the run's whole config, as JSON reads them back."""
     return json.loads(json.dumps({"trials": trials, "state": state, "model": model,
-                                  "run": None if run is None else str(run), "seed": seed, "preset": preset,
-                                  "max_steps": max_steps, "config": config.to_dict()}))
+                                  "run": None if run is None else str(Path(run).resolve()), "seed": seed,
+                                  "preset": preset, "max_steps": max_steps, "config": config.to_dict()}))
 
 
 def _number(text: str) -> Any:

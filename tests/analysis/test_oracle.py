@@ -293,3 +293,19 @@ def test_an_out_that_is_a_file_is_refused_as_a_file(tmp_path, capsys, resume):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "is a file; choose a new or empty directory" in err[0], err
     assert out.read_text() == "kept\n"
+
+
+def test_a_run_named_by_another_path_spelling_resumes(tmp_path, capsys, monkeypatch):
+    import json
+
+    from analysis.config import TrainConfig
+    from analysis.train import train
+
+    run = tmp_path / "run"
+    train(TrainConfig(rounds=2, seed=1, trace_steps=5), run, progress=False, write_figures=False)
+    out = tmp_path / "out"
+    args = ["--trials", "1", "--max-steps", "1", "--preset", "perfect", "--no-progress"]
+    assert oracle_study.main(["--out", str(out), "--run", str(run), *args]) == 0
+    monkeypatch.chdir(tmp_path)
+    assert oracle_study.main(["--out", str(out), "--run", "run", *args, "--resume"]) == 0, capsys.readouterr().err
+    assert json.loads((out / "study.json").read_text())["run"] == str(run.resolve())
