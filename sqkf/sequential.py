@@ -200,11 +200,15 @@ class SequentialQLearner(TabularQLearner):
         fn, st = self._draw
         code = choose_sequential(state, self.temperature.tau, fn, st, self._q, self._lay, self._weights, out)
         decision = self._decisions.get(code)
-        if decision is None:
-            if code < 0:
-                bad = -1 - code
-                raise self._no_action(bad, self.order.sequence[bad], out.tolist())
-            decision = self._decisions[code] = Decision(tuple(out.tolist()), 0)
+        return decision if decision is not None else self._new_decision(code, out)
+
+    def _new_decision(self, code: int, out: np.ndarray) -> Decision:
+        """The decision a choice kernel encoded as `code` (its actions in `out`), cached; a negative code is the
+        robot, -1 - code, that found no available action."""
+        if code < 0:
+            bad = -1 - code
+            raise self._no_action(bad, self.order.sequence[bad], out.tolist())
+        decision = self._decisions[code] = Decision(tuple(out.tolist()), 0)
         return decision
 
     def _act_reference(self, state: int) -> Decision:
@@ -428,12 +432,7 @@ class SQKFLearner(KalmanMixin, SequentialQLearner):
             f.finish_step(flags)
         self.steps += 1
         decision = self._decisions.get(code)
-        if decision is None:
-            if code < 0:
-                bad = -1 - code
-                raise self._no_action(bad, self.order.sequence[bad], out.tolist())
-            decision = self._decisions[code] = Decision(tuple(out.tolist()), 0)
-        return r.copy(), decision
+        return r.copy(), (decision if decision is not None else self._new_decision(code, out))
 
     def _build_reward_model(self) -> LocalRewardModel:
         if self._kalman["key_mode"] not in (*KEY_MODES, INDEX_KEY):

@@ -60,15 +60,8 @@ def test_learn_act_is_learn_then_act(learner: str, key_mode: str) -> None:
     state = int(data.integers(spec.n_states))
     df, dp = fused.act(state), plain.act(state)
     assert df == dp
-    for _ in range(1500):  # past the filter's first folds and its noise window's warm-up (250 steps)
-        next_state = int(data.integers(40))  # few states: keys repeat, tables fill
-        g = float(data.normal(0.0, 3.0))
-        local_f, df = fused.learn_act(state, df.actions, g, next_state)
-        local_p = plain.learn(state, dp.actions, g, next_state, False).local_rewards
-        dp = plain.act(next_state)
-        assert df == dp
-        assert np.array_equal(local_f, local_p)
-        state = next_state
+    # past the filter's first folds and its noise window's warm-up (250 steps); few states: keys repeat
+    state, df, dp = _lockstep(fused, plain, data, state, df, dp, 1500)
     assert rng_f.bit_generator.state == rng_p.bit_generator.state
     _same_state(fused, plain)
 
@@ -112,12 +105,9 @@ def test_trace_ring_buffer_keeps_the_last_steps(size: int) -> None:
         assert int(out["first_step"]) == max(0, trace.count - size)
 
 
-def _transitions(fused, plain, steps: int = 400) -> None:
-    """`steps` random transitions through ``fused.learn_act`` and ``plain.learn`` + ``plain.act``: same bits."""
-    data = np.random.default_rng(7)
-    state = int(data.integers(fused.spec.n_states))
-    df, dp = fused.act(state), plain.act(state)
-    assert df == dp
+def _lockstep(fused, plain, data, state, df, dp, steps: int):
+    """`steps` random transitions (next states among 40) through ``fused.learn_act`` and ``plain.learn`` +
+    ``plain.act``, asserting the same decisions and r_i at each; returns the last state and decisions."""
     for _ in range(steps):
         next_state = int(data.integers(40))
         g = float(data.normal(0.0, 3.0))
@@ -127,6 +117,15 @@ def _transitions(fused, plain, steps: int = 400) -> None:
         assert df == dp
         assert np.array_equal(local_f, local_p)
         state = next_state
+    return state, df, dp
+
+def _transitions(fused, plain, steps: int = 400) -> None:
+    """`steps` random transitions through ``fused.learn_act`` and ``plain.learn`` + ``plain.act``: same bits."""
+    data = np.random.default_rng(7)
+    state = int(data.integers(fused.spec.n_states))
+    df, dp = fused.act(state), plain.act(state)
+    assert df == dp
+    state, df, dp = _lockstep(fused, plain, data, state, df, dp, steps)
     assert fused.rng.bit_generator.state == plain.rng.bit_generator.state
     _same_state(fused, plain)
 
