@@ -115,10 +115,27 @@ def experiment_task(task: Any) -> Any:
     return dataclasses.replace(task, obstacle_count_range=(1, 1), path_obstacle_probability=1.0)
 
 
+def check_trial_settings(trials: int, state: str, preset: str, seed: int) -> None:
+    """Check the settings every MuJoCo experiment run takes: trial count, state source, noise preset, seed.
+
+    Raises:
+        ConfigError: one line, what was wrong and what is accepted.
+    """
+    from analysis.config import NOISE_PRESETS, STATE_SOURCES
+
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ConfigError(f"--trials must be an integer >= 1, got {trials!r}")
+    if state not in STATE_SOURCES:
+        raise ConfigError(f"unknown state source {state!r}; accepted: {', '.join(STATE_SOURCES)}")
+    if preset not in NOISE_PRESETS:
+        raise ConfigError(f"unknown noise preset {preset!r}; accepted: {', '.join(NOISE_PRESETS)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
+
+
 def _check_mujoco_args(qtables: str | Path, out: str | Path, trials: int, policy: str, state: str, preset: str,
                        seed: int, record: str | Path | None = None, record_trial: int = 0) -> Path:
     """The Q-table file of `qtables`, after every argument has been checked (nothing is written before)."""
-    from analysis.config import NOISE_PRESETS, STATE_SOURCES
     from analysis.io.recording import check_new_recording
 
     path = Path(qtables)
@@ -128,16 +145,9 @@ def _check_mujoco_args(qtables: str | Path, out: str | Path, trials: int, policy
         path = path / "qtables.npz"
     if not path.is_file():
         raise ConfigError(f"no Q-table file at {str(path)!r}; pass a run directory of `sqkf train` or a qtables.npz")
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ConfigError(f"--trials must be an integer >= 1, got {trials!r}")
     if policy not in MUJOCO_POLICIES:
         raise ConfigError(f"unknown policy {policy!r}; accepted: {', '.join(MUJOCO_POLICIES)}")
-    if state not in STATE_SOURCES:
-        raise ConfigError(f"unknown state source {state!r}; accepted: {', '.join(STATE_SOURCES)}")
-    if preset not in NOISE_PRESETS:
-        raise ConfigError(f"unknown noise preset {preset!r}; accepted: {', '.join(NOISE_PRESETS)}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
+    check_trial_settings(trials, state, preset, seed)
     if record is not None:
         check_new_recording(record)
         if isinstance(record_trial, bool) or not isinstance(record_trial, int) or not 0 <= record_trial < trials:

@@ -55,19 +55,13 @@ def check_arguments(out: str | Path, trials: int, state: str, model: str, run: s
         ConfigError: a bad argument (one line: what was wrong, what is accepted), a used `out` without `resume`,
             or with `resume` an `out` that holds no study of the same arguments; nothing is written.
     """
-    from analysis.config import NOISE_PRESETS, STATE_SOURCES, TrainConfig
+    from analysis.config import TrainConfig
+    from analysis.evaluate import check_trial_settings
     from analysis.train import load_run_config
 
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ConfigError(f"--trials must be an integer >= 1, got {trials!r}")
-    if state not in STATE_SOURCES:
-        raise ConfigError(f"unknown state source {state!r}; accepted: {', '.join(STATE_SOURCES)}")
+    check_trial_settings(trials, state, preset, seed)
     if model not in MODELS:
         raise ConfigError(f"unknown model {model!r}; accepted: {', '.join(MODELS)}")
-    if preset not in NOISE_PRESETS:
-        raise ConfigError(f"unknown noise preset {preset!r}; accepted: {', '.join(NOISE_PRESETS)}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
         raise ConfigError(f"--max-steps must be an integer >= 0 (0: the task's cap), got {max_steps!r}")
     out = Path(out)
