@@ -109,8 +109,9 @@ def _check_out(out: Path, study: dict[str, Any]) -> bool:
 def finetune(planar_run: Path, out: Path, rounds: int, max_steps: int, seed: int) -> Path:
     """Fine-tune the planar run's learner in the MuJoCo world into ``out/finetuned``; return that run directory.
 
-    A finished ``out/finetuned`` (``summary.json`` complete) is reused as it is; one with a round checkpoint
-    resumes from it (exact, :func:`analysis.train.train`); one killed before its first checkpoint starts over.
+    A finished ``out/finetuned`` (``summary.json`` complete) is reused as it is; one with its config resumes
+    (exact, :func:`analysis.train.train`: from its round checkpoint, or from the planar tables where it was killed
+    before its first); one killed before its config was written starts over.
     """
     from analysis.train import load_run_config, train
 
@@ -122,9 +123,8 @@ def finetune(planar_run: Path, out: Path, rounds: int, max_steps: int, seed: int
     run = out / "finetuned"
     if _complete(run / "summary.json"):
         return run
-    resume = (run / "config.json").is_file() and (run / "checkpoint.npz").is_file()
+    resume = (run / "config.json").is_file()
     if not resume and run.exists():
-        # killed before its first checkpoint: a resume would start from fresh tables, not from --init-qtables
         shutil.rmtree(run)
     train(config, run, resume=resume, progress=False, write_figures=False)
     return run

@@ -108,7 +108,7 @@ def _interrupt_rounds(monkeypatch, at):
 
 @pytest.mark.parametrize("killed_in_round", [0, 1])
 def test_fine_tuning_resumes_exactly(planar_run, tmp_path, monkeypatch, killed_in_round):
-    """Killed in round 1, it resumes from its round-1 checkpoint; killed in round 0, it starts over."""
+    """Killed in round 1, it resumes from its round-1 checkpoint; killed in round 0, from the planar tables."""
     budget = {**BUDGET, "finetune_rounds": 2}
     reference = finetune(planar_run.resolve(), tmp_path / "reference", 2, 1, BUDGET["seed"])
     out = tmp_path / "killed"
