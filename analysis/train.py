@@ -195,11 +195,15 @@ def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layo
     rewards: list[float] = []
     local: list[np.ndarray] = []  # the round's r_i and d_i, reduced once per round (cheaper than per step)
     diff: list[np.ndarray] = []
-    learn_act = getattr(learner, "learn_act", None)
-    if recording is None and learn_act is not None:
-        # The same loop with its lookups hoisted (the planar world's per-step cost matters), and while the round
-        # goes on the learning step and the next choice in one call (`sqkf.learner.Learner.learn_act`).
+    if recording is None:
+        # The loop with its lookups hoisted (the planar world's per-step cost matters), and while the round goes
+        # on the learning step and the next choice in one call (`sqkf.learner.Learner.learn_act`); a learner
+        # without it (a probe or a stand-in) gets the two calls.
         step, learn = world.step, learner.learn
+        learn_act = getattr(learner, "learn_act", None)
+        if learn_act is None:
+            def learn_act(s, a, g, s_next):
+                return learn(s, a, g, s_next, False).local_rewards, learner.act(s_next)
         add_g, add_r, add_d = rewards.append, local.append, diff.append
         actions, moved = learner.act(state)
         while True:
@@ -217,21 +221,6 @@ def play_learning_round(world: Any, learner: Any, rng: np.random.Generator, layo
             r, (actions, moved) = learn_act(state, executed, g, next_state)
             add_r(r)
             state = next_state
-    if recording is None:  # a learner without `learn_act` (a probe or a stand-in): one call each
-        act, step, learn = learner.act, world.step, learner.learn
-        add_g, add_r, add_d = rewards.append, local.append, diff.append
-        while True:
-            actions, moved = act(state)
-            result = step(actions)
-            next_state, g, terminated, truncated, info = result
-            add_r(learn(state, actions if chosen else info.get("actions", actions), g, next_state,
-                        terminated).local_rewards)
-            add_g(g)
-            add_d(info["difference_rewards"])
-            conflicts += moved
-            state = next_state
-            if terminated or truncated:
-                return rewards, local, diff, conflicts, result
     while True:  # recorded: each decision and its result go to the recording as they are played
         decision = learner.act(state)
         recording.decision(len(rewards), state, decision, learner)

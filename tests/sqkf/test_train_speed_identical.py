@@ -69,11 +69,12 @@ def test_learn_act_is_learn_then_act(learner: str, key_mode: str) -> None:
 @pytest.mark.parametrize(("learner", "key_mode"), LEARNERS)
 @pytest.mark.parametrize("learn_from", ["executed", "chosen"])
 def test_round_with_learn_act_matches_plain_loop(learner: str, key_mode: str, learn_from: str) -> None:
-    """Planar rounds with action noise: the loop with `learn_act` and the loop without it agree bit for bit."""
+    """Planar rounds with action noise: the loop with `learn_act` and with `learn` and `act` called one by one
+    (a learner without `learn_act`) agree bit for bit."""
     config = _config(learner, key_mode, action_noise_probability=0.2, reward_noise_std=0.05)
     wf, fused, rng_f, lay_f = _setup(config)
     wp, plain, rng_p, lay_p = _setup(config)
-    bare = SimpleNamespace(act=plain.act, learn=plain.learn)  # no learn_act: the plain loop
+    bare = SimpleNamespace(act=plain.act, learn=plain.learn)  # no learn_act: the two calls one by one
     for _ in range(config.rounds):
         a = play_learning_round(wf, fused, rng_f, lay_f.next(), learn_from=learn_from)
         b = play_learning_round(wp, bare, rng_p, lay_p.next(), learn_from=learn_from)
